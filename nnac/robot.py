@@ -1,0 +1,386 @@
+"""The robot layer: a serial URDF arm in Pinocchio, its task coordinates and its ground-truth dynamics.
+
+:class:`Robot` answers two kinds of question and keeps them apart:
+
+* **Kinematics** (what a real controller knows): the task coordinates x(q) of the tool frame along the
+  selected world axes, the task Jacobian J(q), its time derivative J̇(q, q̇) and its partial
+  derivatives ∂J/∂q_k. Jacobians are the rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian:
+  the tool's linear velocity in world axes.
+* **Ground truth** (what only the simulated plant and the diagnostics may use): M(q), C(q, q̇)
+  (Pinocchio's Coriolis matrix, so that Ṁ − 2C is skew), g(q), joint friction, forward dynamics (ABA),
+  and the Cartesian model of the paper's eq. 4 or Khatib's operational-space model.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from nnac import catalog
+from nnac.exceptions import (
+    ConfigurationError,
+    FrameNotFoundError,
+    JointNotFoundError,
+    ShapeError,
+    TaskAxesError,
+    UrdfError,
+)
+from nnac.urdf import UrdfDescription, read_urdf
+
+_AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class CartesianModel:
+    """The arm's dynamics in task coordinates, paper eq. 4: M* ẍ + C* ẋ + H* = τ*, τ = Jᵀ τ*.
+
+    Defined where the task Jacobian is square and regular.
+
+    Attributes:
+        inertia: M* = J⁻ᵀ M J⁻¹, shape (m, m), symmetric positive definite.
+        coriolis: C* = J⁻ᵀ (C − M J⁻¹ J̇) J⁻¹, shape (m, m); Ṁ* − 2C* is skew.
+        bias: H* = J⁻ᵀ H with H = g + friction, shape (m,).
+    """
+
+    inertia: np.ndarray
+    coriolis: np.ndarray
+    bias: np.ndarray
+
+
+@dataclass(frozen=True)
+class OperationalSpaceModel:
+    """Khatib's operational-space model of a (possibly redundant) arm: Λ ẍ + μ + p = F.
+
+    Attributes:
+        inertia: Λ = (J M⁻¹ Jᵀ)⁻¹, shape (m, m).
+        coriolis: μ = J̄ᵀ C q̇ − Λ J̇ q̇, shape (m,), with J̄ = M⁻¹ Jᵀ Λ.
+        bias: p = J̄ᵀ H with H = g + friction, shape (m,).
+    """
+
+    inertia: np.ndarray
+    coriolis: np.ndarray
+    bias: np.ndarray
+
+
+class Robot:
+    """A fixed-base serial arm loaded from URDF, with a tool frame and task axes.
+
+    Args:
+        urdf: Path of the URDF file.
+        tool_frame: The frame (link or joint name) whose position is the task. Default: the single
+            leaf link of an unbranched chain.
+        axes: The world axes of the tool position that form the task, e.g. ``"xz"`` or ``"xyz"``.
+        locked_joints: Joints to remove from the model, with their fixed positions [rad or m]. Every
+            movable joint off the path from the base to the tool frame must be listed here.
+        name: A name for messages and logs; the URDF's robot name by default.
+        coulomb_smoothing: Joint speed below which Coulomb friction ramps through zero, f·tanh(q̇/ε)
+            [rad/s]; it keeps the plant's friction smooth for the integrator.
+
+    Raises:
+        UrdfError: for a missing or malformed file, a non-serial model or a floating base.
+        FrameNotFoundError: for an unknown tool frame (the message lists the frames that exist).
+        JointNotFoundError: for a locked joint that does not exist or is fixed.
+        TaskAxesError: for unknown or repeated axes, or more axes than joints.
+    """
+
+    def __init__(
+        self,
+        urdf: str | Path,
+        tool_frame: str | None = None,
+        axes: str = "xyz",
+        locked_joints: Mapping[str, float] | None = None,
+        name: str | None = None,
+        package_dirs: tuple[Path, ...] = (),
+        coulomb_smoothing: float = 0.1,
+    ):
+        self.description: UrdfDescription = read_urdf(urdf)
+        self.urdf_path = Path(urdf)
+        self.package_dirs = tuple(Path(p) for p in package_dirs)
+        self.name = name or self.description.name
+        locked = dict(locked_joints or {})
+        self.locked_joints = locked
+        if not (coulomb_smoothing > 0):
+            raise ConfigurationError(
+                "coulomb_smoothing", f"must be > 0 rad/s, got {coulomb_smoothing}"
+            )
+        self.coulomb_smoothing = float(coulomb_smoothing)
+
+        description = self.description
+        self.tool_frame = tool_frame if tool_frame is not None else description.default_tool_frame()
+        chain = description.chain_to(self.tool_frame)  # raises FrameNotFoundError
+        movable = description.movable_joints
+        for joint in locked:
+            if joint not in description.joints:
+                raise JointNotFoundError(joint, movable)
+            if joint not in movable:
+                raise JointNotFoundError(joint, movable, reason="cannot lock fixed joint")
+        off_chain = [j for j in movable if j not in chain and j not in locked]
+        if off_chain:
+            raise UrdfError(
+                f"frame {self.tool_frame!r} is not at the end of a serial chain: joints "
+                f"{', '.join(map(repr, off_chain))} move links off the path from "
+                f"{description.root_link!r} to it; lock them (locked_joints={{name: value}}, "
+                "or --lock NAME=VALUE) or choose another tool frame",
+                description.path,
+                self.tool_frame,
+            )
+
+        self.model, self.data = self._build_model(description, locked)
+        self.n = self.model.nv
+        if self.model.nq != self.model.nv:
+            raise UrdfError(
+                "the model has joints with more coordinates than velocities, which nnac "
+                "does not support",
+                description.path,
+            )
+        if self.n == 0:
+            raise UrdfError(
+                f"no movable joint lies between {description.root_link!r} and {self.tool_frame!r}",
+                description.path,
+                self.tool_frame,
+            )
+        if not self.model.existFrame(self.tool_frame):
+            raise FrameNotFoundError(self.tool_frame, [f.name for f in self.model.frames])
+        self.tool_frame_id = self.model.getFrameId(self.tool_frame)
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
+
+        self.axes = self._check_axes(axes)
+        self.m = len(self.axes)
+        self._rows = [_AXIS_ROWS[a] for a in self.axes]
+
+        joints = description.joints
+        self.effort_limits = np.array([joints[j].effort for j in self.joint_names])  # [N·m]
+        self.lower_limits = np.array([joints[j].lower for j in self.joint_names])  # [rad]
+        self.upper_limits = np.array([joints[j].upper for j in self.joint_names])  # [rad]
+        self.damping = np.array(self.model.damping, dtype=float)  # viscous [N·m·s/rad]
+        self.coulomb_friction = np.array(self.model.friction, dtype=float)  # [N·m]
+        self._gravity_data = self.model.createData()
+
+    # ------------------------------------------------------------------ construction
+
+    @classmethod
+    def load(
+        cls,
+        robot: str | Path,
+        tool_frame: str | None = None,
+        axes: str | None = None,
+        locked_joints: Mapping[str, float] | None = None,
+    ) -> Robot:
+        """Load a robot by catalog name (``planar3r``, ``panda``, ``ur5``, ``xarm7``) or URDF path.
+
+        Arguments other than ``robot`` override the catalog's choices; for a path, ``axes``
+        defaults to ``"xyz"``.
+
+        Raises:
+            UnknownRobotError: for a name that is neither known nor an existing file.
+        """
+        text = str(robot)
+        if text in catalog.robot_names():
+            spec = catalog.resolve(text)
+            return cls(
+                spec.urdf,
+                tool_frame=tool_frame or spec.tool_frame,
+                axes=axes or spec.axes,
+                locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
+                name=spec.name,
+                package_dirs=spec.package_dirs,
+            )
+        path = Path(text)
+        if not path.suffix and not path.exists():
+            catalog.resolve(text)  # raises UnknownRobotError listing the names
+        return cls(path, tool_frame=tool_frame, axes=axes or "xyz", locked_joints=locked_joints)
+
+    @staticmethod
+    def _build_model(description: UrdfDescription, locked: dict[str, float]):
+        try:
+            full = pin.buildModelFromXML(description.xml)
+        except Exception as error:  # Pinocchio raises bare ValueError/RuntimeError
+            raise UrdfError(
+                f"Pinocchio cannot build the model: {error}", description.path
+            ) from None
+        if locked:
+            reference = pin.neutral(full)
+            ids = []
+            for joint, value in locked.items():
+                joint_id = full.getJointId(joint)
+                reference[full.idx_qs[joint_id]] = value
+                ids.append(joint_id)
+            model = pin.buildReducedModel(full, sorted(ids), reference)
+        else:
+            model = full
+        return model, model.createData()
+
+    def _check_axes(self, axes: str) -> str:
+        if not isinstance(axes, str) or not axes:
+            raise TaskAxesError(str(axes), "give at least one axis")
+        unknown = [a for a in axes if a not in _AXIS_ROWS]
+        if unknown:
+            raise TaskAxesError(axes, f"unknown axis {unknown[0]!r}")
+        if len(set(axes)) != len(axes):
+            raise TaskAxesError(axes, "an axis is repeated")
+        if len(axes) > self.n:
+            raise TaskAxesError(
+                axes,
+                f"{len(axes)} task axes but only {self.n} joints between the base and "
+                f"{self.tool_frame!r}: the task cannot be tracked",
+            )
+        return axes
+
+    def frame_names(self) -> list[str]:
+        """Names of every frame of the (reduced) Pinocchio model."""
+        return [frame.name for frame in self.model.frames]
+
+    # ------------------------------------------------------------------ input checks
+
+    def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
+        """Return ``q`` as a float array after checking its shape (n,) and finiteness.
+
+        Raises:
+            ShapeError: wrong shape.
+            ConfigurationError: a non-finite entry.
+        """
+        array = np.asarray(q, dtype=float)
+        if array.shape != (self.n,):
+            raise ShapeError(name, (self.n,), array.shape)
+        if not np.all(np.isfinite(array)):
+            raise ConfigurationError(name, f"has a non-finite entry: {array}")
+        return array
+
+    # ------------------------------------------------------------------ kinematics
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates x(q): the tool frame's position along the task axes [m], shape (m,)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_frame_id].translation[self._rows]
+
+    def tool_position(self, q: np.ndarray) -> np.ndarray:
+        """The tool frame's full position in the base frame [m], shape (3,)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_frame_id].translation.copy()
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n), in one pass (the control hot path)."""
+        jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
+        return self.data.oMf[self.tool_frame_id].translation[self._rows], jacobian[self._rows]
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian J = ∂x/∂q [m/rad], shape (m, n)."""
+        return self.kinematics(q)[1]
+
+    def jacobian_time_derivative(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """J̇(q, q̇) = Σ_k ∂J/∂q_k q̇_k [m/(rad·s)], shape (m, n)."""
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
+        pin.updateFramePlacements(self.model, self.data)
+        dj = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame_id, _LWA)
+        return dj[self._rows]
+
+    def jacobian_derivatives(self, q: np.ndarray) -> np.ndarray:
+        """All partial derivatives ∂J/∂q_k [m/rad²], shape (n, m, n); entry k is ∂J/∂q_k.
+
+        Exact: Pinocchio's J̇ for a unit velocity along joint k.
+        """
+        derivatives = np.empty((self.n, self.m, self.n))
+        unit = np.zeros(self.n)
+        for k in range(self.n):
+            unit[:] = 0.0
+            unit[k] = 1.0
+            derivatives[k] = self.jacobian_time_derivative(q, unit)
+        return derivatives
+
+    # ------------------------------------------------------------------ ground truth
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia M(q) [kg·m²], shape (n, n), symmetric positive definite."""
+        upper = pin.crba(self.model, self.data, q)
+        return np.triu(upper) + np.triu(upper, 1).T
+
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """Coriolis matrix C(q, q̇) [N·m·s/rad], shape (n, n), with Ṁ − 2C skew-symmetric."""
+        return pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """Gravity torque g(q) [N·m], shape (n,)."""
+        return pin.computeGeneralizedGravity(self.model, self._gravity_data, q).copy()
+
+    def friction(self, qd: np.ndarray) -> np.ndarray:
+        """Joint friction torque from the URDF's ``<dynamics>`` [N·m], shape (n,).
+
+        Viscous damping d·q̇ plus Coulomb friction f·tanh(q̇/ε); it opposes the motion, so the
+        plant sees τ − friction.
+        """
+        return self.damping * qd + self.coulomb_friction * np.tanh(qd / self.coulomb_smoothing)
+
+    def bias_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """H(q, q̇) = g(q) + friction(q̇) [N·m], shape (n,): the paper's gravity-and-friction term."""
+        return self.gravity(q) + self.friction(qd)
+
+    def forward_dynamics(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, data: pin.Data | None = None
+    ) -> np.ndarray:
+        """Joint acceleration q̈ [rad/s²] from M q̈ + C q̇ + H = τ (ABA), shape (n,).
+
+        Args:
+            data: Pinocchio data to work in; a plant passes its own so that the controller's
+                kinematics and the plant never share state.
+        """
+        work = self.data if data is None else data
+        if self.has_friction:
+            tau = tau - self.friction(qd)
+        return pin.aba(self.model, work, q, qd, tau)
+
+    @property
+    def has_friction(self) -> bool:
+        """True where the URDF gives non-zero damping or Coulomb friction."""
+        return bool(np.any(self.damping) or np.any(self.coulomb_friction))
+
+    def cartesian_model(self, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
+        """The paper's Cartesian model M*, C*, H* (eq. 4); needs a square, regular J.
+
+        Raises:
+            ConfigurationError: if J is not square or is singular at q.
+        """
+        jacobian = self.jacobian(q)
+        if jacobian.shape[0] != jacobian.shape[1]:
+            raise ConfigurationError(
+                "cartesian_model",
+                f"needs a square Jacobian, this task's is {jacobian.shape}; use "
+                "operational_space_model for a redundant arm",
+            )
+        if np.linalg.cond(jacobian) > 1e12:
+            raise ConfigurationError("cartesian_model", f"J is singular at q = {q}")
+        j_inv = np.linalg.inv(jacobian)
+        mass = self.mass_matrix(q)
+        coriolis = self.coriolis_matrix(q, qd)
+        j_dot = self.jacobian_time_derivative(q, qd)
+        inertia = j_inv.T @ mass @ j_inv
+        return CartesianModel(
+            inertia=0.5 * (inertia + inertia.T),
+            coriolis=j_inv.T @ (coriolis - mass @ j_inv @ j_dot) @ j_inv,
+            bias=j_inv.T @ self.bias_torque(q, qd),
+        )
+
+    def operational_space_model(self, q: np.ndarray, qd: np.ndarray) -> OperationalSpaceModel:
+        """Khatib's operational-space model Λ, μ, p of the task (any J of full row rank)."""
+        jacobian = self.jacobian(q)
+        mass = self.mass_matrix(q)
+        m_inv_jt = np.linalg.solve(mass, jacobian.T)
+        inertia = np.linalg.inv(jacobian @ m_inv_jt)
+        inertia = 0.5 * (inertia + inertia.T)
+        j_bar_t = inertia @ m_inv_jt.T  # J̄ᵀ = Λ J M⁻¹
+        coriolis_torque = self.coriolis_matrix(q, qd) @ qd
+        j_dot_qd = self.jacobian_time_derivative(q, qd) @ qd
+        return OperationalSpaceModel(
+            inertia=inertia,
+            coriolis=j_bar_t @ coriolis_torque - inertia @ j_dot_qd,
+            bias=j_bar_t @ self.bias_torque(q, qd),
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot({self.name!r}, n={self.n}, tool_frame={self.tool_frame!r}, axes={self.axes!r})"
+        )
