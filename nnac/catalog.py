@@ -24,6 +24,7 @@ class RobotSpec:
         axes: Default task axes (``"xz"`` for the planar arm, ``"xyz"`` for a position task).
         locked_joints: Joints removed from the model, at these positions [rad or m].
         package_dirs: Folders against which ``package://`` URIs in the file resolve.
+        start: A start posture away from singularities and joint limits [rad], or None.
     """
 
     name: str
@@ -32,6 +33,7 @@ class RobotSpec:
     axes: str
     locked_joints: dict[str, float] = field(default_factory=dict)
     package_dirs: tuple[Path, ...] = ()
+    start: tuple[float, ...] | None = None
 
 
 def shipped_robots_dir() -> Path:
@@ -58,9 +60,9 @@ def _erd(relative: str) -> Path:
     return example_robot_data_dir() / "example-robot-data" / "robots" / relative
 
 
-# name -> (where the file is, tool frame, axes, locked joints)
+# name -> (where the file is, tool frame, axes, locked joints, start posture [rad])
 _SHIPPED = {
-    "planar3r": ("planar3r.urdf", "tool", "xz", {}),
+    "planar3r": ("planar3r.urdf", "tool", "xz", {}, (0.3, 0.9, 0.9)),
 }
 _EXAMPLE_ROBOT_DATA = {
     "panda": (
@@ -68,9 +70,22 @@ _EXAMPLE_ROBOT_DATA = {
         "panda_hand_tcp",
         "xyz",
         {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        (0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785),
     ),
-    "ur5": ("ur_description/urdf/ur5_robot.urdf", "tool0", "xyz", {}),
-    "xarm7": ("xarm_description/urdf/xarm7.urdf", "link_eef", "xyz", {}),
+    "ur5": (
+        "ur_description/urdf/ur5_robot.urdf",
+        "tool0",
+        "xyz",
+        {},
+        (0.0, -1.2, 1.6, -1.97, -1.57, 0.0),
+    ),
+    "xarm7": (
+        "xarm_description/urdf/xarm7.urdf",
+        "link_eef",
+        "xyz",
+        {},
+        (0.0, -0.3, 0.0, 0.8, 0.0, 1.1, 0.0),
+    ),
 }
 
 
@@ -86,10 +101,10 @@ def resolve(name: str) -> RobotSpec:
         UnknownRobotError: if ``name`` is not in :func:`robot_names`.
     """
     if name in _SHIPPED:
-        file, tool, axes, locked = _SHIPPED[name]
-        return RobotSpec(name, shipped_robots_dir() / file, tool, axes, dict(locked))
+        file, tool, axes, locked, start = _SHIPPED[name]
+        return RobotSpec(name, shipped_robots_dir() / file, tool, axes, dict(locked), (), start)
     if name in _EXAMPLE_ROBOT_DATA:
-        file, tool, axes, locked = _EXAMPLE_ROBOT_DATA[name]
+        file, tool, axes, locked, start = _EXAMPLE_ROBOT_DATA[name]
         share = example_robot_data_dir()
-        return RobotSpec(name, _erd(file), tool, axes, dict(locked), (share,))
+        return RobotSpec(name, _erd(file), tool, axes, dict(locked), (share,), start)
     raise UnknownRobotError(name, robot_names())

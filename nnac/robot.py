@@ -80,6 +80,8 @@ class Robot:
         name: A name for messages and logs; the URDF's robot name by default.
         coulomb_smoothing: Joint speed below which Coulomb friction ramps through zero, f·tanh(q̇/ε)
             [rad/s]; it keeps the plant's friction smooth for the integrator.
+        start_posture: The configuration runs start from when none is given [rad], shape (n,).
+            Default: the middle of each joint's range where it is finite, else 0.
 
     Raises:
         UrdfError: for a missing or malformed file, a non-serial model or a floating base.
@@ -97,6 +99,7 @@ class Robot:
         name: str | None = None,
         package_dirs: tuple[Path, ...] = (),
         coulomb_smoothing: float = 0.1,
+        start_posture=None,
     ):
         self.description: UrdfDescription = read_urdf(urdf)
         self.urdf_path = Path(urdf)
@@ -160,6 +163,13 @@ class Robot:
         self.damping = np.array(self.model.damping, dtype=float)  # viscous [N·m·s/rad]
         self.coulomb_friction = np.array(self.model.friction, dtype=float)  # [N·m]
         self._gravity_data = self.model.createData()
+        if start_posture is None:
+            finite = np.isfinite(self.lower_limits) & np.isfinite(self.upper_limits)
+            middle = 0.5 * (
+                np.where(finite, self.lower_limits, 0) + np.where(finite, self.upper_limits, 0)
+            )
+            start_posture = np.where(finite, middle, 0.0)
+        self.start_posture = self.check_configuration(start_posture, "start_posture")
 
     # ------------------------------------------------------------------ construction
 
@@ -189,6 +199,7 @@ class Robot:
                 locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
                 name=spec.name,
                 package_dirs=spec.package_dirs,
+                start_posture=spec.start if locked_joints is None else None,
             )
         path = Path(text)
         if not path.suffix and not path.exists():

@@ -1,0 +1,74 @@
+"""Cost of one closed-loop control step of the default scenario, against a bare loop of the same plant.
+
+The bare loop is what any simulated controller pays: the tool's kinematics, a Cartesian PD
+(τ = Jᵀ(−K_p e − K_d ė)), and the same plant step (ABA, RK4, torque held). The closed loop is
+``nnac.simulation.simulate`` with the neural adaptive controller, logging included. Both are timed in
+this process, alternately, several times; the script prints medians and their ratio.
+
+    python benchmarks/bench_step.py [--repeats 7] [--duration 20]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from nnac.scenario import default_scenario
+from nnac.simulation import Plant
+
+
+def bare_loop(scenario, duration: float) -> float:
+    """Wall time [s] of a kinematics + Cartesian PD + plant loop over ``duration`` simulated seconds."""
+    task = scenario.task()
+    robot, period = task.robot, scenario.period
+    plant = Plant(robot, scenario.integrator, scenario.substeps)
+    steps = round(duration / period)
+    xd, xd_dot, _ = task.desired(np.arange(steps + 1) * period)
+    kp, kd = 200.0, 20.0
+    q, qd = scenario.initial_configuration(robot), np.zeros(robot.n)
+    log_q = np.empty((steps + 1, robot.n))
+    start = time.perf_counter()
+    for k in range(steps):
+        x, jacobian = task.measure(q)
+        tau = jacobian.T @ (-kp * (x - xd[k]) - kd * (jacobian @ qd - xd_dot[k]))
+        q, qd = plant.step(q, qd, tau, period)
+        log_q[k + 1] = q
+    return time.perf_counter() - start
+
+
+def closed_loop(scenario, duration: float) -> float:
+    """Wall time [s] of ``simulate`` with the neural adaptive controller (logging included)."""
+    scenario = replace(scenario, duration=duration)
+    start = time.perf_counter()
+    scenario.run()
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
+    args = parser.parse_args()
+    scenario = default_scenario()
+    steps = round(args.duration / scenario.period)
+    closed_loop(scenario, 0.05)  # load the compiled kernel before timing
+    bare, closed = [], []
+    for _ in range(args.repeats):
+        bare.append(bare_loop(scenario, args.duration))
+        closed.append(closed_loop(scenario, args.duration))
+    bare_us = statistics.median(bare) / steps * 1e6
+    closed_us = statistics.median(closed) / steps * 1e6
+    ratios = [c / b for b, c in zip(bare, closed)]
+    print(f"default scenario, {steps} steps per run, {args.repeats} runs each, medians:")
+    print(f"  bare loop (kinematics + Cartesian PD + ABA/RK4): {bare_us:6.2f} us/step")
+    print(f"  closed loop (nnac simulate, neural controller):  {closed_us:6.2f} us/step")
+    print(f"  ratio closed/bare: {statistics.median(ratios):.2f}x (median of per-run ratios)")
+    print(f"  {args.duration:g} s default run: {statistics.median(closed):.3f} s wall")
+
+
+if __name__ == "__main__":
+    main()

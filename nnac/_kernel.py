@@ -1,0 +1,131 @@
+"""The compiled control step: eqs. 9, 10, 11 and 17 and τ = Jᵀu in one numba kernel.
+
+At the paper's sizes (m = 2, n = 3, p = 5) every numpy call costs more than its arithmetic, so the
+readable reference in :mod:`nnac.networks` spends most of a control period in call overhead. This
+kernel computes exactly the same equations with plain loops; a test holds it to the reference to 1e-12.
+It reads and updates the flat weight vector θ̂ laid out as in :class:`nnac.networks.NetworkWeights`.
+
+Parameter vector layout (``params``): Λ (m), K_v (m), K_θ, θ_max, κ, Γ (6, in
+:meth:`NeuralGains.gamma_names` order), sign (−1 derived, +1 paper), dt.
+Diagnostics written to ``diag``: e (m), s (m), u (m), ‖θ̂‖_F before the update.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _norm(values):
+    total = 0.0
+    for value in values:
+        total += value * value
+    return math.sqrt(total)
+
+
+@njit(cache=True)
+def _row_network(theta, hidden_at, output_at, xi, d, p, row, m, r, has_r, s_i, s_norm,
+                 gamma_hidden, gamma_output, kappa, sign, dt, activation, wr):  # fmt: skip
+    """Output of one row network, with its weights updated in place by one Euler step of eq. 11.
+
+    hidden_at/output_at: offsets of this network's V (m, d, p) and W (m, p, m) or (m, p) in θ̂.
+    Returns the row's contribution σᵀ W r (r = 1 for the Ĥ* network).
+    """
+    v0 = hidden_at + row * d * p
+    for j in range(p):
+        a = 0.0
+        for k in range(d):
+            a += xi[k] * theta[v0 + k * p + j]
+        activation[j] = a
+    result = 0.0
+    leak_out = kappa * gamma_output * s_norm
+    leak_hid = kappa * gamma_hidden * s_norm
+    for j in range(p):
+        a = activation[j]
+        sigma = math.tanh(a)
+        slope = 1.0 - sigma * sigma
+        regressor = sigma + sign * slope * a
+        if has_r:
+            w0 = output_at + (row * p + j) * m
+            w_r = 0.0
+            for c in range(m):
+                w_r += theta[w0 + c] * r[c]
+            result += sigma * w_r
+            for c in range(m):
+                w = theta[w0 + c]
+                theta[w0 + c] = w + dt * (-leak_out * w - gamma_output * regressor * s_i * r[c])
+        else:
+            w0 = output_at + row * p + j
+            w_r = theta[w0]
+            result += sigma * w_r
+            theta[w0] = w_r + dt * (-leak_out * w_r - gamma_output * regressor * s_i)
+        wr[j] = w_r * slope * s_i  # uses W before its update, as the law does
+    for k in range(d):
+        for j in range(p):
+            index = v0 + k * p + j
+            v = theta[index]
+            theta[index] = v + dt * (-leak_hid * v - gamma_hidden * xi[k] * wr[j])
+    return result
+
+
+@njit(cache=True)
+def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
+                params, tau, diag):  # fmt: skip
+    """One control period: signals, u, τ = Jᵀu into ``tau``; θ̂ advanced by dt in place."""
+    lam = params[0:m]
+    kv = params[m : 2 * m]
+    k_theta, theta_max, kappa = params[2 * m], params[2 * m + 1], params[2 * m + 2]
+    g = params[2 * m + 3 : 2 * m + 9]
+    sign, dt = params[2 * m + 9], params[2 * m + 10]
+
+    s = np.empty(m)
+    xr_dot = np.empty(m)
+    xr_ddot = np.empty(m)
+    for i in range(m):
+        x_dot = 0.0
+        for k in range(n):
+            x_dot += jacobian[i, k] * qd[k]
+        e = x[i] - xd[i]
+        e_dot = x_dot - xd_dot[i]
+        s[i] = e_dot + lam[i] * e
+        xr_dot[i] = xd_dot[i] - lam[i] * e
+        xr_ddot[i] = xd_ddot[i] - lam[i] * e_dot
+        diag[i] = e
+        diag[m + i] = s[i]
+    s_norm = _norm(s)
+    theta_norm = _norm(theta)
+    diag[3 * m] = theta_norm
+
+    z_dot = np.empty(2 * n)
+    for k in range(n):
+        z_dot[k] = q[k]
+        z_dot[n + k] = qd[k]
+    p_max = max(p_m, max(p_c, p_h))
+    activation = np.empty(p_max)
+    wr = np.empty(p_max)
+
+    at_mh = 0
+    at_mo = at_mh + m * n * p_m
+    at_ch = at_mo + m * p_m * m
+    at_co = at_ch + m * 2 * n * p_c
+    at_hh = at_co + m * p_c * m
+    at_ho = at_hh + m * 2 * n * p_h
+    robust = k_theta * (theta_norm + theta_max)
+    u = np.empty(m)
+    for i in range(m):
+        value = _row_network(theta, at_mh, at_mo, q, n, p_m, i, m, xr_ddot, True, s[i], s_norm,
+                             g[0], g[1], kappa, sign, dt, activation, wr)  # fmt: skip
+        value += _row_network(theta, at_ch, at_co, z_dot, 2 * n, p_c, i, m, xr_dot, True, s[i],
+                              s_norm, g[2], g[3], kappa, sign, dt, activation, wr)  # fmt: skip
+        value += _row_network(theta, at_hh, at_ho, z_dot, 2 * n, p_h, i, m, xr_dot, False, s[i],
+                              s_norm, g[4], g[5], kappa, sign, dt, activation, wr)  # fmt: skip
+        u[i] = value - kv[i] * s[i] - robust * s[i]
+        diag[2 * m + i] = u[i]
+    for k in range(n):
+        total = 0.0
+        for i in range(m):
+            total += jacobian[i, k] * u[i]
+        tau[k] = total

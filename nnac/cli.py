@@ -1,0 +1,232 @@
+"""The ``nnac`` command line.
+
+nnac run                      the default scenario (the paper's section 4) → results/<name>/
+nnac run --scenario FILE.toml every option of a run in one file (see nnac.scenario)
+nnac info [ROBOT]             what nnac knows of a robot: joints, limits, tool frame, task axes
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from nnac.catalog import robot_names
+from nnac.exceptions import ConfigurationError, NnacError, SimulationDivergedError
+from nnac.scenario import Scenario, apply_overrides, default_scenario, load_scenario
+from nnac.simulation import SimulationLog
+
+
+def _numbers(text: str) -> list[float]:
+    try:
+        return [float(v) for v in text.replace(",", " ").split()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected numbers, got {text!r}") from None
+
+
+def _lock(text: str) -> tuple[str, float]:
+    name, _, value = text.partition("=")
+    try:
+        return name, float(value)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}") from None
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="nnac", description="Neural-network adaptive Cartesian control of robot arms."
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+
+    run = commands.add_parser("run", help="simulate a scenario and write its log and figures")
+    run.add_argument(
+        "--scenario", type=Path, help="a TOML scenario file (options below override it)"
+    )
+    where = run.add_argument_group("robot")
+    where.add_argument("--robot", help=f"catalog name ({', '.join(robot_names())}) or URDF path")
+    where.add_argument("--urdf", type=Path, help="a URDF file (instead of --robot)")
+    where.add_argument("--tool", help="tool frame name")
+    where.add_argument("--axes", help="task axes, e.g. xz or xyz")
+    where.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE",
+                       help="lock a joint at a value [rad or m]; repeatable")  # fmt: skip
+    where.add_argument("--q0", type=_numbers, help="initial joint positions [rad]")
+    path = run.add_argument_group("trajectory")
+    path.add_argument("--trajectory", choices=["circle", "line"])
+    path.add_argument("--radius", type=float, help="circle radius [m]")
+    path.add_argument("--circle-period", type=float, help="time for one turn [s]")
+    path.add_argument("--goal", type=_numbers, help="line goal [m]")
+    path.add_argument("--line-duration", type=float, help="line travel time [s]")
+    sim = run.add_argument_group("simulation")
+    sim.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
+    sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
+    sim.add_argument("--integrator", choices=["rk4", "euler"])
+    sim.add_argument("--substeps", type=int)
+    ctl = run.add_argument_group("controller")
+    ctl.add_argument("--kv", type=float, help="K_v [N·s/m] (paper: 20)")
+    ctl.add_argument("--lam", type=float, help="Λ [1/s] (paper: 10)")
+    ctl.add_argument("--gamma", type=float, help="every adaptation gain Γ (paper: 5)")
+    ctl.add_argument("--kappa", type=float, help="e-modification κ (paper: 0.01)")
+    ctl.add_argument("--k-theta", type=float, help="robust gain K_θ (paper: 0.1)")
+    ctl.add_argument("--theta-max", type=float, help="θ_max (paper: 10)")
+    ctl.add_argument("--hidden", type=int, help="hidden neurons per network (paper: 5)")
+    ctl.add_argument("--seed", type=int, help="seed of the first layers (default 0)")
+    ctl.add_argument("--no-adaptation", action="store_true", help="Γ = 0: networks stay at zero")
+    ctl.add_argument("--first-layer-sign", choices=["derived", "paper"],
+                     help="sign in eq. 11's regressor (default: derived)")  # fmt: skip
+    ctl.add_argument("--backend", choices=["compiled", "numpy"])
+    out = run.add_argument_group("output")
+    out.add_argument("--out", type=Path, help="results folder (default results/<robot>-<time>)")
+    out.add_argument("--no-figures", action="store_true", help="write the log only")
+    out.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    info = commands.add_parser("info", help="describe a robot")
+    info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
+    info.add_argument("--tool", help="tool frame")
+    info.add_argument("--axes", help="task axes")
+    info.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE")
+    return parser
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """The scenario that ``nnac run`` options describe (file first, then the options on top)."""
+    scenario = load_scenario(args.scenario) if args.scenario else default_scenario()
+    if args.robot and args.urdf:
+        raise ConfigurationError("--robot/--urdf", "give one of them, not both")
+    robot: dict = {}
+    if args.robot or args.urdf:
+        robot["name"] = str(args.urdf or args.robot)
+    for key, value in (("tool", args.tool), ("axes", args.axes), ("q0", args.q0)):
+        if value is not None:
+            robot[key] = value
+    if args.lock:
+        robot["lock"] = dict(args.lock)
+    trajectory: dict = {}
+    if args.trajectory:
+        trajectory["kind"] = args.trajectory
+    for key, value in (("radius", args.radius), ("period", args.circle_period),
+                       ("goal", args.goal), ("duration", args.line_duration)):  # fmt: skip
+        if value is not None:
+            trajectory[key] = value
+    simulation = {
+        k: v
+        for k, v in (
+            ("duration", args.duration),
+            ("period", args.period),
+            ("integrator", args.integrator),
+            ("substeps", args.substeps),
+        )
+        if v is not None
+    }
+    controller = {
+        k: v
+        for k, v in (
+            ("kv", args.kv),
+            ("lam", args.lam),
+            ("gamma", args.gamma),
+            ("kappa", args.kappa),
+            ("k_theta", args.k_theta),
+            ("theta_max", args.theta_max),
+            ("hidden", args.hidden),
+            ("seed", args.seed),
+            ("first_layer_sign", args.first_layer_sign),
+            ("backend", args.backend),
+        )
+        if v is not None
+    }
+    if args.no_adaptation:
+        controller["adaptation"] = False
+    table = {"robot": robot, "trajectory": trajectory, "simulation": simulation,
+             "controller": controller}  # fmt: skip
+    return apply_overrides(scenario, {k: v for k, v in table.items() if v})
+
+
+def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
+    if args.out:
+        return args.out
+    stem = Path(scenario.robot_name).stem
+    return Path("results") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def write_results(
+    log: SimulationLog, scenario: Scenario, robot, folder: Path, figures: bool
+) -> list[Path]:
+    """Write the log, its summary and (optionally) the figures into ``folder``; return the files."""
+    from nnac import plots
+
+    npz, summary = log.save(folder / "log")
+    written = [npz, summary]
+    if figures and log.t.size > 1:
+        written += [
+            plots.plot_tool_path(log, folder / "tool_path.png"),
+            plots.plot_configurations(log, robot, folder / "configurations.png"),
+            plots.plot_tracking_error(log, folder / "tracking_error.png"),
+        ]
+    return written
+
+
+def command_run(args: argparse.Namespace) -> int:
+    scenario = scenario_from_args(args)
+    robot = scenario.robot()
+    folder = _results_folder(args, scenario)
+    print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
+          f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
+    code = 0
+    try:
+        log = scenario.run(progress=not args.quiet)
+    except SimulationDivergedError as error:
+        print(f"nnac: error: {error}", file=sys.stderr)
+        log, code = error.log, 2
+    written = write_results(log, scenario, robot, folder, not args.no_figures)
+    summary = log.summary()
+    if log.status == "interrupted":
+        print(f"nnac: interrupted at t = {log.t[-1]:.3f} s; the log keeps what was simulated")
+        code = 130
+    print(
+        json.dumps(
+            {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}, indent=2
+        )
+    )
+    print(f"nnac: results in {folder}/ ({', '.join(p.name for p in written)})")
+    return code
+
+
+def command_info(args: argparse.Namespace) -> int:
+    from nnac.robot import Robot
+
+    robot = Robot.load(args.robot, args.tool, args.axes, dict(args.lock) if args.lock else None)
+    print(f"{robot.name}: {robot.urdf_path}")
+    print(
+        f"  tool frame {robot.tool_frame!r}, task axes {robot.axes!r} (m = {robot.m}), n = {robot.n}"
+    )
+    if robot.locked_joints:
+        print(f"  locked: {robot.locked_joints}")
+    print(f"  {'joint':<24}{'lower':>9}{'upper':>9}{'effort':>9}{'damping':>9}")
+    for k, name in enumerate(robot.joint_names):
+        print(f"  {name:<24}{robot.lower_limits[k]:9.3f}{robot.upper_limits[k]:9.3f}"
+              f"{robot.effort_limits[k]:9.1f}{robot.damping[k]:9.3f}")  # fmt: skip
+    q = np.zeros(robot.n)
+    print(f"  tool at q = 0: {np.round(robot.tool_position(q), 4).tolist()} m")
+    print(f"  redundancy n − m = {robot.n - robot.m}")
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``nnac`` command; returns the exit status."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return command_run(args)
+        return command_info(args)
+    except NnacError as error:
+        print(f"nnac: error: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

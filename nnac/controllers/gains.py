@@ -1,0 +1,154 @@
+"""Gains of the neural adaptive controller, validated once, with units."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from nnac.exceptions import ConfigurationError
+
+FIRST_LAYER_SIGNS = ("derived", "paper")
+
+
+def _row_gain(value, name: str, unit: str) -> float | tuple[float, ...]:
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    if array.ndim != 1 or array.size == 0:
+        raise ConfigurationError(name, f"must be a number or a list of numbers, got {value!r}")
+    if not np.all(np.isfinite(array)) or np.any(array <= 0):
+        raise ConfigurationError(name, f"must be > 0 {unit} on every row, got {value!r}")
+    return float(array[0]) if np.ndim(value) == 0 else tuple(float(v) for v in array)
+
+
+def _non_negative(value, name: str) -> float:
+    number = float(value)
+    if not (np.isfinite(number) and number >= 0):
+        raise ConfigurationError(name, f"must be >= 0, got {value!r}")
+    return number
+
+
+@dataclass(frozen=True)
+class NeuralGains:
+    """All gains of the controller of eqs. 10, 11 and 17. The defaults are the paper's (section 4).
+
+    Attributes:
+        kv: K_v, the feedback gain on s, per task row or one for all [N·s/m]. Paper: 20.
+        lam: Λ, the sliding-surface slope s = ė + Λe, per task row or one for all [1/s]. Paper: 10.
+        kappa: κ, the e-modification gain (adaptation leakage ∝ ‖s‖) [s/m]. Paper: 0.01.
+        k_theta: K_θ, gain of the robust term w = −K_θ (‖θ̂‖_F + θ_max) s [N·s/m]. Paper: 0.1
+            (printed "K_w").
+        theta_max: θ_max, the assumed bound on the ideal weights' norm [-]. Paper: 10.
+        gamma_m_hidden, gamma_m_output: Γ_M of the M̂* network's input→hidden and hidden→output
+            layers. Paper: 5 ("η").
+        gamma_c_hidden, gamma_c_output: Γ_C of the Ĉ* network's layers. Paper: 5.
+        gamma_h_hidden, gamma_h_output: Γ_H of the Ĥ* network's layers. Paper: 5.
+        first_layer_sign: The sign in the hidden→output law's regressor (σ ∓ σ'⊙a): ``"derived"``
+            (σ − σ'⊙a, which the Lyapunov derivation gives; default) or ``"paper"`` (σ + σ'⊙a, as
+            printed in eq. 11).
+
+    Raises:
+        ConfigurationError: a non-positive K_v or Λ, a negative κ, K_θ, θ_max or Γ, an unknown sign.
+    """
+
+    kv: float | tuple[float, ...] = 20.0
+    lam: float | tuple[float, ...] = 10.0
+    kappa: float = 0.01
+    k_theta: float = 0.1
+    theta_max: float = 10.0
+    gamma_m_hidden: float = 5.0
+    gamma_m_output: float = 5.0
+    gamma_c_hidden: float = 5.0
+    gamma_c_output: float = 5.0
+    gamma_h_hidden: float = 5.0
+    gamma_h_output: float = 5.0
+    first_layer_sign: str = "derived"
+
+    def __post_init__(self):
+        object.__setattr__(self, "kv", _row_gain(self.kv, "kv", "N·s/m"))
+        object.__setattr__(self, "lam", _row_gain(self.lam, "lam", "1/s"))
+        for name in ("kappa", "k_theta", "theta_max", *self.gamma_names()):
+            object.__setattr__(self, name, _non_negative(getattr(self, name), name))
+        if self.first_layer_sign not in FIRST_LAYER_SIGNS:
+            raise ConfigurationError(
+                "first_layer_sign",
+                f"unknown value {self.first_layer_sign!r}; valid: {', '.join(FIRST_LAYER_SIGNS)}",
+            )
+
+    @staticmethod
+    def gamma_names() -> tuple[str, ...]:
+        """The six adaptation-gain field names, in the kernel's order."""
+        return (
+            "gamma_m_hidden",
+            "gamma_m_output",
+            "gamma_c_hidden",
+            "gamma_c_output",
+            "gamma_h_hidden",
+            "gamma_h_output",
+        )
+
+    def gammas(self) -> np.ndarray:
+        """The six adaptation gains as an array, shape (6,)."""
+        return np.array([getattr(self, name) for name in self.gamma_names()])
+
+    def with_gamma(self, gamma: float) -> NeuralGains:
+        """The same gains with every Γ set to ``gamma`` (0 freezes the weights: adaptation off)."""
+        return replace(self, **{name: gamma for name in self.gamma_names()})
+
+    def rows(self, dimension: int) -> tuple[np.ndarray, np.ndarray]:
+        """K_v and Λ broadcast to ``dimension`` task rows, shape (dimension,) each.
+
+        Raises:
+            ConfigurationError: if a per-row gain has another length.
+        """
+        out = []
+        for name in ("kv", "lam"):
+            value = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
+            if value.size == 1:
+                value = np.full(dimension, value[0])
+            elif value.size != dimension:
+                raise ConfigurationError(
+                    name, f"has {value.size} rows but the task has {dimension}"
+                )
+            out.append(value)
+        return out[0], out[1]
+
+    def to_dict(self) -> dict:
+        """The gains as a JSON-serialisable dict."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class NetworkShape:
+    """Sizes and initialisation of the approximators of eq. 5.
+
+    Attributes:
+        hidden_m, hidden_c, hidden_h: Hidden neurons p_M, p_C, p_H per row network. Paper: 5.
+        seed: Seed of the first layers' uniform initialisation; the same seed gives the same run bit
+            for bit.
+        init_range: First-layer weights start uniform in ±init_range; second layers start at zero.
+    """
+
+    hidden_m: int = 5
+    hidden_c: int = 5
+    hidden_h: int = 5
+    seed: int = 0
+    init_range: float = 1.0
+
+    def __post_init__(self):
+        for name in ("hidden_m", "hidden_c", "hidden_h"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
+                raise ConfigurationError(name, f"must be a whole number >= 1, got {value!r}")
+        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool):
+            raise ConfigurationError("seed", f"must be a whole number, got {self.seed!r}")
+        if not (np.isfinite(self.init_range) and self.init_range >= 0):
+            raise ConfigurationError("init_range", f"must be >= 0, got {self.init_range!r}")
+
+    def hidden_sizes(self) -> Sequence[int]:
+        """(p_M, p_C, p_H)."""
+        return (self.hidden_m, self.hidden_c, self.hidden_h)
+
+    def to_dict(self) -> dict:
+        """The shape as a JSON-serialisable dict."""
+        return asdict(self)

@@ -1,0 +1,103 @@
+"""The paper's figures from a log: tool path (fig. 1), the arm's configurations (fig. 2), the error.
+
+Figures are written as PNG files with matplotlib's non-interactive backend, so they need no display.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import pinocchio as pin
+
+from nnac.robot import Robot
+from nnac.simulation import SimulationLog
+
+_ROWS = {"x": 0, "y": 1, "z": 2}
+
+
+def _plane_axes(axes: str) -> tuple[str, str]:
+    """The two world axes a figure is drawn in: the first two task axes (x, z for a 3-D task)."""
+    if len(axes) >= 3:
+        return "x", "z"
+    if len(axes) == 2:
+        return axes[0], axes[1]
+    return axes[0], "z" if axes[0] != "z" else "x"
+
+
+def plot_tool_path(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
+    """Desired and actual tool path in the task plane (the paper's fig. 1). Returns the file."""
+    axes = log.metadata.get("axes", "xz")
+    first, second = _plane_axes(axes)
+    i, j = axes.index(first), axes.index(second)
+    figure, ax = plt.subplots(figsize=(5.5, 5))
+    ax.plot(log.xd[:, i], log.xd[:, j], "k--", lw=1.2, label="desired")
+    ax.plot(log.x[:, i], log.x[:, j], color="tab:blue", lw=1.0, label="tool")
+    ax.plot(log.x[0, i], log.x[0, j], "o", color="tab:green", label="start")
+    ax.set_xlabel(f"{first} [m]")
+    ax.set_ylabel(f"{second} [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.legend(loc="best")
+    ax.set_title(title or f"Tool path, {log.metadata.get('robot', '')}")
+    ax.grid(alpha=0.3)
+    return _save(figure, path)
+
+
+def joint_points(robot: Robot, q: np.ndarray) -> np.ndarray:
+    """World positions of the base, every joint origin and the tool frame [m], shape (n + 2, 3)."""
+    model, data = robot.model, robot.model.createData()
+    pin.framesForwardKinematics(model, data, q)
+    points = [np.zeros(3)] + [data.oMi[k].translation.copy() for k in range(1, model.njoints)]
+    points.append(data.oMf[robot.tool_frame_id].translation.copy())
+    return np.array(points)
+
+
+def plot_configurations(
+    log: SimulationLog, robot: Robot, path: str | Path, every: float = 0.5, title: str | None = None
+) -> Path:
+    """The arm drawn every ``every`` seconds over the run (the paper's fig. 2). Returns the file."""
+    first, second = _plane_axes(robot.axes)
+    a, b = _ROWS[first], _ROWS[second]
+    stride = max(1, round(every / max(log.t[1] - log.t[0], 1e-12))) if log.t.size > 1 else 1
+    rows = np.arange(0, log.t.size, stride)
+    colours = plt.cm.viridis(np.linspace(0, 1, rows.size))
+    figure, ax = plt.subplots(figsize=(5.5, 5))
+    for colour, k in zip(colours, rows):
+        points = joint_points(robot, log.q[k])
+        ax.plot(points[:, a], points[:, b], "-o", color=colour, lw=0.8, ms=2, alpha=0.8)
+    task_i = robot.axes.index(first) if first in robot.axes else None
+    task_j = robot.axes.index(second) if second in robot.axes else None
+    if task_i is not None and task_j is not None:
+        ax.plot(log.xd[:, task_i], log.xd[:, task_j], "k--", lw=1.0, label="desired path")
+        ax.legend(loc="best")
+    ax.set_xlabel(f"{first} [m]")
+    ax.set_ylabel(f"{second} [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(title or f"Configurations every {every:g} s (dark: start, light: end)")
+    ax.grid(alpha=0.3)
+    return _save(figure, path)
+
+
+def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
+    """‖x − x_d‖ against time, on a log scale [m]. Returns the file."""
+    figure, ax = plt.subplots(figsize=(7, 3.5))
+    error = np.linalg.norm(log.e, axis=1)
+    ax.semilogy(log.t, np.maximum(error, 1e-9), lw=0.8)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("‖x − x_d‖ [m]")
+    ax.set_title(title or f"Tracking error (RMS over the last 5 s: {log.rms_error() * 1e3:.2f} mm)")
+    ax.grid(alpha=0.3, which="both")
+    return _save(figure, path)
+
+
+def _save(figure, path: str | Path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+    plt.close(figure)
+    return path

@@ -1,0 +1,279 @@
+"""Scenarios: everything one run needs, from defaults, command-line options or a TOML file.
+
+The default scenario is the paper's section 4 set-up and is kept exactly, so that runs compare:
+planar3r, q0 = (0.3, 0.9, 0.9) rad, q̇0 = 0; a circle in the x–z plane of radius 0.2 m and period 5 s
+that starts at the tool's initial position, centre 0.2 m in −x from it, counter-clockwise; 20 s at a
+1 ms control period; the paper's gains; seed 0.
+
+A scenario file has up to four tables, every key optional (the defaults above fill the rest)::
+
+    [robot]
+    name = "planar3r"          # or: urdf = "path/to/arm.urdf"
+    tool = "tool"              # tool frame
+    axes = "xz"                # task axes
+    lock = { }                 # joints to lock: { joint_name = value }
+    q0 = [0.3, 0.9, 0.9]       # [rad]
+
+    [trajectory]
+    kind = "circle"            # or "line"
+    radius = 0.2               # [m]
+    period = 5.0               # [s]
+    centre = [0.27, 0.78]      # [m]; omit to start the circle at the tool (centre = start − r·u)
+    u = [1, 0]                 # plane of the circle (orthonormal u, v); default the first two axes
+    v = [0, 1]
+    clockwise = false
+    # for kind = "line": goal = [...] (required), start = [...] (default: the tool),
+    #                     duration = 2.0, delay = 0.0
+
+    [simulation]
+    duration = 20.0            # [s]
+    period = 0.001             # control period [s]
+    integrator = "rk4"         # or "euler"
+    substeps = 1
+
+    [controller]
+    kv = 20.0                  # or one per task row: [20, 20]
+    lam = 10.0
+    kappa = 0.01
+    k_theta = 0.1
+    theta_max = 10.0
+    gamma = 5.0                # every Γ; or gamma_m_hidden, gamma_m_output, ... one by one
+    adaptation = true          # false: Γ = 0, the networks stay at zero output
+    first_layer_sign = "derived"   # or "paper"
+    hidden = 5                 # or hidden_m, hidden_c, hidden_h
+    seed = 0
+    backend = "compiled"       # or "numpy"
+"""
+
+from __future__ import annotations
+
+import sys
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+import numpy as np
+
+from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
+from nnac.exceptions import ConfigurationError
+from nnac.robot import Robot
+from nnac.simulation import Plant, SimulationLog, simulate
+from nnac.tasks import CartesianTask
+from nnac.trajectories import Circle, MinimumJerkLine, Trajectory
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+TRAJECTORY_KINDS = ("circle", "line")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One run, fully specified. Build the pieces with :meth:`robot`, :meth:`task`, :meth:`controller`.
+
+    Attributes:
+        robot_name: Catalog name or URDF path of the arm.
+        tool_frame, axes, locked_joints: Overrides of the catalog's choices (None: keep them).
+        q0: Initial joint positions [rad], (n,); None: the robot's start posture (for planar3r the
+            paper's (0.3, 0.9, 0.9)).
+        trajectory: The ``[trajectory]`` table (see the module docstring).
+        duration: Simulated time [s].  period: control period [s].
+        integrator, substeps: How the plant is integrated.
+        gains: Controller gains.  shape: Network sizes and seed.
+        adaptation: False sets every Γ to 0 (weights frozen, networks at zero output).
+        backend: ``"compiled"`` or ``"numpy"``.
+    """
+
+    robot_name: str = "planar3r"
+    tool_frame: str | None = None
+    axes: str | None = None
+    locked_joints: dict[str, float] | None = None
+    q0: np.ndarray | None = None
+    trajectory: dict = field(
+        default_factory=lambda: {"kind": "circle", "radius": 0.2, "period": 5.0}
+    )
+    duration: float = 20.0
+    period: float = 1e-3
+    integrator: str = "rk4"
+    substeps: int = 1
+    gains: NeuralGains = field(default_factory=NeuralGains)
+    shape: NetworkShape = field(default_factory=NetworkShape)
+    adaptation: bool = True
+    backend: str = "compiled"
+
+    def robot(self) -> Robot:
+        """The arm, loaded from the catalog or the URDF file."""
+        return Robot.load(self.robot_name, self.tool_frame, self.axes, self.locked_joints)
+
+    def initial_configuration(self, robot: Robot) -> np.ndarray:
+        """q0 for ``robot`` [rad], shape (n,): the scenario's, or the robot's start posture."""
+        if self.q0 is None:
+            return robot.start_posture.copy()
+        return robot.check_configuration(self.q0, "q0")
+
+    def build_trajectory(self, robot: Robot) -> Trajectory:
+        """The desired trajectory for ``robot`` starting from q0."""
+        spec = dict(self.trajectory)
+        kind = spec.pop("kind", "circle")
+        start = robot.position(self.initial_configuration(robot))
+        allowed = {
+            "circle": {"radius", "period", "centre", "u", "v", "clockwise"},
+            "line": {"goal", "start", "duration", "delay"},
+        }
+        if kind not in allowed:
+            raise ConfigurationError(
+                "trajectory.kind", f"unknown {kind!r}; valid: {', '.join(TRAJECTORY_KINDS)}"
+            )
+        _check_keys(spec, allowed[kind], f"[trajectory] ({kind})")
+        if kind == "circle":
+            args = dict(
+                radius=spec.get("radius", 0.2),
+                period=spec.get("period", 5.0),
+                u=spec.get("u"),
+                v=spec.get("v"),
+                clockwise=spec.get("clockwise", False),
+            )
+            if "centre" in spec:
+                return Circle(spec["centre"], **args)
+            return Circle.starting_at(start, **args)
+        if "goal" not in spec:
+            raise ConfigurationError("trajectory.goal", "a line needs a goal position [m]")
+        return MinimumJerkLine(
+            spec.get("start", start),
+            spec["goal"],
+            spec.get("duration", 2.0),
+            spec.get("delay", 0.0),
+        )
+
+    def task(self, robot: Robot | None = None) -> CartesianTask:
+        """The Cartesian task (the arm's tool along its axes) with this scenario's trajectory."""
+        robot = robot or self.robot()
+        return CartesianTask(robot, self.build_trajectory(robot))
+
+    def controller(self) -> NeuralAdaptiveController:
+        """The neural adaptive controller with this scenario's gains (Γ = 0 without adaptation)."""
+        gains = self.gains if self.adaptation else self.gains.with_gamma(0.0)
+        return NeuralAdaptiveController(gains, self.shape, self.backend)
+
+    def run(self, progress: bool = False, saturate: bool = True) -> SimulationLog:
+        """Simulate this scenario and return the log (see :func:`nnac.simulation.simulate`).
+
+        Raises:
+            SimulationDivergedError: with the log up to the last finite step.
+        """
+        robot = self.robot()
+        return simulate(
+            self.task(robot),
+            self.controller(),
+            self.initial_configuration(robot),
+            duration=self.duration,
+            period=self.period,
+            plant=Plant(robot, self.integrator, self.substeps, saturate),
+            progress=progress,
+            metadata={"scenario": self.to_dict()},
+        )
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable description for the run's metadata."""
+        return {
+            "robot": self.robot_name,
+            "tool_frame": self.tool_frame,
+            "axes": self.axes,
+            "locked_joints": self.locked_joints,
+            "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
+            "trajectory": self.trajectory,
+            "duration": self.duration,
+            "period": self.period,
+            "integrator": self.integrator,
+            "substeps": self.substeps,
+            "gains": self.gains.to_dict(),
+            "shape": self.shape.to_dict(),
+            "adaptation": self.adaptation,
+            "backend": self.backend,
+        }
+
+
+def default_scenario() -> Scenario:
+    """The paper's section 4 scenario on planar3r (see the module docstring)."""
+    return Scenario()
+
+
+def _check_keys(table: dict, valid: set[str], where: str) -> None:
+    unknown = sorted(set(table) - set(valid))
+    if unknown:
+        raise ConfigurationError(
+            where, f"unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(valid))}"
+        )
+
+
+_GAIN_KEYS = {f.name for f in fields(NeuralGains)}
+_SHAPE_KEYS = {f.name for f in fields(NetworkShape)}
+
+
+def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
+    """The scenario with the entries of a scenario-file-shaped dict applied on top.
+
+    Raises:
+        ConfigurationError: for an unknown table or key, or an invalid value.
+    """
+    _check_keys(table, {"robot", "trajectory", "simulation", "controller"}, "scenario")
+    changes: dict = {}
+    robot = dict(table.get("robot", {}))
+    _check_keys(robot, {"name", "urdf", "tool", "axes", "lock", "q0"}, "[robot]")
+    if "name" in robot and "urdf" in robot:
+        raise ConfigurationError("[robot]", "give either name or urdf, not both")
+    if "name" in robot or "urdf" in robot:
+        changes["robot_name"] = str(robot.get("name", robot.get("urdf")))
+    for key, attribute in (("tool", "tool_frame"), ("axes", "axes"), ("lock", "locked_joints")):
+        if key in robot:
+            changes[attribute] = robot[key]
+    if "q0" in robot:
+        changes["q0"] = np.asarray(robot["q0"], dtype=float)
+    if "trajectory" in table:
+        merged = dict(scenario.trajectory)
+        if table["trajectory"].get("kind", merged.get("kind")) != merged.get("kind"):
+            merged = {}
+        merged.update(table["trajectory"])
+        changes["trajectory"] = merged
+    simulation = table.get("simulation", {})
+    _check_keys(simulation, {"duration", "period", "integrator", "substeps"}, "[simulation]")
+    changes.update(simulation)
+    controller = dict(table.get("controller", {}))
+    _check_keys(
+        controller,
+        _GAIN_KEYS | _SHAPE_KEYS | {"gamma", "hidden", "adaptation", "backend"},
+        "[controller]",
+    )
+    gains = scenario.gains
+    if "gamma" in controller:
+        gains = gains.with_gamma(controller.pop("gamma"))
+    gains = replace(gains, **{k: controller.pop(k) for k in list(controller) if k in _GAIN_KEYS})
+    shape_changes = {k: controller.pop(k) for k in list(controller) if k in _SHAPE_KEYS}
+    if "hidden" in controller:
+        size = controller.pop("hidden")
+        shape_changes.update(hidden_m=size, hidden_c=size, hidden_h=size)
+    changes.update(gains=gains, shape=replace(scenario.shape, **shape_changes))
+    changes.update(controller)  # adaptation, backend
+    return replace(scenario, **changes)
+
+
+def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
+    """Read a TOML scenario file on top of ``base`` (the default scenario).
+
+    A relative ``urdf`` path in the file is taken relative to the file's folder.
+
+    Raises:
+        ConfigurationError: a missing file, invalid TOML, or an unknown or invalid entry.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigurationError("scenario", f"{path}: no such file")
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as error:
+        raise ConfigurationError("scenario", f"{path}: invalid TOML: {error}") from None
+    robot = table.get("robot", {})
+    if "urdf" in robot and not Path(robot["urdf"]).is_absolute():
+        robot["urdf"] = str((path.parent / robot["urdf"]).resolve())
+    return apply_overrides(base or default_scenario(), table)

@@ -1,0 +1,441 @@
+"""The closed loop: a digital controller on a simulated arm, and the log of the run.
+
+Digital control as on a real arm: at each control instant t_k = k·dt the controller reads q, q̇ and the
+task signals, its torque is held over [t_k, t_k+1), and the plant is integrated with Pinocchio's ABA
+(RK4 by default, or semi-implicit Euler, with optional sub-steps). Data flows one way:
+robot → task signals → controller → τ → plant → log.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import tempfile
+import time as wallclock
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from nnac.controllers.base import Controller, TaskSignals
+from nnac.exceptions import ConfigurationError, NnacError, SimulationDivergedError
+from nnac.robot import Robot
+from nnac.tasks import CartesianTask
+
+INTEGRATORS = ("rk4", "euler")
+#: A joint speed beyond this is taken as a runaway, not a motion [rad/s].
+RUNAWAY_SPEED = 1.0e3
+
+
+class Plant:
+    """The simulated arm: ground-truth forward dynamics with the URDF's effort limits.
+
+    Args:
+        robot: The arm (its ground-truth model is used here and nowhere in the controller).
+        integrator: ``"rk4"`` (default) or ``"euler"`` (semi-implicit: q̇ first, then q).
+        substeps: Integration steps per control period, ≥ 1.
+        saturate: Clip the commanded torque to the URDF effort limits (counted in the log).
+    """
+
+    def __init__(
+        self, robot: Robot, integrator: str = "rk4", substeps: int = 1, saturate: bool = True
+    ):
+        if integrator not in INTEGRATORS:
+            raise ConfigurationError(
+                "integrator", f"unknown {integrator!r}; valid: {', '.join(INTEGRATORS)}"
+            )
+        if not isinstance(substeps, int) or substeps < 1:
+            raise ConfigurationError("substeps", f"must be a whole number >= 1, got {substeps!r}")
+        self.robot = robot
+        self.integrator = integrator
+        self.substeps = substeps
+        self.saturate = saturate
+        self._data = robot.model.createData()
+        self._limits = robot.effort_limits
+        self._friction = robot.has_friction
+
+    def applied_torque(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The torque the actuators deliver (clipped to the effort limits) and whether it was clipped."""
+        if not self.saturate:
+            return tau, False
+        clipped = np.clip(tau, -self._limits, self._limits)
+        return clipped, bool(np.any(clipped != tau))
+
+    def _acceleration(self, q, qd, tau):
+        if self._friction:
+            tau = tau - self.robot.friction(qd)
+        return pin.aba(self.robot.model, self._data, q, qd, tau)
+
+    def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, period: float):
+        """Advance (q, q̇) over one control period [s] with τ held; returns the new (q, q̇)."""
+        h = period / self.substeps
+        accel = self._acceleration
+        for _ in range(self.substeps):
+            if self.integrator == "euler":
+                qd = qd + h * accel(q, qd, tau)
+                q = q + h * qd
+                continue
+            a1 = accel(q, qd, tau)
+            v2 = qd + 0.5 * h * a1
+            a2 = accel(q + 0.5 * h * qd, v2, tau)
+            v3 = qd + 0.5 * h * a2
+            a3 = accel(q + 0.5 * h * v2, v3, tau)
+            v4 = qd + h * a3
+            a4 = accel(q + h * v3, v4, tau)
+            q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
+            qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return q, qd
+
+
+@dataclass
+class SimulationLog:
+    """Everything recorded during a run, one row per control instant (the last row: final state).
+
+    Attributes:
+        t: Times [s], shape (N,).
+        q: Joint positions [rad], (N, n).  qd: joint velocities [rad/s], (N, n).
+        x: Task coordinates [m], (N, m).  xd: desired task coordinates [m], (N, m).
+        tau: Torque applied over [t_k, t_k+1) [N·m], (N, n) (the last row repeats the one before).
+        saturated: Whether the commanded torque was clipped at step k, (N,).
+        diagnostics: The controller's per-step quantities (for the neural controller e, s, u and
+            theta_norm), each (N, size) or (N,).
+        omega: Ω(q) = ½qᵀq [rad²], (N,).
+        metadata: Scenario, robot and controller description (JSON-serialisable).
+        status: ``"complete"``, ``"interrupted"`` (Ctrl-C) or ``"diverged"``.
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    tau: np.ndarray
+    saturated: np.ndarray
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    omega: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+    status: str = "complete"
+
+    def __post_init__(self):
+        if self.omega is None:
+            self.omega = 0.5 * np.sum(self.q**2, axis=1)
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tracking error x − x_d [m], (N, m)."""
+        return self.x - self.xd
+
+    @property
+    def s(self) -> np.ndarray | None:
+        """The sliding variable s [m/s], (N, m), where the controller logged it."""
+        return self.diagnostics.get("s")
+
+    @property
+    def theta_norm(self) -> np.ndarray | None:
+        """‖θ̂‖_F per step, (N,), where the controller logged it."""
+        return self.diagnostics.get("theta_norm")
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    # ----------------------------------------------------------------- metrics
+
+    def window(self, seconds: float) -> np.ndarray:
+        """Boolean mask of the rows within the last ``seconds`` of the run."""
+        return self.t >= self.t[-1] - seconds - 1e-12
+
+    def rms_error(self, last: float = 5.0) -> float:
+        """RMS of the tool-position error ‖x − x_d‖ over the last ``last`` seconds [m]."""
+        error = self.e[self.window(last)]
+        return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
+
+    def summary(self, last: float = 5.0) -> dict:
+        """The run's metrics as a JSON-serialisable dict."""
+        norm = np.linalg.norm(self.e, axis=1)
+        summary = {
+            "status": self.status,
+            "duration_s": self.duration,
+            "steps": int(self.t.size - 1),
+            f"rms_error_last_{last:g}s_m": self.rms_error(last),
+            "peak_error_m": float(norm.max()),
+            "final_error_m": float(norm[-1]),
+            "peak_torque_Nm": float(np.abs(self.tau).max()),
+            "saturated_steps": int(self.saturated.sum()),
+            "omega_mean": float(self.omega.mean()),
+            "omega_final": float(self.omega[-1]),
+        }
+        if self.theta_norm is not None:
+            window = self.window(last)
+            start = float(self.theta_norm[window][0])
+            summary.update(
+                theta_norm_final=float(self.theta_norm[-1]),
+                theta_norm_growth_last_window=float(self.theta_norm[-1] / start - 1.0)
+                if start
+                else 0.0,
+            )
+        summary.update({k: v for k, v in self.metadata.items() if k == "wall_time_s"})
+        return summary
+
+    # ----------------------------------------------------------------- files
+
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``<path>.npz`` (arrays) and ``<path>.json`` (summary and metadata), atomically.
+
+        Each file is written to a temporary name in the same folder and then renamed, so an
+        interrupted save never leaves a torn file. Returns the two paths.
+        """
+        base = Path(path)
+        base = base.with_suffix("") if base.suffix in (".npz", ".json") else base
+        base.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            "t": self.t, "q": self.q, "qd": self.qd, "x": self.x, "xd": self.xd,
+            "tau": self.tau, "saturated": self.saturated, "omega": self.omega,
+        }  # fmt: skip
+        arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        with _AtomicFile(npz_path, "wb") as handle:
+            np.savez(handle, **arrays)
+        document = {"summary": self.summary(), "metadata": self.metadata, "status": self.status}
+        with _AtomicFile(json_path, "w") as handle:
+            json.dump(document, handle, indent=2, default=_json_default)
+        return npz_path, json_path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationLog:
+        """Read a log written by :meth:`save` (give either file or the common stem).
+
+        Raises:
+            NnacError: if the files are missing or not an nnac log.
+        """
+        base = Path(path)
+        base = base.with_suffix("") if base.suffix in (".npz", ".json") else base
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        if not npz_path.is_file():
+            raise NnacError(f"{npz_path}: no such log file")
+        try:
+            with np.load(npz_path) as data:
+                arrays = {k: data[k] for k in data.files}
+            document = json.loads(json_path.read_text()) if json_path.is_file() else {}
+            diagnostics = {k[5:]: v for k, v in arrays.items() if k.startswith("diag_")}
+            return cls(
+                t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
+                tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays["omega"],
+                diagnostics=diagnostics, metadata=document.get("metadata", {}),
+                status=document.get("status", "complete"),
+            )  # fmt: skip
+        except (KeyError, ValueError, OSError) as error:
+            raise NnacError(f"{npz_path}: not an nnac log ({error})") from None
+
+
+class _AtomicFile:
+    """Open a temporary file beside ``path``; rename it onto ``path`` only once fully written."""
+
+    def __init__(self, path: Path, mode: str):
+        self.path, self.mode = path, mode
+
+    def __enter__(self):
+        fd, self.tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.")
+        self.handle = os.fdopen(fd, self.mode)
+        return self.handle
+
+    def __exit__(self, kind, value, traceback):
+        self.handle.close()
+        if kind is None:
+            os.replace(self.tmp, self.path)
+        else:
+            os.unlink(self.tmp)
+        return False
+
+
+def _json_default(value):
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot serialise {type(value).__name__}")
+
+
+class _Progress:
+    """A one-line progress bar on stderr, shown only once a run has taken ``after`` s of wall time."""
+
+    def __init__(self, total_time: float, enabled: bool, after: float = 2.0):
+        self.total, self.enabled, self.after = total_time, enabled, after
+        self.start = wallclock.perf_counter()
+        self.shown = False
+
+    def update(self, sim_time: float) -> None:
+        if not self.enabled:
+            return
+        elapsed = wallclock.perf_counter() - self.start
+        if elapsed < self.after:
+            return
+        fraction = min(sim_time / self.total, 1.0)
+        bar = "#" * int(30 * fraction)
+        sys.stderr.write(
+            f"\r  [{bar:<30}] {sim_time:7.2f}/{self.total:.2f} s sim, {elapsed:5.1f} s wall"
+        )
+        sys.stderr.flush()
+        self.shown = True
+
+    def close(self) -> None:
+        if self.shown:
+            sys.stderr.write("\n")
+
+
+def simulate(
+    task: CartesianTask,
+    controller: Controller,
+    q0,
+    qd0=None,
+    duration: float = 20.0,
+    period: float = 1e-3,
+    plant: Plant | None = None,
+    progress: bool = False,
+    metadata: dict | None = None,
+) -> SimulationLog:
+    """Run the closed loop and return its log.
+
+    Args:
+        task: What is controlled and its desired trajectory.
+        controller: Any :class:`Controller`; it is reset for this run.
+        q0: Initial joint positions [rad], shape (n,).  qd0: initial velocities [rad/s] (zero).
+        duration: Simulated time [s], > 0.
+        period: Control period dt [s], > 0; the torque is held over each period.
+        plant: The simulated arm (RK4, effort limits applied) by default.
+        progress: Show a progress bar on stderr once the run takes more than 2 s of wall time.
+        metadata: Extra entries for the log's metadata.
+
+    Returns:
+        The log; ``status`` is ``"interrupted"`` if Ctrl-C stopped the run (the log keeps what ran).
+
+    Raises:
+        SimulationDivergedError: on a non-finite or runaway state, torque or weight; its ``log``
+            attribute holds the run up to the last finite step.
+        ConfigurationError / ShapeError / TrajectoryError: for bad input, before the run starts.
+    """
+    robot = task.robot
+    q0 = robot.check_configuration(q0, "q0")
+    qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
+    for name, value in (("duration", duration), ("period", period)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+            raise ConfigurationError(name, f"must be > 0 s, got {value!r}")
+    if period > duration:
+        raise ConfigurationError("period", f"{period} s is longer than the run ({duration} s)")
+    plant = plant or Plant(robot)
+    steps = round(duration / period)
+    times = np.arange(steps + 1) * period
+    desired = task.desired(times)
+    n, m = robot.n, task.dimension
+    controller.reset(n, m, period)
+
+    fields = controller.diagnostic_fields()
+    width = sum(fields.values())
+    log_q, log_qd = np.empty((steps + 1, n)), np.empty((steps + 1, n))
+    log_x, log_tau = np.empty((steps + 1, m)), np.empty((steps + 1, n))
+    log_diag = np.empty((steps + 1, width))
+    saturated = np.zeros(steps + 1, dtype=bool)
+    log_q[0], log_qd[0] = q0, qd0
+    xd, xd_dot, xd_ddot = desired
+
+    measure, compute, step = task.measure, controller.compute, plant.step
+    applied = plant.applied_torque
+    bar = _Progress(duration, progress)
+    status, failure = "complete", None
+    q, qd = q0, qd0
+    start = wallclock.perf_counter()
+    done = 0  # rows 0..done-1 of the log are complete
+    try:
+        for k in range(steps + 1):
+            x, jacobian = measure(q)
+            log_x[k] = x
+            tau = compute(TaskSignals(q, qd, x, jacobian, xd[k], xd_dot[k], xd_ddot[k]))
+            log_diag[k] = controller.diagnostic_vector
+            tau, saturated[k] = applied(tau)
+            log_tau[k] = tau
+            if not math.isfinite(tau.sum()):
+                failure = _diagnose(
+                    k * period, "the controller returned a non-finite torque", log_diag[k], fields
+                )
+                break
+            done = k + 1
+            if k == steps:
+                break
+            q, qd = step(q, qd, tau, period)
+            if not (math.isfinite(q.sum()) and math.isfinite(qd.sum())):
+                failure = _diagnose(
+                    (k + 1) * period, "the joint state became non-finite", log_diag[k], fields
+                )
+                break
+            if np.abs(qd).max() > RUNAWAY_SPEED:
+                failure = _diagnose(
+                    (k + 1) * period,
+                    f"a joint speed exceeded {RUNAWAY_SPEED:g} rad/s",
+                    log_diag[k],
+                    fields,
+                )
+                break
+            log_q[k + 1], log_qd[k + 1] = q, qd
+            if k % 1000 == 0:
+                bar.update(k * period)
+    except KeyboardInterrupt:
+        status = "interrupted"
+    finally:
+        bar.close()
+    wall = wallclock.perf_counter() - start
+    info = {
+        "robot": robot.name,
+        "urdf": str(robot.urdf_path),
+        "tool_frame": robot.tool_frame,
+        "axes": robot.axes,
+        "joint_names": list(robot.joint_names),
+        "q0": q0.tolist(),
+        "duration_s": duration,
+        "period_s": period,
+        "integrator": plant.integrator,
+        "substeps": plant.substeps,
+        "trajectory": task.trajectory.to_dict(),
+        "controller": controller.to_dict(),
+        "wall_time_s": wall,
+    }
+    info.update(metadata or {})
+    rows = max(done, 1)  # only complete rows; never the unwritten rest of the buffers
+    diagnostics, offset = {}, 0
+    for name, size in fields.items():
+        block = log_diag[:rows, offset : offset + size]
+        diagnostics[name] = block[:, 0] if size == 1 else block
+        offset += size
+    log = SimulationLog(
+        t=times[:rows], q=log_q[:rows], qd=log_qd[:rows], x=log_x[:rows], xd=xd[:rows].copy(),
+        tau=log_tau[:rows], saturated=saturated[:rows], diagnostics=diagnostics, metadata=info,
+        status=status,
+    )  # fmt: skip
+    if failure is not None:
+        log.status = "diverged"
+        failure.log = log
+        raise failure
+    return log
+
+
+def _diagnose(
+    time: float, what: str, diag_row: np.ndarray, fields: dict[str, int]
+) -> SimulationDivergedError:
+    """A divergence error with the likely cause spelt out."""
+    hints = []
+    if "theta_norm" in fields:
+        offset = 0
+        for name, size in fields.items():
+            if name == "theta_norm":
+                hints.append(f"‖θ̂‖ = {diag_row[offset]:.3g}")
+            offset += size
+    hints.append(
+        "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "
+        "period) or a singular configuration"
+    )
+    return SimulationDivergedError(time, f"{what}; " + "; ".join(hints))

@@ -1,0 +1,173 @@
+"""The tuning law of eq. 11: its sign, checked against the Lyapunov derivative it must make negative,
+and the compiled kernel held to the numpy reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from nnac import networks
+from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains, TaskSignals
+
+N, M = 3, 2
+SHAPE = NetworkShape(hidden_m=5, hidden_c=4, hidden_h=3)
+GAMMA = 5.0
+
+
+def _random_weights(rng, scale=1.0) -> networks.NetworkWeights:
+    weights = networks.NetworkWeights(N, M, SHAPE)
+    weights.theta[:] = scale * rng.normal(size=weights.theta.size)
+    return weights
+
+
+def _taylor_remainder(ideal, estimate, xi, hidden_name, output_name, r):
+    """D of ŷ − y = (σ̂ − σ̂'⊙â)ᵀW̃r + (Ŵr)ᵀ(σ̂'⊙Ṽᵀξ) + D, per row, written from the definitions.
+
+    D = (W̃r)ᵀ(σ̂'⊙Vᵀξ) − (Wr)ᵀO with O = σ(Vᵀξ) − σ̂ + σ̂'⊙(Ṽᵀξ), the bounded disturbance the robust
+    term handles (tilde = estimate − ideal, as in the paper).
+    """
+    v, v_hat = getattr(ideal, hidden_name), getattr(estimate, hidden_name)
+    w, w_hat = getattr(ideal, output_name), getattr(estimate, output_name)
+    a, a_hat = np.einsum("k,ikp->ip", xi, v), np.einsum("k,ikp->ip", xi, v_hat)
+    sigma_hat = np.tanh(a_hat)
+    slope_hat = 1 - sigma_hat**2
+    remainder = np.tanh(a) - sigma_hat + slope_hat * (a_hat - a)
+    if r is None:
+        w_tilde_r, w_r = w_hat - w, w
+    else:
+        w_tilde_r, w_r = np.einsum("ipj,j->ip", w_hat - w, r), np.einsum("ipj,j->ip", w, r)
+    return np.sum(w_tilde_r * slope_hat * a, axis=1) - np.sum(w_r * remainder, axis=1)
+
+
+def _lyapunov_s_terms(sign: str, rng) -> tuple[float, float]:
+    """(residual, scale): the s-terms of V̇ left after the adaptation law, and their typical size."""
+    ideal, estimate = _random_weights(rng), _random_weights(rng)
+    q, qd = rng.normal(size=N), rng.normal(size=N)
+    z_dot = np.concatenate([q, qd])
+    s, xr_dot, xr_ddot = rng.normal(size=M), rng.normal(size=M), rng.normal(size=M)
+    signals = networks.TrackingSignals(np.zeros(M), np.zeros(M), s, xr_dot, xr_ddot)
+    gains = NeuralGains(kappa=0.0, first_layer_sign=sign).with_gamma(GAMMA)
+
+    true_out = networks.evaluate(ideal, q, qd)
+    est_out = networks.evaluate(estimate, q, qd)
+    # sᵀ (M̂* − M*) ẍ_r + sᵀ (Ĉ* − C*) ẋ_r + sᵀ (Ĥ* − H*): from the networks themselves
+    mismatch = (
+        (est_out.inertia - true_out.inertia) @ xr_ddot
+        + (est_out.coriolis - true_out.coriolis) @ xr_dot
+        + (est_out.bias - true_out.bias)
+    )
+    disturbance = (
+        _taylor_remainder(ideal, estimate, q, "m_hidden", "m_output", xr_ddot)
+        + _taylor_remainder(ideal, estimate, z_dot, "c_hidden", "c_output", xr_dot)
+        + _taylor_remainder(ideal, estimate, z_dot, "h_hidden", "h_output", None)
+    )
+    rates = networks.weight_rates(estimate, q, qd, est_out, signals, gains)
+    tilde = estimate.theta - ideal.theta
+    adaptation = float(tilde @ rates.theta) / GAMMA  # Σ tr(θ̃ᵀ Γ⁻¹ dθ̂/dt)
+    s_terms = float(s @ (mismatch - disturbance))
+    return s_terms + adaptation, abs(s_terms) + abs(adaptation)
+
+
+def test_derived_sign_cancels_the_s_terms_of_the_lyapunov_derivative(rng):
+    for _ in range(20):
+        residual, scale = _lyapunov_s_terms("derived", rng)
+        assert abs(residual) < 1e-12 * max(scale, 1.0)
+
+
+def test_printed_sign_leaves_s_terms_uncancelled(rng):
+    residuals = [abs(_lyapunov_s_terms("paper", rng)[0]) for _ in range(20)]
+    assert min(residuals) > 1e-6
+    assert np.median(residuals) > 1e-2
+
+
+def test_with_zero_ideal_weights_the_decomposition_is_exact(rng):
+    # With ideal weights zero, D vanishes identically: ŷ is exactly the two first-order terms, so the
+    # adaptation must cancel sᵀ(M̂*ẍ_r + Ĉ*ẋ_r + Ĥ*) on its own.
+    estimate = _random_weights(rng)
+    q, qd = rng.normal(size=N), rng.normal(size=N)
+    s, xr_dot, xr_ddot = rng.normal(size=M), rng.normal(size=M), rng.normal(size=M)
+    signals = networks.TrackingSignals(np.zeros(M), np.zeros(M), s, xr_dot, xr_ddot)
+    out = networks.evaluate(estimate, q, qd)
+    predicted = s @ (out.inertia @ xr_ddot + out.coriolis @ xr_dot + out.bias)
+    for sign, cancels in (("derived", True), ("paper", False)):
+        gains = NeuralGains(kappa=0.0, first_layer_sign=sign).with_gamma(GAMMA)
+        rates = networks.weight_rates(estimate, q, qd, out, signals, gains)
+        residual = predicted + (estimate.theta @ rates.theta) / GAMMA
+        assert (abs(residual) < 1e-12 * abs(predicted)) == cancels
+
+
+def test_e_modification_leaks_weights_in_proportion_to_s(rng):
+    weights = _random_weights(rng)
+    q, qd = rng.normal(size=N), rng.normal(size=N)
+    s = rng.normal(size=M)
+    zero = np.zeros(M)
+    signals = networks.TrackingSignals(zero, zero, s, zero, zero)  # r = 0: only the leak and Ĥ* act
+    kappa = 0.3
+    gains = NeuralGains(kappa=kappa).with_gamma(GAMMA)
+    out = networks.evaluate(weights, q, qd)
+    rates = networks.weight_rates(weights, q, qd, out, signals, gains)
+    leak = -kappa * GAMMA * np.linalg.norm(s)
+    np.testing.assert_allclose(rates.m_output, leak * weights.m_output, rtol=1e-12)
+    np.testing.assert_allclose(rates.c_output, leak * weights.c_output, rtol=1e-12)
+    np.testing.assert_allclose(rates.m_hidden, leak * weights.m_hidden, rtol=1e-12)
+
+
+def test_initial_weights_are_seeded_with_zero_second_layers():
+    a = networks.NetworkWeights.initial(N, M, NetworkShape(seed=7))
+    b = networks.NetworkWeights.initial(N, M, NetworkShape(seed=7))
+    c = networks.NetworkWeights.initial(N, M, NetworkShape(seed=8))
+    np.testing.assert_array_equal(a.theta, b.theta)
+    assert not np.array_equal(a.theta, c.theta)
+    for name in ("m_output", "c_output", "h_output"):
+        assert not getattr(a, name).any()
+    for name in ("m_hidden", "c_hidden", "h_hidden"):
+        values = getattr(a, name)
+        assert values.min() >= -1 and values.max() <= 1 and values.std() > 0.3
+    out = networks.evaluate(a, np.ones(N), np.ones(N))
+    assert not out.inertia.any() and not out.coriolis.any() and not out.bias.any()
+
+
+def test_rows_are_independent_networks(rng):
+    # Row i of M̂* depends only on row i's weights: perturbing row 1 leaves row 0 unchanged.
+    weights = _random_weights(rng)
+    q, qd = rng.normal(size=N), rng.normal(size=N)
+    before = networks.evaluate(weights, q, qd)
+    weights.m_hidden[1] += 0.5
+    weights.m_output[1] += 0.5
+    after = networks.evaluate(weights, q, qd)
+    np.testing.assert_array_equal(before.inertia[0], after.inertia[0])
+    assert not np.allclose(before.inertia[1], after.inertia[1])
+
+
+@pytest.mark.parametrize("sign", ["derived", "paper"])
+def test_compiled_kernel_matches_numpy_reference(sign, rng):
+    gains = NeuralGains(first_layer_sign=sign, kv=(20.0, 15.0), lam=(10.0, 8.0))
+    controllers = [
+        NeuralAdaptiveController(gains, SHAPE, backend) for backend in ("compiled", "numpy")
+    ]
+    for controller in controllers:
+        controller.reset(N, M, 1e-3)
+    start = _random_weights(rng, scale=0.5).theta
+    for controller in controllers:
+        controller.weights.theta[:] = start
+    for _ in range(100):
+        q, qd = rng.normal(size=N), rng.normal(size=N)
+        signals = TaskSignals(
+            q, qd, rng.normal(size=M), rng.normal(size=(M, N)),
+            rng.normal(size=M), rng.normal(size=M), rng.normal(size=M),
+        )  # fmt: skip
+        before = controllers[0].weights.theta.copy()
+        tau_compiled, tau_numpy = (c.compute(signals) for c in controllers)
+        np.testing.assert_allclose(
+            tau_compiled, tau_numpy, rtol=0, atol=1e-12 * max(1, abs(tau_numpy).max())
+        )
+        np.testing.assert_allclose(
+            controllers[0].diagnostic_vector,
+            controllers[1].diagnostic_vector,
+            rtol=1e-12,
+            atol=1e-12,
+        )
+        update_c = controllers[0].weights.theta - before
+        update_n = controllers[1].weights.theta - before
+        np.testing.assert_allclose(update_c, update_n, rtol=0, atol=1e-12)
+        controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
