@@ -37,8 +37,15 @@ class RobotSpec:
 
 
 def shipped_robots_dir() -> Path:
-    """The folder of URDF files that nnac ships (the repository's ``robots/``)."""
-    return Path(str(resources.files("nnac._robots")))
+    """The folder of URDF files that nnac ships (the repository's ``robots/``).
+
+    Installed, it is the package data ``nnac._robots``; imported from a source checkout (the
+    repository folder first on ``sys.path``), it is ``robots/`` beside ``nnac/``.
+    """
+    try:
+        return Path(str(resources.files("nnac._robots")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent / "robots"
 
 
 def example_robot_data_dir() -> Path:

@@ -1,0 +1,161 @@
+"""Saving and loading logs, scenario files, and the command line end to end."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nnac import ConfigurationError, NnacError
+from nnac.cli import main
+from nnac.scenario import default_scenario, load_scenario
+from nnac.simulation import SimulationLog
+
+
+@pytest.fixture(scope="module")
+def short_log():
+    return replace(default_scenario(), duration=0.3).run()
+
+
+def test_log_round_trip(tmp_path, short_log):
+    npz, summary = short_log.save(tmp_path / "run")
+    loaded = SimulationLog.load(npz)
+    for name in ("t", "q", "qd", "x", "xd", "tau", "saturated", "omega"):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(short_log, name))
+    np.testing.assert_array_equal(loaded.theta_norm, short_log.theta_norm)
+    np.testing.assert_array_equal(loaded.s, short_log.s)
+    document = json.loads(summary.read_text())
+    assert document["summary"]["steps"] == 300
+    assert document["metadata"]["robot"] == "planar3r"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "run.json",
+        "run.npz",
+    ]  # no temp files left
+
+
+def test_a_failed_save_leaves_no_torn_file(tmp_path, short_log):
+    replace(short_log, metadata={"tag": "old"}).save(tmp_path / "run")
+    broken = replace(short_log, metadata={"bad": object()})  # its JSON cannot be written
+    with pytest.raises(TypeError):
+        broken.save(tmp_path / "run")
+    # the summary that could not be written left the previous one whole, and no temporary file
+    assert json.loads((tmp_path / "run.json").read_text())["metadata"] == {"tag": "old"}
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.json", "run.npz"]
+    SimulationLog.load(tmp_path / "run")  # the arrays file is complete
+
+
+def test_loading_a_missing_log(tmp_path):
+    with pytest.raises(NnacError, match=r"no such log file"):
+        SimulationLog.load(tmp_path / "nothing.npz")
+
+
+def test_omega_is_half_q_squared(short_log):
+    np.testing.assert_allclose(short_log.omega, 0.5 * np.sum(short_log.q**2, axis=1))
+    assert short_log.omega[0] == pytest.approx(0.5 * (0.3**2 + 0.9**2 + 0.9**2))
+
+
+def test_scenario_file_overrides_the_defaults(tmp_path):
+    path = tmp_path / "s.toml"
+    path.write_text(
+        """
+[robot]
+q0 = [0.2, 1.0, 0.8]
+[trajectory]
+radius = 0.1
+[simulation]
+duration = 3.0
+integrator = "euler"
+[controller]
+kv = [20.0, 15.0]
+gamma = 2.0
+hidden = 4
+seed = 3
+adaptation = true
+"""
+    )
+    scenario = load_scenario(path)
+    assert scenario.duration == 3.0 and scenario.integrator == "euler"
+    assert scenario.gains.kv == (20.0, 15.0) and scenario.gains.gamma_c_hidden == 2.0
+    assert scenario.shape.hidden_m == 4 and scenario.shape.seed == 3
+    assert scenario.trajectory == {"kind": "circle", "radius": 0.1, "period": 5.0}
+    np.testing.assert_allclose(scenario.q0, [0.2, 1.0, 0.8])
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (
+            "[controler]\nkv = 1",
+            r"scenario: unknown key 'controler'; valid keys: controller, robot, simulation, trajectory",
+        ),
+        ("[controller]\nkw = 1", r"\[controller\]: unknown key 'kw'"),
+        ("[simulation]\nduration = ", r"invalid TOML"),
+        (
+            '[trajectory]\nkind = "spiral"',
+            r"trajectory.kind: unknown 'spiral'; valid: circle, line",
+        ),
+        ('[trajectory]\nkind = "line"', r"trajectory.goal: a line needs a goal position"),
+    ],
+)
+def test_bad_scenario_files(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError, match=message):
+        scenario = load_scenario(path)
+        scenario.task()
+
+
+def test_cli_run_writes_log_summary_and_figures(tmp_path, capsys):
+    out = tmp_path / "results"
+    code = main(["run", "--duration", "0.5", "--out", str(out), "--quiet"])
+    assert code == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == [
+        "configurations.png",
+        "log.json",
+        "log.npz",
+        "tool_path.png",
+        "tracking_error.png",
+    ]
+    assert f"results in {out}/" in capsys.readouterr().out
+    log = SimulationLog.load(out / "log")
+    assert log.t[-1] == pytest.approx(0.5)
+
+
+def test_cli_runs_a_line_without_adaptation(tmp_path):
+    out = tmp_path / "line"
+    code = main(["run", "--trajectory", "line", "--goal", "0.4,0.7", "--line-duration", "0.5",
+                 "--duration", "1.0", "--no-adaptation", "--no-figures", "--out", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    log = SimulationLog.load(out / "log")
+    np.testing.assert_allclose(log.xd[-1], [0.4, 0.7])
+    assert log.metadata["scenario"]["adaptation"] is False
+
+
+def test_cli_reports_errors_in_one_line(tmp_path, capsys):
+    code = main(["run", "--robot", "nosuch", "--out", str(tmp_path / "x")])
+    assert code == 2
+    assert "nnac: error: unknown robot 'nosuch'" in capsys.readouterr().err
+
+
+def test_cli_info_describes_a_robot(capsys):
+    assert main(["info", "panda"]) == 0
+    out = capsys.readouterr().out
+    assert "panda_joint7" in out and "redundancy n − m = 4" in out
+
+
+def test_the_example_script_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "examples" / "paper_circle.py"
+    result = subprocess.run(
+        [sys.executable, str(script), "--duration", "0.5", "--out", str(tmp_path)],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "RMS error over the last 5 s" in result.stdout
+    assert (tmp_path / "tool_path.png").is_file()
