@@ -41,7 +41,7 @@ def bare_loop(scenario, duration: float) -> float:
 
 
 def closed_loop(scenario, duration: float) -> float:
-    """Wall time [s] of ``simulate`` with the neural adaptive controller (logging included)."""
+    """Wall time [s] of ``scenario.run()`` for ``duration`` simulated seconds (logging included)."""
     scenario = replace(scenario, duration=duration)
     start = time.perf_counter()
     scenario.run()
@@ -55,19 +55,25 @@ def main() -> None:
     args = parser.parse_args()
     scenario = default_scenario()
     steps = round(args.duration / scenario.period)
+    augmented = scenario.with_strategy("augmented")
     closed_loop(scenario, 0.05)  # load the compiled kernel before timing
-    bare, closed = [], []
+    bare, closed, closed_2 = [], [], []
     for _ in range(args.repeats):
         bare.append(bare_loop(scenario, args.duration))
         closed.append(closed_loop(scenario, args.duration))
-    bare_us = statistics.median(bare) / steps * 1e6
-    closed_us = statistics.median(closed) / steps * 1e6
-    ratios = [c / b for b, c in zip(bare, closed)]
+        closed_2.append(closed_loop(augmented, args.duration))
+    per_step = {name: statistics.median(times) / steps * 1e6 for name, times in
+                (("bare", bare), ("1", closed), ("2", closed_2))}  # fmt: skip
+    ratio_1 = statistics.median(c / b for b, c in zip(bare, closed))
+    ratio_2 = statistics.median(c / b for b, c in zip(bare, closed_2))
     print(f"default scenario, {steps} steps per run, {args.repeats} runs each, medians:")
-    print(f"  bare loop (kinematics + Cartesian PD + ABA/RK4): {bare_us:6.2f} us/step")
-    print(f"  closed loop (nnac simulate, neural controller):  {closed_us:6.2f} us/step")
-    print(f"  ratio closed/bare: {statistics.median(ratios):.2f}x (median of per-run ratios)")
-    print(f"  {args.duration:g} s default run: {statistics.median(closed):.3f} s wall")
+    print(f"  bare loop (kinematics + Cartesian PD + ABA/RK4):   {per_step['bare']:6.2f} us/step")
+    print(f"  strategy 1 closed loop (neural controller):        {per_step['1']:6.2f} us/step")
+    print(f"  strategy 2 closed loop (augmented task, ½qᵀq):      {per_step['2']:6.2f} us/step")
+    print(f"  ratio strategy 1 / bare: {ratio_1:.2f}x, strategy 2 / bare: {ratio_2:.2f}x "
+          "(medians of per-run ratios)")  # fmt: skip
+    print(f"  {args.duration:g} s default run: strategy 1 {statistics.median(closed):.3f} s wall, "
+          f"strategy 2 {statistics.median(closed_2):.3f} s wall")  # fmt: skip
 
 
 if __name__ == "__main__":

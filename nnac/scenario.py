@@ -31,6 +31,14 @@ A scenario file has up to four tables, every key optional (the defaults above fi
     integrator = "rk4"         # or "euler"
     substeps = 1
 
+    [strategy]
+    kind = "cartesian"         # strategy 1; "augmented" is strategy 2 (h = Nᵀ∇Ω driven to 0)
+    criterion = "joint_displacement"   # or "rest_posture", "joint_limits"
+    rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
+    weights = 1.0              # rest_posture: diagonal of W
+    kv = 10.0                  # K_v of the h rows (paper: 10)
+    lam = 5.0                  # Λ of the h rows (paper: 5)
+
     [controller]
     kv = 20.0                  # or one per task row: [20, 20]
     lam = 10.0
@@ -53,11 +61,13 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.augmented import AugmentedTask
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
+from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
 from nnac.exceptions import ConfigurationError
 from nnac.robot import Robot
 from nnac.simulation import Plant, SimulationLog, simulate
-from nnac.tasks import CartesianTask
+from nnac.tasks import CartesianTask, Task
 from nnac.trajectories import Circle, MinimumJerkLine, Trajectory
 
 if sys.version_info >= (3, 11):
@@ -66,6 +76,8 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 TRAJECTORY_KINDS = ("circle", "line")
+STRATEGIES = ("cartesian", "augmented")
+CRITERIA = ("joint_displacement", "rest_posture", "joint_limits")
 
 
 @dataclass(frozen=True)
@@ -80,6 +92,8 @@ class Scenario:
         trajectory: The ``[trajectory]`` table (see the module docstring).
         duration: Simulated time [s].  period: control period [s].
         integrator, substeps: How the plant is integrated.
+        strategy: The ``[strategy]`` table: ``kind`` (``"cartesian"`` or ``"augmented"``), the
+            criterion and the h rows' gains.
         gains: Controller gains.  shape: Network sizes and seed.
         adaptation: False sets every Γ to 0 (weights frozen, networks at zero output).
         backend: ``"compiled"`` or ``"numpy"``.
@@ -97,6 +111,7 @@ class Scenario:
     period: float = 1e-3
     integrator: str = "rk4"
     substeps: int = 1
+    strategy: dict = field(default_factory=lambda: {"kind": "cartesian"})
     gains: NeuralGains = field(default_factory=NeuralGains)
     shape: NetworkShape = field(default_factory=NetworkShape)
     adaptation: bool = True
@@ -146,10 +161,42 @@ class Scenario:
             spec.get("delay", 0.0),
         )
 
-    def task(self, robot: Robot | None = None) -> CartesianTask:
-        """The Cartesian task (the arm's tool along its axes) with this scenario's trajectory."""
+    def criterion(self, robot: Robot) -> RedundancyCriterion:
+        """The strategy-2 criterion Ω for ``robot`` (the paper's ½qᵀq by default)."""
+        spec = dict(self.strategy)
+        kind = spec.get("criterion", "joint_displacement")
+        if kind == "joint_displacement":
+            return JointDisplacement()
+        if kind == "rest_posture":
+            rest = spec.get("rest")
+            rest = self.initial_configuration(robot) if rest is None else rest
+            return RestPosture(rest, spec.get("weights", 1.0))
+        if kind == "joint_limits":
+            return JointLimits.from_robot(robot)
+        raise ConfigurationError(
+            "strategy.criterion", f"unknown {kind!r}; valid: {', '.join(CRITERIA)}"
+        )
+
+    def task(self, robot: Robot | None = None) -> Task:
+        """The task of this scenario's strategy: Cartesian (1) or augmented (2)."""
         robot = robot or self.robot()
-        return CartesianTask(robot, self.build_trajectory(robot))
+        cartesian = CartesianTask(robot, self.build_trajectory(robot))
+        kind = self.strategy.get("kind", "cartesian")
+        _check_keys(self.strategy, {"kind", "criterion", "rest", "weights", "kv", "lam"}, "[strategy]")
+        if kind == "cartesian":
+            return cartesian
+        if kind == "augmented":
+            return AugmentedTask(
+                cartesian,
+                self.criterion(robot),
+                kv=self.strategy.get("kv", 10.0),
+                lam=self.strategy.get("lam", 5.0),
+            )
+        raise ConfigurationError("strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGIES)}")
+
+    def with_strategy(self, kind: str, **options) -> Scenario:
+        """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``)."""
+        return replace(self, strategy={**self.strategy, **options, "kind": kind})
 
     def controller(self) -> NeuralAdaptiveController:
         """The neural adaptive controller with this scenario's gains (Γ = 0 without adaptation)."""
@@ -183,6 +230,7 @@ class Scenario:
             "locked_joints": self.locked_joints,
             "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
             "trajectory": self.trajectory,
+            "strategy": self.strategy,
             "duration": self.duration,
             "period": self.period,
             "integrator": self.integrator,
@@ -217,7 +265,7 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     Raises:
         ConfigurationError: for an unknown table or key, or an invalid value.
     """
-    _check_keys(table, {"robot", "trajectory", "simulation", "controller"}, "scenario")
+    _check_keys(table, {"robot", "trajectory", "strategy", "simulation", "controller"}, "scenario")
     changes: dict = {}
     robot = dict(table.get("robot", {}))
     _check_keys(robot, {"name", "urdf", "tool", "axes", "lock", "q0"}, "[robot]")
@@ -236,6 +284,8 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
             merged = {}
         merged.update(table["trajectory"])
         changes["trajectory"] = merged
+    if "strategy" in table:
+        changes["strategy"] = {**scenario.strategy, **table["strategy"]}
     simulation = table.get("simulation", {})
     _check_keys(simulation, {"duration", "period", "integrator", "substeps"}, "[simulation]")
     changes.update(simulation)

@@ -23,7 +23,7 @@ import pinocchio as pin
 from nnac.controllers.base import Controller, TaskSignals
 from nnac.exceptions import ConfigurationError, NnacError, SimulationDivergedError
 from nnac.robot import Robot
-from nnac.tasks import CartesianTask
+from nnac.tasks import Task
 
 INTEGRATORS = ("rk4", "euler")
 #: A joint speed beyond this is taken as a runaway, not a motion [rad/s].
@@ -102,6 +102,8 @@ class SimulationLog:
         saturated: Whether the commanded torque was clipped at step k, (N,).
         diagnostics: The controller's per-step quantities (for the neural controller e, s, u and
             theta_norm), each (N, size) or (N,).
+        task_values: The task's per-step quantities (for the augmented task h and the criterion's
+            value), each (N, size) or (N,).
         omega: Ω(q) = ½qᵀq [rad²], (N,).
         metadata: Scenario, robot and controller description (JSON-serialisable).
         status: ``"complete"``, ``"interrupted"`` (Ctrl-C) or ``"diverged"``.
@@ -115,6 +117,7 @@ class SimulationLog:
     tau: np.ndarray
     saturated: np.ndarray
     diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    task_values: dict[str, np.ndarray] = field(default_factory=dict)
     omega: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
     status: str = "complete"
@@ -132,6 +135,11 @@ class SimulationLog:
     def s(self) -> np.ndarray | None:
         """The sliding variable s [m/s], (N, m), where the controller logged it."""
         return self.diagnostics.get("s")
+
+    @property
+    def h(self) -> np.ndarray | None:
+        """The augmented task's h = Nᵀ∇Ω, (N, n − m), where the task logged it."""
+        return self.task_values.get("h")
 
     @property
     def theta_norm(self) -> np.ndarray | None:
@@ -178,6 +186,13 @@ class SimulationLog:
                 if start
                 else 0.0,
             )
+        if self.h is not None:
+            h_norm = np.linalg.norm(self.h, axis=1)
+            summary.update(
+                h_final_abs=float(h_norm[-1]),
+                h_max_abs_last_window=float(h_norm[self.window(last)].max()),
+                criterion_mean=float(self.task_values["criterion"].mean()),
+            )
         summary.update({k: v for k, v in self.metadata.items() if k == "wall_time_s"})
         return summary
 
@@ -197,6 +212,7 @@ class SimulationLog:
             "tau": self.tau, "saturated": self.saturated, "omega": self.omega,
         }  # fmt: skip
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
+        arrays.update({f"task_{k}": v for k, v in self.task_values.items()})
         npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
         with _AtomicFile(npz_path, "wb") as handle:
             np.savez(handle, **arrays)
@@ -222,10 +238,12 @@ class SimulationLog:
                 arrays = {k: data[k] for k in data.files}
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
             diagnostics = {k[5:]: v for k, v in arrays.items() if k.startswith("diag_")}
+            task_values = {k[5:]: v for k, v in arrays.items() if k.startswith("task_")}
             return cls(
                 t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
                 tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays["omega"],
-                diagnostics=diagnostics, metadata=document.get("metadata", {}),
+                diagnostics=diagnostics, task_values=task_values,
+                metadata=document.get("metadata", {}),
                 status=document.get("status", "complete"),
             )  # fmt: skip
         except (KeyError, ValueError, OSError) as error:
@@ -290,7 +308,7 @@ class _Progress:
 
 
 def simulate(
-    task: CartesianTask,
+    task: Task,
     controller: Controller,
     q0,
     qd0=None,
@@ -333,13 +351,17 @@ def simulate(
     times = np.arange(steps + 1) * period
     desired = task.desired(times)
     n, m = robot.n, task.dimension
-    controller.reset(n, m, period)
+    task.reset(q0)
+    controller.reset(n, m, period, task.row_gains())
 
     fields = controller.diagnostic_fields()
-    width = sum(fields.values())
+    width = _width(fields)
     log_q, log_qd = np.empty((steps + 1, n)), np.empty((steps + 1, n))
-    log_x, log_tau = np.empty((steps + 1, m)), np.empty((steps + 1, n))
+    tool = task.tool_dimension
+    log_x, log_tau = np.empty((steps + 1, tool)), np.empty((steps + 1, n))
     log_diag = np.empty((steps + 1, width))
+    task_fields = task.log_fields()
+    log_task = np.empty((steps + 1, _width(task_fields)))
     saturated = np.zeros(steps + 1, dtype=bool)
     log_q[0], log_qd[0] = q0, qd0
     xd, xd_dot, xd_ddot = desired
@@ -354,7 +376,8 @@ def simulate(
     try:
         for k in range(steps + 1):
             x, jacobian = measure(q)
-            log_x[k] = x
+            log_x[k] = x[:tool]
+            log_task[k] = task.log_vector
             tau = compute(TaskSignals(q, qd, x, jacobian, xd[k], xd_dot[k], xd_ddot[k]))
             log_diag[k] = controller.diagnostic_vector
             tau, saturated[k] = applied(tau)
@@ -400,27 +423,40 @@ def simulate(
         "period_s": period,
         "integrator": plant.integrator,
         "substeps": plant.substeps,
-        "trajectory": task.trajectory.to_dict(),
+        "task": task.to_dict(),
         "controller": controller.to_dict(),
         "wall_time_s": wall,
     }
     info.update(metadata or {})
     rows = max(done, 1)  # only complete rows; never the unwritten rest of the buffers
-    diagnostics, offset = {}, 0
-    for name, size in fields.items():
-        block = log_diag[:rows, offset : offset + size]
-        diagnostics[name] = block[:, 0] if size == 1 else block
-        offset += size
     log = SimulationLog(
-        t=times[:rows], q=log_q[:rows], qd=log_qd[:rows], x=log_x[:rows], xd=xd[:rows].copy(),
-        tau=log_tau[:rows], saturated=saturated[:rows], diagnostics=diagnostics, metadata=info,
-        status=status,
+        t=times[:rows], q=log_q[:rows], qd=log_qd[:rows], x=log_x[:rows], xd=xd[:rows, :tool].copy(),
+        tau=log_tau[:rows], saturated=saturated[:rows],
+        diagnostics=_unpack(log_diag[:rows], fields), task_values=_unpack(log_task[:rows], task_fields),
+        metadata=info, status=status,
     )  # fmt: skip
     if failure is not None:
         log.status = "diverged"
         failure.log = log
         raise failure
     return log
+
+
+def _width(fields: dict[str, int | None]) -> int:
+    return sum(1 if size is None else size for size in fields.values())
+
+
+def _unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.ndarray]:
+    """Split a (N, width) block into named arrays: (N, size), or (N,) for a scalar (size None)."""
+    out, offset = {}, 0
+    for name, size in fields.items():
+        if size is None:
+            out[name] = block[:, offset].copy()
+            offset += 1
+        else:
+            out[name] = block[:, offset : offset + size].copy()
+            offset += size
+    return out
 
 
 def _diagnose(
@@ -433,7 +469,7 @@ def _diagnose(
         for name, size in fields.items():
             if name == "theta_norm":
                 hints.append(f"‖θ̂‖ = {diag_row[offset]:.3g}")
-            offset += size
+            offset += 1 if size is None else size
     hints.append(
         "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "
         "period) or a singular configuration"

@@ -7,6 +7,8 @@ task it is given and never asks which strategy runs.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 import pinocchio as pin
 
@@ -15,7 +17,56 @@ from nnac.robot import Robot
 from nnac.trajectories import DesiredSamples, Trajectory
 
 
-class CartesianTask:
+_NOTHING = np.zeros(0)
+
+
+class Task(ABC):
+    """What the controller controls: q ↦ (X, J_X), with X's desired trajectory and per-row gains.
+
+    Attributes:
+        robot: The arm.
+        dimension: m, the number of controlled coordinates (rows of X).
+        tool_dimension: How many leading rows of X are the tool's coordinates (the log's x).
+    """
+
+    robot: Robot
+    dimension: int
+    tool_dimension: int
+
+    def reset(self, q0: np.ndarray) -> None:  # noqa: B027 (a stateless task needs nothing)
+        """Prepare for a run that starts at q0 [rad] (a task with memory clears it here)."""
+
+    @abstractmethod
+    def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X(q), shape (m,), and its Jacobian ∂X/∂q, shape (m, n). Called once per control step."""
+
+    @abstractmethod
+    def desired(self, times: np.ndarray) -> DesiredSamples:
+        """X_d, Ẋ_d, Ẍ_d sampled at ``times`` [s], each (N, m)."""
+
+    def row_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per-row K_v and Λ this task imposes, (m,) each; NaN rows take the controller's gains."""
+        nan = np.full(self.dimension, np.nan)
+        return nan, nan.copy()
+
+    def log_fields(self) -> dict[str, int | None]:
+        """Names and sizes of what :attr:`log_vector` holds after each :meth:`measure`.
+
+        A size of None marks a scalar (logged as (N,)); an int k, a vector (logged as (N, k)).
+        """
+        return {}
+
+    @property
+    def log_vector(self) -> np.ndarray:
+        """Per-step quantities for the log (e.g. h and Ω), packed as :meth:`log_fields` says."""
+        return _NOTHING
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable description for the run's metadata."""
+        return {"kind": type(self).__name__}
+
+
+class CartesianTask(Task):
     """Track a trajectory with the tool frame's position along the robot's task axes.
 
     Args:
@@ -34,7 +85,7 @@ class CartesianTask:
             )
         self.robot = robot
         self.trajectory = trajectory
-        self.dimension = robot.m
+        self.dimension = self.tool_dimension = robot.m
 
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n)."""
@@ -49,6 +100,9 @@ class CartesianTask:
         samples = self.trajectory.sample(times)
         check_reachable(self.robot, samples.position, times)
         return samples
+
+    def to_dict(self) -> dict:
+        return {"kind": "cartesian", "axes": self.robot.axes, "trajectory": self.trajectory.to_dict()}
 
 
 def reach(robot: Robot) -> tuple[np.ndarray, float]:

@@ -88,7 +88,7 @@ adaptation = true
     [
         (
             "[controler]\nkv = 1",
-            r"scenario: unknown key 'controler'; valid keys: controller, robot, simulation, trajectory",
+            r"scenario: unknown key 'controler'; valid keys: controller, robot, simulation, strategy, trajectory",
         ),
         ("[controller]\nkw = 1", r"\[controller\]: unknown key 'kw'"),
         ("[simulation]\nduration = ", r"invalid TOML"),

@@ -40,15 +40,29 @@ class Controller(ABC):
     """
 
     @abstractmethod
-    def reset(self, n: int, m: int, period: float) -> None:
-        """Prepare for a run with n joints, m task rows and control period ``period`` [s]."""
+    def reset(
+        self,
+        n: int,
+        m: int,
+        period: float,
+        row_gains: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """Prepare for a run with n joints, m task rows and control period ``period`` [s].
+
+        Args:
+            row_gains: Per-row (K_v, Λ) that the task imposes, (m,) each; NaN rows keep the
+                controller's own gains (the augmented task sets its h rows this way).
+        """
 
     @abstractmethod
     def compute(self, signals: TaskSignals) -> np.ndarray:
         """Joint torque τ [N·m], shape (n,), held over the next control period."""
 
-    def diagnostic_fields(self) -> dict[str, int]:
-        """Names and sizes of the quantities :attr:`diagnostic_vector` holds, in order."""
+    def diagnostic_fields(self) -> dict[str, int | None]:
+        """Names and sizes of the quantities :attr:`diagnostic_vector` holds, in order.
+
+        A size of None marks a scalar, logged as an (N,) array; an int k, an (N, k) array.
+        """
         return {}
 
     @property

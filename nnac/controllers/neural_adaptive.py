@@ -42,12 +42,16 @@ class NeuralAdaptiveController(Controller):
         self.backend = backend
         self.weights: networks.NetworkWeights | None = None
 
-    def reset(self, n: int, m: int, period: float) -> None:
+    def reset(self, n, m, period, row_gains=None) -> None:
         """Fresh weights (seeded) and per-row gains for n joints and m task rows."""
         if not (np.isfinite(period) and period > 0):
             raise ConfigurationError("period", f"must be > 0 s, got {period}")
         self.n, self.m, self.period = n, m, float(period)
         self.kv, self.lam = self.gains.rows(m)
+        if row_gains is not None:
+            task_kv, task_lam = (np.asarray(g, dtype=float) for g in row_gains)
+            self.kv = np.where(np.isnan(task_kv), self.kv, task_kv)
+            self.lam = np.where(np.isnan(task_lam), self.lam, task_lam)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         sign = 1.0 if self.gains.first_layer_sign == "paper" else -1.0
         g = self.gains
@@ -95,9 +99,9 @@ class NeuralAdaptiveController(Controller):
         """The networks' current M̂*, Ĉ*, Ĥ* at (q, q̇), for diagnostics."""
         return networks.evaluate(self.weights, q, qd)
 
-    def diagnostic_fields(self) -> dict[str, int]:
-        """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (1)."""
-        return {"e": self.m, "s": self.m, "u": self.m, "theta_norm": 1}
+    def diagnostic_fields(self) -> dict[str, int | None]:
+        """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar)."""
+        return {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
 
     @property
     def diagnostic_vector(self) -> np.ndarray:

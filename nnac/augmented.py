@@ -1,0 +1,190 @@
+"""Strategy 2: the augmented task X = (x, h), h = Nᵀ∇Ω(q), driven to h = 0 (paper eqs. 23–31).
+
+N ∈ R^{n×(n−m)} is an orthonormal basis of the null space of the task Jacobian J, from its SVD.
+Minimising Ω under the constraint x = φ(q) requires Nᵀ∇Ω = 0 (eq. 27), so tracking h_d = 0 makes the
+redundant joints minimise Ω while the tool tracks x_d. The controller of strategy 1 runs unchanged on
+X with the square Jacobian J_e = [J; J_h].
+
+Two details decide whether this works:
+
+* **Continuity.** An SVD gives the null space up to sign (and up to a rotation when n − m > 1). Each
+  new basis is aligned with the previous one by orthogonal Procrustes, N ← N·U Wᵀ with
+  U Σ Wᵀ = svd(Nᵀ N_prev), so h is continuous in time.
+* **The exact J_h.** ∂N/∂q is not zero. For the aligned basis ∂N/∂q_k = −J⁺ (∂J/∂q_k) N, hence
+  J_h e_k = Nᵀ ∇²Ω e_k − Nᵀ (∂J/∂q_k)ᵀ (J⁺)ᵀ ∇Ω, with ∂J/∂q_k exact from Pinocchio and J⁺ from the
+  same SVD (no matrix is inverted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nnac.criteria import RedundancyCriterion
+from nnac.exceptions import ConfigurationError
+from nnac.tasks import CartesianTask, Task
+from nnac.trajectories import DesiredSamples
+
+#: Smallest singular value of J, relative to the largest, below which J counts as singular.
+SINGULAR_TOLERANCE = 1e-6
+
+
+class NullSpace:
+    """An SVD of J with its null-space basis aligned to a previous one.
+
+    Attributes:
+        basis: N, shape (n, n − m), orthonormal, J N = 0.
+        pseudo_inverse: J⁺, shape (n, m), from the same SVD.
+        singular_values: Of J, shape (m,), descending.
+    """
+
+    def __init__(self, jacobian: np.ndarray, previous: np.ndarray | None = None):
+        m = jacobian.shape[0]
+        u, singular, vt = np.linalg.svd(jacobian)
+        basis = vt[m:].T
+        if previous is not None:
+            overlap = basis.T @ previous
+            if overlap.shape == (1, 1):  # Procrustes in one dimension is a sign
+                if overlap[0, 0] < 0:
+                    basis = -basis
+            else:
+                left, _, right_t = np.linalg.svd(overlap)
+                basis = basis @ (left @ right_t)
+        elif basis.shape[1] == 1 and np.linalg.det(np.vstack([jacobian, basis.T])) < 0:
+            basis = -basis  # a fixed orientation for the first basis of a one-dimensional null space
+        self.basis = basis
+        self.singular_values = singular
+        self.pseudo_inverse = (vt[:m].T / singular) @ u.T
+
+
+def criterion_h(criterion: RedundancyCriterion, basis: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """h = Nᵀ∇Ω(q), shape (n − m,)."""
+    return basis.T @ criterion.gradient(q)
+
+
+def h_jacobian(
+    criterion: RedundancyCriterion,
+    null_space: NullSpace,
+    jacobian_derivatives: np.ndarray,
+    q: np.ndarray,
+    gradient: np.ndarray | None = None,
+) -> np.ndarray:
+    """J_h = ∂h/∂q for the aligned basis, shape (n − m, n).
+
+    Args:
+        jacobian_derivatives: ∂J/∂q_k for every k, shape (n, m, n).
+        gradient: ∇Ω(q) if already computed.
+    """
+    basis = null_space.basis
+    gradient = criterion.gradient(q) if gradient is None else gradient
+    w = null_space.pseudo_inverse.T @ gradient  # (J⁺)ᵀ∇Ω, (m,)
+    # column k of the second term is Nᵀ (∂J/∂q_k)ᵀ w; (w @ ∂J)[k] = (∂J/∂q_k)ᵀ w
+    transport = (w @ jacobian_derivatives).T
+    return basis.T @ (criterion.hessian(q) - transport)
+
+
+class AugmentedTask(Task):
+    """X = (x, h), J_e = [J; J_h], X_d = (x_d, 0): the paper's strategy 2.
+
+    Args:
+        cartesian: The tool task (its robot, axes and trajectory).
+        criterion: Ω, the function the redundant joints minimise.
+        kv: K_v of the h rows [N·s/m]. Paper: 10.
+        lam: Λ of the h rows [1/s]. Paper: 5.
+
+    Raises:
+        ConfigurationError: a task that is not redundant, non-positive h gains, or (at the start of a
+            run) a criterion of the wrong size or with a non-finite gradient, or a singular J.
+    """
+
+    def __init__(
+        self,
+        cartesian: CartesianTask,
+        criterion: RedundancyCriterion,
+        kv: float = 10.0,
+        lam: float = 5.0,
+    ):
+        robot = cartesian.robot
+        self.redundancy = robot.n - cartesian.dimension
+        if self.redundancy < 1:
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"the task {robot.axes!r} has {cartesian.dimension} rows and the arm {robot.n} "
+                "joints: there is no redundancy to resolve",
+            )
+        for name, value in (("kv", kv), ("lam", lam)):
+            if not (np.isfinite(value) and value > 0):
+                raise ConfigurationError(f"AugmentedTask.{name}", f"must be > 0, got {value}")
+        self.cartesian = cartesian
+        self.robot = robot
+        self.trajectory = cartesian.trajectory
+        self.criterion = criterion
+        self.kv_h, self.lam_h = float(kv), float(lam)
+        self.dimension = robot.n
+        self.tool_dimension = cartesian.dimension
+        self._previous: np.ndarray | None = None
+        self._log = np.zeros(self.redundancy + 1)
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Check the criterion and J at q0, and forget the previous null-space basis.
+
+        Raises:
+            ConfigurationError: wrong criterion size or gradient, or J singular at q0.
+        """
+        self.criterion.check(q0)
+        _, jacobian = self.robot.kinematics(q0)
+        singular = np.linalg.svd(jacobian, compute_uv=False)
+        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
+                f"{np.round(singular, 6).tolist()}): its null space is not of dimension "
+                f"{self.redundancy}; start from another posture",
+            )
+        self._previous = None
+
+    def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X = (x, h) and J_e = [J; J_h]; advances the aligned null-space basis by one step."""
+        x, jacobian = self.robot.kinematics(q)
+        null_space = NullSpace(jacobian, self._previous)
+        self._previous = null_space.basis
+        gradient = self.criterion.gradient(q)
+        h = null_space.basis.T @ gradient
+        j_h = h_jacobian(
+            self.criterion, null_space, self.robot.jacobian_derivatives(q), q, gradient
+        )
+        self._log[:-1] = h
+        self._log[-1] = self.criterion.value(q)
+        return np.concatenate([x, h]), np.vstack([jacobian, j_h])
+
+    def desired(self, times: np.ndarray) -> DesiredSamples:
+        """(x_d, 0), (ẋ_d, 0), (ẍ_d, 0): h_d = ḣ_d = ḧ_d = 0 (eq. 29)."""
+        position, velocity, acceleration = self.cartesian.desired(times)
+        zeros = np.zeros((len(times), self.redundancy))
+        return DesiredSamples(
+            np.hstack([position, zeros]), np.hstack([velocity, zeros]), np.hstack([acceleration, zeros])
+        )
+
+    def row_gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """NaN (the controller's gains) on the x rows, (kv_h, lam_h) on the h rows."""
+        m = self.cartesian.dimension
+        kv = np.concatenate([np.full(m, np.nan), np.full(self.redundancy, self.kv_h)])
+        lam = np.concatenate([np.full(m, np.nan), np.full(self.redundancy, self.lam_h)])
+        return kv, lam
+
+    def log_fields(self) -> dict[str, int | None]:
+        """h (n − m) and the criterion's value Ω(q) (a scalar)."""
+        return {"h": self.redundancy, "criterion": None}
+
+    @property
+    def log_vector(self) -> np.ndarray:
+        return self._log
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": "augmented",
+            "axes": self.robot.axes,
+            "trajectory": self.trajectory.to_dict(),
+            "criterion": self.criterion.to_dict(),
+            "kv_h": self.kv_h,
+            "lam_h": self.lam_h,
+        }

@@ -1,0 +1,78 @@
+"""The redundancy-criterion interface: Ω(q), its gradient and its Hessian.
+
+Strategy 2 drives h = Nᵀ∇Ω(q) to zero, which makes the redundant joints minimise Ω while the tool
+tracks. A criterion needs only :meth:`RedundancyCriterion.value` and
+:meth:`RedundancyCriterion.gradient`; :meth:`RedundancyCriterion.hessian` defaults to central
+differences of the gradient, and a subclass overrides it where it has the exact one.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+
+import numpy as np
+
+from nnac.exceptions import ConfigurationError
+
+#: Step of the finite-difference Hessian [rad].
+HESSIAN_STEP = 1e-6
+
+
+class RedundancyCriterion(ABC):
+    """A scalar function of the joint positions that the redundant joints should minimise.
+
+    It should be convex (at least where the arm works) so that h = Nᵀ∇Ω = 0 marks its minimum on the
+    self-motion manifold. Attributes:
+
+        n: The number of joints it is defined for, or None if it takes any.
+    """
+
+    n: int | None = None
+
+    @abstractmethod
+    def value(self, q: np.ndarray) -> float:
+        """Ω(q) [-] for joint positions q [rad], shape (n,)."""
+
+    @abstractmethod
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        """∇Ω(q), shape (n,)."""
+
+    def hessian(self, q: np.ndarray) -> np.ndarray:
+        """∇²Ω(q), shape (n, n): central differences of :meth:`gradient` unless overridden."""
+        q = np.asarray(q, dtype=float)
+        columns = []
+        for k in range(q.size):
+            dq = np.zeros_like(q)
+            dq[k] = HESSIAN_STEP
+            columns.append((self.gradient(q + dq) - self.gradient(q - dq)) / (2 * HESSIAN_STEP))
+        hessian = np.stack(columns, axis=1)
+        return 0.5 * (hessian + hessian.T)
+
+    def check(self, q: np.ndarray) -> None:
+        """Check that this criterion fits an arm at q: its size, and a finite gradient of shape (n,).
+
+        Raises:
+            ConfigurationError: naming the criterion and what is wrong.
+        """
+        q = np.asarray(q, dtype=float)
+        name = type(self).__name__
+        if self.n is not None and self.n != q.size:
+            raise ConfigurationError(
+                name, f"is defined for {self.n} joints but the robot has {q.size}"
+            )
+        gradient = np.asarray(self.gradient(q))
+        if gradient.shape != q.shape:
+            raise ConfigurationError(
+                name, f"gradient has shape {gradient.shape}, expected {q.shape}"
+            )
+        if not np.all(np.isfinite(gradient)):
+            raise ConfigurationError(name, f"gradient is not finite at q = {q}: {gradient}")
+        hessian = np.asarray(self.hessian(q))
+        if hessian.shape != (q.size, q.size):
+            raise ConfigurationError(
+                name, f"Hessian has shape {hessian.shape}, expected {(q.size, q.size)}"
+            )
+
+    def to_dict(self) -> dict:
+        """A JSON-serialisable description for logs."""
+        return {"kind": type(self).__name__}

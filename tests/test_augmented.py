@@ -1,0 +1,146 @@
+"""Strategy 2: the aligned null space, the exact J_h, and the closed loop against the paper's claims.
+
+Reference figures (an independent implementation, default scenario): mean Ω 1.14 with strategy 2
+against 1.54 with strategy 1 (about 26 % lower).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from conftest import load_robot, random_configuration
+from nnac import ConfigurationError
+from nnac.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
+from nnac.criteria import JointDisplacement, RestPosture
+from nnac.scenario import default_scenario
+from nnac.tasks import CartesianTask
+from nnac.trajectories import Circle
+
+
+def test_null_space_is_orthonormal_and_annihilated_by_j(rng):
+    panda = load_robot("panda")
+    jacobian = panda.jacobian(random_configuration(panda, rng))
+    null_space = NullSpace(jacobian)
+    basis = null_space.basis
+    assert basis.shape == (7, 4)
+    np.testing.assert_allclose(jacobian @ basis, 0.0, atol=1e-12)
+    np.testing.assert_allclose(basis.T @ basis, np.eye(4), atol=1e-12)
+    np.testing.assert_allclose(null_space.pseudo_inverse, np.linalg.pinv(jacobian), atol=1e-12)
+
+
+def test_alignment_undoes_the_svds_sign_and_rotation(rng):
+    panda = load_robot("panda")
+    jacobian = panda.jacobian(random_configuration(panda, rng))
+    reference = NullSpace(jacobian).basis
+    rotation, _ = np.linalg.qr(rng.normal(size=(4, 4)))
+    aligned = NullSpace(jacobian, previous=reference @ rotation).basis
+    np.testing.assert_allclose(aligned, reference @ rotation, atol=1e-12)
+    planar = load_robot("planar3r")
+    j3 = planar.jacobian(np.array([0.3, 0.9, 0.9]))
+    n = NullSpace(j3).basis
+    np.testing.assert_allclose(NullSpace(j3, previous=-n).basis, -n, atol=1e-15)
+
+
+def _aligned_h(robot, criterion, q, reference_basis):
+    return criterion_h(criterion, NullSpace(robot.jacobian(q), reference_basis).basis, q)
+
+
+@pytest.mark.parametrize(
+    ("name", "criterion"),
+    [("planar3r", JointDisplacement()), ("panda", JointDisplacement()),
+     ("panda", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7)))],
+)  # fmt: skip
+def test_h_jacobian_matches_central_differences_with_aligned_bases(name, criterion, rng):
+    robot = load_robot(name)
+    step = 1e-6
+    for _ in range(5):
+        q = random_configuration(robot, rng)
+        null_space = NullSpace(robot.jacobian(q))
+        exact = h_jacobian(criterion, null_space, robot.jacobian_derivatives(q), q)
+        numeric = np.empty_like(exact)
+        for k in range(robot.n):
+            dq = np.zeros(robot.n)
+            dq[k] = step
+            plus = _aligned_h(robot, criterion, q + dq, null_space.basis)
+            minus = _aligned_h(robot, criterion, q - dq, null_space.basis)
+            numeric[:, k] = (plus - minus) / (2 * step)
+        assert np.linalg.norm(exact - numeric) <= 1e-6 * np.linalg.norm(numeric)
+
+
+def test_ignoring_dn_dq_would_be_wrong(rng):
+    # The test above can fail: Nᵀ∇²Ω alone (∂N/∂q taken as zero) is far from the differences.
+    robot = load_robot("planar3r")
+    q = random_configuration(robot, rng)
+    null_space = NullSpace(robot.jacobian(q))
+    exact = h_jacobian(JointDisplacement(), null_space, robot.jacobian_derivatives(q), q)
+    naive = null_space.basis.T @ np.eye(3)
+    assert np.linalg.norm(exact - naive) > 1e-2 * np.linalg.norm(exact)
+
+
+@pytest.fixture(scope="module")
+def logs():
+    base = default_scenario()
+    return base.run(), base.with_strategy("augmented").run()
+
+
+def test_augmented_strategy_tracks_and_drives_h_to_zero(logs):
+    _, augmented = logs
+    assert augmented.rms_error(5.0) <= 6e-3
+    assert abs(augmented.h[-1, 0]) <= 5e-3
+    assert augmented.x.shape[1] == 2 and augmented.h.shape == (augmented.t.size, 1)
+
+
+def test_augmented_strategy_lowers_the_mean_of_omega_by_20_percent(logs):
+    cartesian, augmented = logs
+    assert augmented.omega.mean() <= 0.8 * cartesian.omega.mean()
+    np.testing.assert_allclose(augmented.task_values["criterion"], augmented.omega, rtol=1e-12)
+
+
+def test_h_is_continuous_on_every_logged_step(logs):
+    _, augmented = logs
+    robot = load_robot("planar3r")
+    task = AugmentedTask(CartesianTask(robot, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement())
+    jumps = np.abs(np.diff(augmented.h[:, 0]))
+    # the most h can move in one step is |J_h q̇| dt, up to the change of q̇ within the step
+    rates = []
+    for k in range(0, augmented.t.size - 1, 50):
+        task.reset(augmented.q[k])
+        _, j_e = task.measure(augmented.q[k])
+        rates.append(abs(j_e[2] @ augmented.qd[k]))
+    dt = augmented.t[1] - augmented.t[0]
+    assert jumps.max() <= 2.0 * max(rates) * dt
+    assert jumps.max() < 0.05 * np.abs(augmented.h).max()
+
+
+def test_h_gains_apply_to_the_h_rows_only():
+    robot = load_robot("planar3r")
+    task = AugmentedTask(CartesianTask(robot, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0)
+    kv, lam = task.row_gains()
+    assert np.isnan(kv[:2]).all() and kv[2] == 3.0 and lam[2] == 4.0
+
+
+def test_singular_start_is_refused():
+    scenario = replace(default_scenario().with_strategy("augmented"), q0=np.zeros(3), duration=0.1,
+                       trajectory={"kind": "circle", "radius": 0.1, "period": 5.0, "centre": [0.9, 0.0]})  # fmt: skip
+    with pytest.raises(ConfigurationError, match=r"J is singular at the start q0 = \[0.0, 0.0, 0.0\].*null space is not of dimension 1"):
+        scenario.run()
+
+
+def test_criterion_for_another_robot_is_refused():
+    scenario = replace(default_scenario(), duration=0.1).with_strategy(
+        "augmented", criterion="rest_posture", rest=[0.0] * 7
+    )
+    with pytest.raises(ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"):
+        scenario.run()
+
+
+def test_non_redundant_task_is_refused(tmp_path):
+    from nnac import Robot
+    from nnac.catalog import resolve
+
+    arm = Robot(resolve("planar3r").urdf, tool_frame="tool", axes="xz", locked_joints={"joint3": 0.0})
+    with pytest.raises(ConfigurationError, match=r"there is no redundancy to resolve"):
+        AugmentedTask(CartesianTask(arm, Circle([0.5, 0.3], 0.1, 5.0)), JointDisplacement())

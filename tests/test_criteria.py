@@ -1,0 +1,126 @@
+"""The criterion contract, over every shipped criterion and a user-written one."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import load_robot
+from nnac import ConfigurationError
+from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+
+
+class ElbowUp(RedundancyCriterion):
+    """A user's criterion in a few lines (the README's example): keep joint 2 near 1 rad."""
+
+    def value(self, q):
+        return 0.5 * (q[1] - 1.0) ** 2 + 0.25 * np.sum(np.cos(q))
+
+    def gradient(self, q):
+        g = -0.25 * np.sin(q)
+        g[1] += q[1] - 1.0
+        return g
+
+
+def criteria_for(n: int):
+    rng = np.random.default_rng(3)
+    return [
+        JointDisplacement(),
+        RestPosture(rng.uniform(-1, 1, n), rng.uniform(0.5, 2.0, n)),
+        JointLimits(-np.full(n, 2.5), np.full(n, 2.0)),
+        ElbowUp(),  # uses the finite-difference Hessian of the base class
+    ]
+
+
+def _central(function, q, step=1e-6):
+    out = []
+    for k in range(q.size):
+        dq = np.zeros_like(q)
+        dq[k] = step
+        out.append((np.asarray(function(q + dq)) - np.asarray(function(q - dq))) / (2 * step))
+    return np.stack(out, axis=-1)
+
+
+@pytest.mark.parametrize("criterion", criteria_for(7), ids=lambda c: type(c).__name__)
+def test_gradient_and_hessian_match_finite_differences(criterion, rng):
+    for _ in range(10):
+        q = rng.uniform(-1.5, 1.5, 7)
+        gradient = criterion.gradient(q)
+        np.testing.assert_allclose(gradient, _central(criterion.value, q), rtol=1e-6, atol=1e-8)
+        hessian = criterion.hessian(q)
+        np.testing.assert_allclose(hessian, _central(criterion.gradient, q), rtol=1e-5, atol=1e-6)
+        np.testing.assert_allclose(hessian, hessian.T, atol=1e-9)
+        criterion.check(q)
+
+
+@pytest.mark.parametrize("criterion", criteria_for(7)[:3], ids=lambda c: type(c).__name__)
+def test_shipped_criteria_are_convex(criterion, rng):
+    for _ in range(10):
+        q = rng.uniform(-1.5, 1.5, 7)
+        assert np.linalg.eigvalsh(criterion.hessian(q)).min() > 0
+
+
+def test_joint_displacement_is_the_papers():
+    q = np.array([0.3, -0.9, 0.9])
+    assert JointDisplacement().value(q) == pytest.approx(0.5 * (0.09 + 0.81 + 0.81))
+    np.testing.assert_array_equal(JointDisplacement().gradient(q), q)
+
+
+def test_joint_limits_barrier_is_zero_mid_range_and_grows_to_the_limits():
+    criterion = JointLimits.from_robot(load_robot("panda"))
+    middle = 0.5 * (criterion.lower + criterion.upper)
+    assert criterion.value(middle) == pytest.approx(0.0, abs=1e-12)
+    np.testing.assert_allclose(criterion.gradient(middle), 0.0, atol=1e-12)
+    values = []
+    for fraction in (0.5, 0.9, 0.99, 0.999):
+        q = middle.copy()
+        q[3] = criterion.lower[3] + (1 - fraction) * (middle[3] - criterion.lower[3])
+        values.append(criterion.value(q))
+    assert all(a < b for a, b in zip(values, values[1:])) and values[-1] > 10
+    outside = middle.copy()
+    outside[0] = criterion.upper[0] + 0.1
+    assert criterion.value(outside) == np.inf
+    assert np.all(np.isnan(criterion.gradient(outside)))
+
+
+def test_joint_limits_ignores_unbounded_joints():
+    criterion = JointLimits([-1.0, -np.inf], [1.0, np.inf])
+    assert criterion.gradient(np.array([0.5, 100.0]))[1] == 0.0
+
+
+@pytest.mark.parametrize(
+    ("build", "message"),
+    [
+        (lambda: RestPosture([0.0, np.nan]), r"RestPosture.rest: has a non-finite entry"),
+        (lambda: RestPosture([0.0, 0.0], [1.0, 0.0]), r"RestPosture.weights: must all be > 0"),
+        (lambda: RestPosture([0.0, 0.0], [1.0, 1.0, 1.0]), r"RestPosture.weights: expected shape \(2,\), got \(3,\)"),
+        (lambda: JointLimits([1.0], [0.0]), r"every lower limit must be below its upper one"),
+    ],
+)
+def test_bad_criterion_parameters(build, message):
+    with pytest.raises(ConfigurationError, match=message):
+        build()
+
+
+def test_check_names_wrong_size_shape_and_non_finite_gradients():
+    class WrongShape(RedundancyCriterion):
+        def value(self, q):
+            return 0.0
+
+        def gradient(self, q):
+            return np.zeros(q.size + 1)
+
+    class NotFinite(RedundancyCriterion):
+        def value(self, q):
+            return 0.0
+
+        def gradient(self, q):
+            return np.full(q.size, np.inf)
+
+    q = np.zeros(3)
+    with pytest.raises(ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"):
+        RestPosture(np.zeros(7)).check(q)
+    with pytest.raises(ConfigurationError, match=r"WrongShape: gradient has shape \(4,\), expected \(3,\)"):
+        WrongShape().check(q)
+    with pytest.raises(ConfigurationError, match=r"NotFinite: gradient is not finite at q"):
+        NotFinite().check(q)
