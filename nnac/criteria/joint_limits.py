@@ -34,8 +34,10 @@ class JointLimits(RedundancyCriterion):
         self.active = np.isfinite(self.lower) & np.isfinite(self.upper)
         if np.any(self.lower[self.active] >= self.upper[self.active]):
             raise ConfigurationError("JointLimits", "every lower limit must be below its upper one")
-        self._span2 = np.where(self.active, (self.upper - self.lower) ** 2 / 4.0, 0.0)
-        self._sum = np.where(self.active, self.upper + self.lower, 0.0)
+        lower = np.where(self.active, self.lower, 0.0)  # unbounded joints take no part
+        upper = np.where(self.active, self.upper, 0.0)
+        self._span2 = (upper - lower) ** 2 / 4.0
+        self._sum = upper + lower
 
     @classmethod
     def from_robot(cls, robot) -> JointLimits:
