@@ -50,7 +50,9 @@ class NullSpace:
                 left, _, right_t = np.linalg.svd(overlap)
                 basis = basis @ (left @ right_t)
         elif basis.shape[1] == 1 and np.linalg.det(np.vstack([jacobian, basis.T])) < 0:
-            basis = -basis  # a fixed orientation for the first basis of a one-dimensional null space
+            basis = (
+                -basis
+            )  # a fixed orientation for the first basis of a one-dimensional null space
         self.basis = basis
         self.singular_values = singular
         self.pseudo_inverse = (vt[:m].T / singular) @ u.T
@@ -161,7 +163,9 @@ class AugmentedTask(Task):
         position, velocity, acceleration = self.cartesian.desired(times)
         zeros = np.zeros((len(times), self.redundancy))
         return DesiredSamples(
-            np.hstack([position, zeros]), np.hstack([velocity, zeros]), np.hstack([acceleration, zeros])
+            np.hstack([position, zeros]),
+            np.hstack([velocity, zeros]),
+            np.hstack([acceleration, zeros]),
         )
 
     def row_gains(self) -> tuple[np.ndarray, np.ndarray]:

@@ -17,7 +17,14 @@ import numpy as np
 
 from nnac.catalog import robot_names
 from nnac.exceptions import ConfigurationError, NnacError, SimulationDivergedError
-from nnac.scenario import Scenario, apply_overrides, default_scenario, load_scenario
+from nnac.scenario import (
+    CRITERIA,
+    Scenario,
+    apply_overrides,
+    default_scenario,
+    load_scenario,
+    scenario_for,
+)
 from nnac.simulation import SimulationLog
 
 
@@ -60,6 +67,13 @@ def _parser() -> argparse.ArgumentParser:
     path.add_argument("--circle-period", type=float, help="time for one turn [s]")
     path.add_argument("--goal", type=_numbers, help="line goal [m]")
     path.add_argument("--line-duration", type=float, help="line travel time [s]")
+    strategy = run.add_argument_group("strategy")
+    strategy.add_argument("--strategy", choices=["cartesian", "augmented", "both"],
+                          help="1: cartesian (default); 2: augmented, h = Nᵀ∇Ω driven to zero; "
+                          "both: run the two and compare (the paper's figs. 3–6)")  # fmt: skip
+    strategy.add_argument("--criterion", choices=list(CRITERIA), help="Ω for strategy 2")
+    strategy.add_argument("--h-kv", type=float, help="K_v of the h rows (paper: 10)")
+    strategy.add_argument("--h-lam", type=float, help="Λ of the h rows (paper: 5)")
     sim = run.add_argument_group("simulation")
     sim.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
@@ -93,9 +107,14 @@ def _parser() -> argparse.ArgumentParser:
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that ``nnac run`` options describe (file first, then the options on top)."""
-    scenario = load_scenario(args.scenario) if args.scenario else default_scenario()
     if args.robot and args.urdf:
         raise ConfigurationError("--robot/--urdf", "give one of them, not both")
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    elif args.robot or args.urdf:
+        scenario = scenario_for(str(args.urdf or args.robot))
+    else:
+        scenario = default_scenario()
     robot: dict = {}
     if args.robot or args.urdf:
         robot["name"] = str(args.urdf or args.robot)
@@ -139,8 +158,18 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     }
     if args.no_adaptation:
         controller["adaptation"] = False
-    table = {"robot": robot, "trajectory": trajectory, "simulation": simulation,
-             "controller": controller}  # fmt: skip
+    strategy = {
+        k: v
+        for k, v in (
+            ("kind", args.strategy if args.strategy != "both" else None),
+            ("criterion", args.criterion),
+            ("kv", args.h_kv),
+            ("lam", args.h_lam),
+        )
+        if v is not None
+    }
+    table = {"robot": robot, "trajectory": trajectory, "strategy": strategy,
+             "simulation": simulation, "controller": controller}  # fmt: skip
     return apply_overrides(scenario, {k: v for k, v in table.items() if v})
 
 
@@ -151,9 +180,7 @@ def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
     return Path("results") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def write_results(
-    log: SimulationLog, scenario: Scenario, robot, folder: Path, figures: bool
-) -> list[Path]:
+def write_results(log: SimulationLog, robot, folder: Path, figures: bool) -> list[Path]:
     """Write the log, its summary and (optionally) the figures into ``folder``; return the files."""
     from nnac import plots
 
@@ -165,7 +192,26 @@ def write_results(
             plots.plot_configurations(log, robot, folder / "configurations.png"),
             plots.plot_tracking_error(log, folder / "tracking_error.png"),
         ]
+        if log.h is not None:
+            written.append(plots.plot_h(log, folder / "h.png"))
     return written
+
+
+def _simulate(scenario: Scenario, quiet: bool) -> tuple[SimulationLog, int]:
+    """Run a scenario; a divergence is reported and its partial log returned with exit status 2."""
+    try:
+        return scenario.run(progress=not quiet), 0
+    except SimulationDivergedError as error:
+        print(f"nnac: error: {error}", file=sys.stderr)
+        return error.log, 2
+
+
+def _report(log: SimulationLog, label: str = "") -> None:
+    summary = log.summary()
+    if log.status == "interrupted":
+        print(f"nnac: interrupted at t = {log.t[-1]:.3f} s; the log keeps what was simulated")
+    shown = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
+    print((f"{label}: " if label else "") + json.dumps(shown, indent=2))
 
 
 def command_run(args: argparse.Namespace) -> int:
@@ -174,23 +220,29 @@ def command_run(args: argparse.Namespace) -> int:
     folder = _results_folder(args, scenario)
     print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
           f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
-    code = 0
-    try:
-        log = scenario.run(progress=not args.quiet)
-    except SimulationDivergedError as error:
-        print(f"nnac: error: {error}", file=sys.stderr)
-        log, code = error.log, 2
-    written = write_results(log, scenario, robot, folder, not args.no_figures)
-    summary = log.summary()
-    if log.status == "interrupted":
-        print(f"nnac: interrupted at t = {log.t[-1]:.3f} s; the log keeps what was simulated")
+    figures = not args.no_figures
+    if args.strategy != "both":
+        log, code = _simulate(scenario, args.quiet)
+        written = write_results(log, robot, folder, figures)
+        _report(log)
+    else:
+        from nnac import plots
+
+        logs, code, written = {}, 0, []
+        for kind in ("cartesian", "augmented"):
+            logs[kind], status = _simulate(scenario.with_strategy(kind), args.quiet)
+            code = max(code, status)
+            written += write_results(logs[kind], robot, folder / kind, figures)
+            _report(logs[kind], kind)
+        if figures and logs["augmented"].h is not None:
+            written.append(plots.plot_omega_comparison(logs["augmented"], logs["cartesian"],
+                                                       folder / "omega_comparison.png"))  # fmt: skip
+    if any(
+        log.status == "interrupted" for log in ([log] if args.strategy != "both" else logs.values())
+    ):
         code = 130
-    print(
-        json.dumps(
-            {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}, indent=2
-        )
-    )
-    print(f"nnac: results in {folder}/ ({', '.join(p.name for p in written)})")
+    names = ", ".join(str(p.relative_to(folder)) for p in written)
+    print(f"nnac: results in {folder}/ ({names})")
     return code
 
 

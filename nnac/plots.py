@@ -101,3 +101,62 @@ def _save(figure, path: str | Path) -> Path:
     figure.savefig(path, dpi=120)
     plt.close(figure)
     return path
+
+
+def plot_h(
+    log: SimulationLog, path: str | Path, until: float = 20.0, title: str | None = None
+) -> Path:
+    """The augmented variable h(t) = Nᵀ∇Ω over the first ``until`` seconds (the paper's fig. 5)."""
+    if log.h is None:
+        raise ValueError("the log has no h: it is not a strategy-2 run")
+    mask = log.t <= until + 1e-12
+    figure, ax = plt.subplots(figsize=(7, 3.5))
+    for i in range(log.h.shape[1]):
+        ax.plot(
+            log.t[mask], log.h[mask, i], lw=1.0, label=f"h{i + 1}" if log.h.shape[1] > 1 else "h"
+        )
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("h = Nᵀ∇Ω")
+    ax.legend(loc="best")
+    ax.set_title(title or "The augmented variable h (driven to zero)")
+    ax.grid(alpha=0.3)
+    return _save(figure, path)
+
+
+def plot_omega_comparison(
+    with_optimisation: SimulationLog,
+    without_optimisation: SimulationLog,
+    path: str | Path,
+    title: str | None = None,
+) -> Path:
+    """Ω(q) of both strategies on one plot, solid with and dashed without (the paper's fig. 6).
+
+    Ω is the augmented run's criterion, evaluated on both runs' joint positions where the
+    augmented log carries it, else ½qᵀq.
+    """
+    figure, ax = plt.subplots(figsize=(7, 3.5))
+    ax.plot(with_optimisation.t, with_optimisation.task_values.get("criterion", with_optimisation.omega),
+            "-", lw=1.2, label="with optimisation (strategy 2)")  # fmt: skip
+    ax.plot(without_optimisation.t, _criterion_of(with_optimisation, without_optimisation), "--",
+            lw=1.2, label="without (strategy 1)")  # fmt: skip
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("Ω(q)")
+    ax.legend(loc="best")
+    ax.set_title(title or "The criterion Ω for the two strategies")
+    ax.grid(alpha=0.3)
+    return _save(figure, path)
+
+
+def _criterion_of(reference: SimulationLog, log: SimulationLog) -> np.ndarray:
+    """The reference run's criterion evaluated along ``log`` (½qᵀq unless a rest posture is given)."""
+    spec = reference.metadata.get("task", {}).get("criterion", {})
+    if spec.get("kind") == "rest_posture":
+        rest, weights = np.asarray(spec["rest"]), np.asarray(spec["weights"])
+        return 0.5 * np.sum(weights * (log.q - rest) ** 2, axis=1)
+    if spec.get("kind") == "joint_limits":
+        from nnac.criteria import JointLimits
+
+        criterion = JointLimits(spec["lower"], spec["upper"])
+        return np.array([criterion.value(q) for q in log.q])
+    return log.omega

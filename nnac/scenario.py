@@ -182,7 +182,9 @@ class Scenario:
         robot = robot or self.robot()
         cartesian = CartesianTask(robot, self.build_trajectory(robot))
         kind = self.strategy.get("kind", "cartesian")
-        _check_keys(self.strategy, {"kind", "criterion", "rest", "weights", "kv", "lam"}, "[strategy]")
+        _check_keys(
+            self.strategy, {"kind", "criterion", "rest", "weights", "kv", "lam"}, "[strategy]"
+        )
         if kind == "cartesian":
             return cartesian
         if kind == "augmented":
@@ -192,7 +194,9 @@ class Scenario:
                 kv=self.strategy.get("kv", 10.0),
                 lam=self.strategy.get("lam", 5.0),
             )
-        raise ConfigurationError("strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGIES)}")
+        raise ConfigurationError(
+            "strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGIES)}"
+        )
 
     def with_strategy(self, kind: str, **options) -> Scenario:
         """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``)."""
@@ -245,6 +249,37 @@ class Scenario:
 def default_scenario() -> Scenario:
     """The paper's section 4 scenario on planar3r (see the module docstring)."""
     return Scenario()
+
+
+#: What suits each catalog arm, as scenario-file tables over the defaults. The Panda's h rows get
+#: K_v = 2: with the paper's 10, the loop's fastest damping rate (eig of M⁻¹ J_eᵀ K J_e) is
+#: 1.8e3 1/s, against the 2/dt = 2e3 1/s that an explicit 1 ms loop can take; with 2 it is 5.7e2.
+ROBOT_PRESETS: dict[str, dict] = {
+    "planar3r": {},
+    "panda": {
+        "robot": {"name": "panda"},
+        "trajectory": {
+            "kind": "circle",
+            "radius": 0.1,
+            "period": 5.0,
+            "u": [1.0, 0.0, 0.0],
+            "v": [0.0, 0.0, 1.0],
+        },
+        "strategy": {"criterion": "rest_posture", "kv": 2.0, "lam": 5.0},
+    },
+}
+
+
+def scenario_for(robot: str) -> Scenario:
+    """The default scenario adapted to a catalog arm (:data:`ROBOT_PRESETS`), or to a URDF path."""
+    preset = ROBOT_PRESETS.get(robot)
+    if preset is None:
+        return replace(
+            default_scenario(),
+            robot_name=robot,
+            trajectory={"kind": "circle", "radius": 0.1, "period": 5.0},
+        )
+    return apply_overrides(default_scenario(), preset)
 
 
 def _check_keys(table: dict, valid: set[str], where: str) -> None:

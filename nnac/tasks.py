@@ -16,7 +16,6 @@ from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.robot import Robot
 from nnac.trajectories import DesiredSamples, Trajectory
 
-
 _NOTHING = np.zeros(0)
 
 
@@ -102,7 +101,11 @@ class CartesianTask(Task):
         return samples
 
     def to_dict(self) -> dict:
-        return {"kind": "cartesian", "axes": self.robot.axes, "trajectory": self.trajectory.to_dict()}
+        return {
+            "kind": "cartesian",
+            "axes": self.robot.axes,
+            "trajectory": self.trajectory.to_dict(),
+        }
 
 
 def reach(robot: Robot) -> tuple[np.ndarray, float]:

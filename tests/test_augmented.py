@@ -10,8 +10,8 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-
 from conftest import load_robot, random_configuration
+
 from nnac import ConfigurationError
 from nnac.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
 from nnac.criteria import JointDisplacement, RestPosture
@@ -117,7 +117,9 @@ def test_h_is_continuous_on_every_logged_step(logs):
 
 def test_h_gains_apply_to_the_h_rows_only():
     robot = load_robot("planar3r")
-    task = AugmentedTask(CartesianTask(robot, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0)
+    task = AugmentedTask(
+        CartesianTask(robot, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0
+    )
     kv, lam = task.row_gains()
     assert np.isnan(kv[:2]).all() and kv[2] == 3.0 and lam[2] == 4.0
 
@@ -125,7 +127,10 @@ def test_h_gains_apply_to_the_h_rows_only():
 def test_singular_start_is_refused():
     scenario = replace(default_scenario().with_strategy("augmented"), q0=np.zeros(3), duration=0.1,
                        trajectory={"kind": "circle", "radius": 0.1, "period": 5.0, "centre": [0.9, 0.0]})  # fmt: skip
-    with pytest.raises(ConfigurationError, match=r"J is singular at the start q0 = \[0.0, 0.0, 0.0\].*null space is not of dimension 1"):
+    with pytest.raises(
+        ConfigurationError,
+        match=r"J is singular at the start q0 = \[0.0, 0.0, 0.0\].*null space is not of dimension 1",
+    ):
         scenario.run()
 
 
@@ -133,7 +138,9 @@ def test_criterion_for_another_robot_is_refused():
     scenario = replace(default_scenario(), duration=0.1).with_strategy(
         "augmented", criterion="rest_posture", rest=[0.0] * 7
     )
-    with pytest.raises(ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"):
+    with pytest.raises(
+        ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"
+    ):
         scenario.run()
 
 
@@ -141,6 +148,36 @@ def test_non_redundant_task_is_refused(tmp_path):
     from nnac import Robot
     from nnac.catalog import resolve
 
-    arm = Robot(resolve("planar3r").urdf, tool_frame="tool", axes="xz", locked_joints={"joint3": 0.0})
+    arm = Robot(
+        resolve("planar3r").urdf, tool_frame="tool", axes="xz", locked_joints={"joint3": 0.0}
+    )
     with pytest.raises(ConfigurationError, match=r"there is no redundancy to resolve"):
         AugmentedTask(CartesianTask(arm, Circle([0.5, 0.3], 0.1, 5.0)), JointDisplacement())
+
+
+@pytest.fixture(scope="module")
+def panda_logs():
+    from nnac.scenario import scenario_for
+
+    scenario = scenario_for("panda")
+    return scenario.with_strategy("cartesian").run(), scenario.with_strategy("augmented").run()
+
+
+def _rest_omega(log):
+    return 0.5 * np.sum((log.q - log.q[0]) ** 2, axis=1)
+
+
+def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(panda_logs):
+    cartesian, augmented = panda_logs
+    # the criterion is the rest posture at the start posture, unit weights
+    np.testing.assert_allclose(
+        augmented.task_values["criterion"], _rest_omega(augmented), rtol=1e-12
+    )
+    assert augmented.status == "complete" and not augmented.saturated.any()
+    assert _rest_omega(augmented).max() < 1.0
+    assert augmented.rms_error(5.0) <= 10e-3
+    assert np.abs(augmented.h[-1]).max() <= 5e-3
+    # strategy 1 lets the redundant joints wind: Ω ends two orders of magnitude above strategy 2's
+    assert _rest_omega(cartesian)[-1] > 100 * _rest_omega(augmented).max()
+    omega = _rest_omega(cartesian)
+    assert omega[cartesian.t >= 15.0].mean() > 3 * omega[cartesian.t <= 5.0].mean()  # still growing

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
-
 from conftest import load_robot
+
 from nnac import ConfigurationError
 from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
 
@@ -76,7 +78,7 @@ def test_joint_limits_barrier_is_zero_mid_range_and_grows_to_the_limits():
         q = middle.copy()
         q[3] = criterion.lower[3] + (1 - fraction) * (middle[3] - criterion.lower[3])
         values.append(criterion.value(q))
-    assert all(a < b for a, b in zip(values, values[1:])) and values[-1] > 10
+    assert all(a < b for a, b in itertools.pairwise(values)) and values[-1] > 10
     outside = middle.copy()
     outside[0] = criterion.upper[0] + 0.1
     assert criterion.value(outside) == np.inf
@@ -93,7 +95,10 @@ def test_joint_limits_ignores_unbounded_joints():
     [
         (lambda: RestPosture([0.0, np.nan]), r"RestPosture.rest: has a non-finite entry"),
         (lambda: RestPosture([0.0, 0.0], [1.0, 0.0]), r"RestPosture.weights: must all be > 0"),
-        (lambda: RestPosture([0.0, 0.0], [1.0, 1.0, 1.0]), r"RestPosture.weights: expected shape \(2,\), got \(3,\)"),
+        (
+            lambda: RestPosture([0.0, 0.0], [1.0, 1.0, 1.0]),
+            r"RestPosture.weights: expected shape \(2,\), got \(3,\)",
+        ),
         (lambda: JointLimits([1.0], [0.0]), r"every lower limit must be below its upper one"),
     ],
 )
@@ -118,9 +123,13 @@ def test_check_names_wrong_size_shape_and_non_finite_gradients():
             return np.full(q.size, np.inf)
 
     q = np.zeros(3)
-    with pytest.raises(ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"):
+    with pytest.raises(
+        ConfigurationError, match=r"RestPosture: is defined for 7 joints but the robot has 3"
+    ):
         RestPosture(np.zeros(7)).check(q)
-    with pytest.raises(ConfigurationError, match=r"WrongShape: gradient has shape \(4,\), expected \(3,\)"):
+    with pytest.raises(
+        ConfigurationError, match=r"WrongShape: gradient has shape \(4,\), expected \(3,\)"
+    ):
         WrongShape().check(q)
     with pytest.raises(ConfigurationError, match=r"NotFinite: gradient is not finite at q"):
         NotFinite().check(q)

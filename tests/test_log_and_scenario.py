@@ -146,16 +146,61 @@ def test_cli_info_describes_a_robot(capsys):
     assert "panda_joint7" in out and "redundancy n − m = 4" in out
 
 
-def test_the_example_script_runs(tmp_path):
+@pytest.mark.parametrize(
+    ("script", "expected"),
+    [("paper_circle.py", "RMS error over the last 5 s"), ("custom_criterion.py", "joint 2:")],
+)
+def test_the_example_scripts_run(tmp_path, script, expected):
     import subprocess
     import sys
     from pathlib import Path
 
-    script = Path(__file__).resolve().parent.parent / "examples" / "paper_circle.py"
+    path = Path(__file__).resolve().parent.parent / "examples" / script
     result = subprocess.run(
-        [sys.executable, str(script), "--duration", "0.5", "--out", str(tmp_path)],
-        capture_output=True, text=True, timeout=300,
-    )  # fmt: skip
+        [sys.executable, str(path), "--duration", "0.5", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert result.returncode == 0, result.stderr
-    assert "RMS error over the last 5 s" in result.stdout
-    assert (tmp_path / "tool_path.png").is_file()
+    assert expected in result.stdout
+    assert any(tmp_path.glob("*.png"))
+
+
+def test_cli_compares_both_strategies(tmp_path):
+    out = tmp_path / "both"
+    code = main(["run", "--strategy", "both", "--duration", "0.5", "--out", str(out), "--quiet"])
+    assert code == 0
+    assert (out / "omega_comparison.png").is_file()
+    assert (out / "augmented" / "h.png").is_file() and (out / "cartesian" / "log.npz").is_file()
+    augmented = SimulationLog.load(out / "augmented" / "log")
+    assert augmented.h.shape == (501, 1)
+    assert augmented.metadata["task"]["kind"] == "augmented"
+    assert SimulationLog.load(out / "cartesian" / "log").h is None
+
+
+def test_scenario_file_selects_strategy_2(tmp_path):
+    path = tmp_path / "s2.toml"
+    path.write_text('[strategy]\nkind = "augmented"\ncriterion = "joint_limits"\nkv = 8.0\n')
+    scenario = load_scenario(path)
+    task = scenario.task()
+    assert task.kv_h == 8.0 and task.lam_h == 5.0
+    assert type(task.criterion).__name__ == "JointLimits"
+
+
+def test_unknown_strategy_and_criterion(tmp_path):
+    for text, message in (
+        (
+            '[strategy]\nkind = "nullspace"',
+            r"strategy.kind: unknown 'nullspace'; valid: cartesian, augmented",
+        ),
+        (
+            '[strategy]\nkind = "augmented"\ncriterion = "energy"',
+            r"strategy.criterion: unknown 'energy'",
+        ),
+        ('[strategy]\nkind = "augmented"\ngain = 2', r"\[strategy\]: unknown key 'gain'"),
+    ):
+        path = tmp_path / "bad.toml"
+        path.write_text(text)
+        with pytest.raises(ConfigurationError, match=message):
+            load_scenario(path).task()

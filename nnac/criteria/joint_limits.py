@@ -66,7 +66,9 @@ class JointLimits(RedundancyCriterion):
         if np.any(g[self.active] <= 0):
             return np.full((self.n, self.n), np.nan)
         # d²/dq² (1/g) = (2 g'² − g g'') / g³ with g'' = −2
-        return np.diag(np.where(self.active, self._span2 * (2 * dg**2 + 2 * g) / g**3, 0.0) / self.n)
+        return np.diag(
+            np.where(self.active, self._span2 * (2 * dg**2 + 2 * g) / g**3, 0.0) / self.n
+        )
 
     def to_dict(self) -> dict:
         return {"kind": "joint_limits", "lower": self.lower.tolist(), "upper": self.upper.tolist()}

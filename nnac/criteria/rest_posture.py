@@ -46,4 +46,8 @@ class RestPosture(RedundancyCriterion):
         return np.diag(self.weights)
 
     def to_dict(self) -> dict:
-        return {"kind": "rest_posture", "rest": self.rest.tolist(), "weights": self.weights.tolist()}
+        return {
+            "kind": "rest_posture",
+            "rest": self.rest.tolist(),
+            "weights": self.weights.tolist(),
+        }
