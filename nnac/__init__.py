@@ -4,6 +4,7 @@ An implementation of Benallegue, Daachi and M'Sirdi, "Stable Neural Network Adap
 Redundant Robot Manipulators", on any serial URDF arm loaded with Pinocchio.
 """
 
+from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
 from nnac.exceptions import (
     ConfigurationError,
     FrameNotFoundError,
@@ -24,9 +25,13 @@ __all__ = [
     "CartesianModel",
     "ConfigurationError",
     "FrameNotFoundError",
+    "JointDisplacement",
+    "JointLimits",
     "JointNotFoundError",
     "NnacError",
     "OperationalSpaceModel",
+    "RedundancyCriterion",
+    "RestPosture",
     "Robot",
     "ShapeError",
     "SimulationDivergedError",

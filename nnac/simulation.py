@@ -383,9 +383,17 @@ def simulate(
             tau, saturated[k] = applied(tau)
             log_tau[k] = tau
             if not math.isfinite(tau.sum()):
-                failure = _diagnose(
-                    k * period, "the controller returned a non-finite torque", log_diag[k], fields
-                )
+                what, stiff = "the controller returned a non-finite torque", True
+                if not (np.all(np.isfinite(x)) and np.all(np.isfinite(jacobian))):
+                    what, stiff = (
+                        (
+                            f"the task's coordinates or Jacobian became non-finite at q = "
+                            f"{np.round(q, 4).tolist()} (for strategy 2: is the criterion defined "
+                            "there, e.g. inside its joint-limit barrier?)"
+                        ),
+                        False,
+                    )
+                failure = _diagnose(k * period, what, log_diag[k], fields, stiff)
                 break
             done = k + 1
             if k == steps:
@@ -460,7 +468,7 @@ def _unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.nd
 
 
 def _diagnose(
-    time: float, what: str, diag_row: np.ndarray, fields: dict[str, int]
+    time: float, what: str, diag_row: np.ndarray, fields: dict[str, int], stiff: bool = True
 ) -> SimulationDivergedError:
     """A divergence error with the likely cause spelt out."""
     hints = []
@@ -470,8 +478,9 @@ def _diagnose(
             if name == "theta_norm":
                 hints.append(f"‖θ̂‖ = {diag_row[offset]:.3g}")
             offset += 1 if size is None else size
-    hints.append(
-        "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "
-        "period) or a singular configuration"
-    )
+    if stiff:
+        hints.append(
+            "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "
+            "period) or a singular configuration"
+        )
     return SimulationDivergedError(time, f"{what}; " + "; ".join(hints))

@@ -195,3 +195,33 @@ def test_bad_duration_and_period(planar3r, value):
         simulate(task, NeuralAdaptiveController(), [0.3, 0.9, 0.9], duration=value)
     with pytest.raises(ConfigurationError, match=r"period: must be > 0 s"):
         simulate(task, NeuralAdaptiveController(), [0.3, 0.9, 0.9], duration=1.0, period=value)
+
+
+def test_a_criterion_undefined_mid_run_is_named(planar3r):
+    from nnac.augmented import AugmentedTask
+    from nnac.criteria import JointLimits
+
+    # limits so tight around the start that the self-motion leaves them within the run
+    q0 = np.array([0.3, 0.9, 0.9])
+    criterion = JointLimits(q0 - 0.02, q0 + 0.02)
+    task = AugmentedTask(
+        CartesianTask(planar3r, Circle.starting_at(planar3r.position(q0), 0.2, 5.0)), criterion
+    )
+    with pytest.raises(
+        SimulationDivergedError,
+        match=r"the task's coordinates or Jacobian became non-finite at q = .*joint-limit barrier",
+    ):
+        simulate(task, NeuralAdaptiveController(), q0, duration=5.0)
+
+
+def test_progress_bar_reports_on_stderr(capsys):
+    from nnac.simulation import _Progress
+
+    bar = _Progress(20.0, enabled=True, after=0.0)
+    bar.update(5.0)
+    bar.close()
+    err = capsys.readouterr().err
+    assert "5.00/20.00 s sim" in err and err.endswith("\n")
+    quiet = _Progress(20.0, enabled=False, after=0.0)
+    quiet.update(5.0)
+    assert capsys.readouterr().err == ""
