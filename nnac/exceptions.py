@@ -142,3 +142,7 @@ class SimulationDivergedError(NnacError):
         self.cause = cause
         self.log = log
         super().__init__(f"simulation diverged at t = {time:.4f} s: {cause}")
+
+
+class NnacWarning(UserWarning):
+    """A run that will go ahead, but probably not as the user hopes (gains near the loop's limit)."""

@@ -14,6 +14,7 @@ import os
 import sys
 import tempfile
 import time as wallclock
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -21,11 +22,14 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.controllers.base import Controller, TaskSignals
-from nnac.exceptions import ConfigurationError, NnacError, SimulationDivergedError
+from nnac.exceptions import ConfigurationError, NnacError, NnacWarning, SimulationDivergedError
 from nnac.robot import Robot
+from nnac.stability import MARGINAL, UNSTABLE, LoopStiffness, loop_stiffness
 from nnac.tasks import Task
 
-INTEGRATORS = ("rk4", "euler")
+INTEGRATORS = ("rk4", "euler", "implicit")
+#: Largest λ·h an explicit integrator is allowed on the plant's own friction (RK4 is stable to 2.78).
+EXPLICIT_LIMIT = 2.5
 #: A joint speed beyond this is taken as a runaway, not a motion [rad/s].
 RUNAWAY_SPEED = 1.0e3
 
@@ -35,7 +39,11 @@ class Plant:
 
     Args:
         robot: The arm (its ground-truth model is used here and nowhere in the controller).
-        integrator: ``"rk4"`` (default) or ``"euler"`` (semi-implicit: q̇ first, then q).
+        integrator: ``"rk4"`` (default), ``"euler"`` (semi-implicit: q̇ first, then q), or
+            ``"implicit"``: semi-implicit Euler with the joint friction taken implicitly, for arms
+            whose URDF friction is stiff against a light joint (xArm7's last joint: 10⁻⁴ kg·m² against
+            2 N·m·s/rad of damping). It solves (M + hD) q̈ = τ − b − F(q̇), D = d + f/ε the friction's
+            largest slope, with ABA on a copy of the model whose armature is raised by hD.
         substeps: Integration steps per control period, ≥ 1.
         saturate: Clip the commanded torque to the URDF effort limits (counted in the log).
     """
@@ -53,9 +61,44 @@ class Plant:
         self.integrator = integrator
         self.substeps = substeps
         self.saturate = saturate
+        self._model = robot.model
         self._data = robot.model.createData()
         self._limits = robot.effort_limits
         self._friction = robot.has_friction
+        self._implicit_model = None
+
+    def friction_rate(self, q: np.ndarray) -> float:
+        """The fastest decay rate the URDF friction gives the plant at q [1/s]: max eig M⁻¹D."""
+        if not self._friction:
+            return 0.0
+        slope = self.robot.damping + self.robot.coulomb_friction / self.robot.coulomb_smoothing
+        mass = self.robot.mass_matrix(q)
+        return float(np.max(np.linalg.eigvals(np.linalg.solve(mass, np.diag(slope))).real))
+
+    def prepare(self, q0: np.ndarray, period: float) -> None:
+        """Check the integrator against the plant's own stiffness, and set up the implicit scheme.
+
+        Raises:
+            ConfigurationError: if an explicit integrator would be unstable on the URDF friction,
+                with the rate, the step and what to change.
+        """
+        h = period / self.substeps
+        if self.integrator == "implicit":
+            slope = self.robot.damping + self.robot.coulomb_friction / self.robot.coulomb_smoothing
+            self._implicit_model = self.robot.model.copy()
+            self._implicit_model.armature = self._implicit_model.armature + h * slope
+            self._model = self._implicit_model
+            self._data = self._implicit_model.createData()
+            return
+        rate = self.friction_rate(q0)
+        if rate * h > EXPLICIT_LIMIT:
+            needed = int(np.ceil(rate * period / EXPLICIT_LIMIT))
+            raise ConfigurationError(
+                "integrator",
+                f"the URDF's joint friction makes {self.robot.name}'s plant stiff: its fastest rate "
+                f"is {rate:.3g} 1/s, so {self.integrator} at h = {h:.3g} s has λ·h = {rate * h:.3g} > "
+                f"{EXPLICIT_LIMIT}; use integrator = 'implicit', or substeps >= {needed}",
+            )
 
     def applied_torque(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:
         """The torque the actuators deliver (clipped to the effort limits) and whether it was clipped."""
@@ -67,14 +110,14 @@ class Plant:
     def _acceleration(self, q, qd, tau):
         if self._friction:
             tau = tau - self.robot.friction(qd)
-        return pin.aba(self.robot.model, self._data, q, qd, tau)
+        return pin.aba(self._model, self._data, q, qd, tau)
 
     def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, period: float):
         """Advance (q, q̇) over one control period [s] with τ held; returns the new (q, q̇)."""
         h = period / self.substeps
         accel = self._acceleration
         for _ in range(self.substeps):
-            if self.integrator == "euler":
+            if self.integrator != "rk4":  # euler, or implicit (friction inside the ABA solve)
                 qd = qd + h * accel(q, qd, tau)
                 q = q + h * qd
                 continue
@@ -351,8 +394,10 @@ def simulate(
     times = np.arange(steps + 1) * period
     desired = task.desired(times)
     n, m = robot.n, task.dimension
+    plant.prepare(q0, period)
     task.reset(q0)
     controller.reset(n, m, period, task.row_gains())
+    stiffness = _check_loop(task, controller, q0, period)
 
     fields = controller.diagnostic_fields()
     width = _width(fields)
@@ -393,7 +438,7 @@ def simulate(
                         ),
                         False,
                     )
-                failure = _diagnose(k * period, what, log_diag[k], fields, stiff)
+                failure = _diagnose(k * period, what, log_diag[k], fields, stiffness, stiff)
                 break
             done = k + 1
             if k == steps:
@@ -401,7 +446,11 @@ def simulate(
             q, qd = step(q, qd, tau, period)
             if not (math.isfinite(q.sum()) and math.isfinite(qd.sum())):
                 failure = _diagnose(
-                    (k + 1) * period, "the joint state became non-finite", log_diag[k], fields
+                    (k + 1) * period,
+                    "the joint state became non-finite",
+                    log_diag[k],
+                    fields,
+                    stiffness,
                 )
                 break
             if np.abs(qd).max() > RUNAWAY_SPEED:
@@ -410,6 +459,7 @@ def simulate(
                     f"a joint speed exceeded {RUNAWAY_SPEED:g} rad/s",
                     log_diag[k],
                     fields,
+                    stiffness,
                 )
                 break
             log_q[k + 1], log_qd[k + 1] = q, qd
@@ -435,6 +485,8 @@ def simulate(
         "controller": controller.to_dict(),
         "wall_time_s": wall,
     }
+    if stiffness is not None:
+        info["loop_rate_per_s"] = stiffness.rate
     info.update(metadata or {})
     rows = max(done, 1)  # only complete rows; never the unwritten rest of the buffers
     log = SimulationLog(
@@ -448,6 +500,30 @@ def simulate(
         failure.log = log
         raise failure
     return log
+
+
+def _check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
+    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness."""
+    damping = controller.feedback_damping()
+    if damping is None:
+        return None
+    _, jacobian = task.measure(q0)
+    task.reset(q0)  # measure may have advanced the task's state (the aligned null space)
+    stiffness = loop_stiffness(task.robot, jacobian, damping, q0, period)
+    if stiffness.product > UNSTABLE:
+        raise ConfigurationError(
+            "gains",
+            f"too stiff for the control period: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+        )
+    if stiffness.product > MARGINAL:
+        warnings.warn(
+            f"gains close to what the control period can hold: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+            NnacWarning,
+            stacklevel=3,
+        )
+    return stiffness
 
 
 def _width(fields: dict[str, int | None]) -> int:
@@ -468,7 +544,12 @@ def _unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.nd
 
 
 def _diagnose(
-    time: float, what: str, diag_row: np.ndarray, fields: dict[str, int], stiff: bool = True
+    time: float,
+    what: str,
+    diag_row: np.ndarray,
+    fields: dict[str, int],
+    stiffness: LoopStiffness | None,
+    stiff: bool = True,
 ) -> SimulationDivergedError:
     """A divergence error with the likely cause spelt out."""
     hints = []
@@ -478,6 +559,8 @@ def _diagnose(
             if name == "theta_norm":
                 hints.append(f"‖θ̂‖ = {diag_row[offset]:.3g}")
             offset += 1 if size is None else size
+    if stiff and stiffness is not None:
+        hints.append(f"at the start {stiffness.describe()}")
     if stiff:
         hints.append(
             "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "

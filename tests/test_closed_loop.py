@@ -99,10 +99,11 @@ def test_euler_plant_converges_to_the_rk4_result():
 
 
 def test_divergence_stops_with_the_time_and_keeps_the_log():
-    # K_v far beyond what a 1 ms loop can damp, and actuators without effort limits
-    scenario = replace(default_scenario(), duration=2.0, gains=NeuralGains(kv=5e4))
+    # adaptation gains far too high, actuators without effort limits: the weights run away
+    scenario = replace(default_scenario(), duration=2.0, gains=NeuralGains().with_gamma(1e4))
     with pytest.raises(
-        SimulationDivergedError, match=r"simulation diverged at t = \d+\.\d{4} s: .*gains too stiff"
+        SimulationDivergedError,
+        match=r"simulation diverged at t = \d+\.\d{4} s: .*‖θ̂‖ = .*λ·dt = 0\.069.*lower K_v, Λ or Γ",
     ) as info:
         scenario.run(saturate=False)
     error = info.value
@@ -110,6 +111,36 @@ def test_divergence_stops_with_the_time_and_keeps_the_log():
     assert error.log is not None and error.log.status == "diverged"
     assert error.log.t[-1] <= error.time + 1e-12
     assert np.all(np.isfinite(error.log.q))
+
+
+def test_gains_the_loop_cannot_hold_are_refused_before_the_run():
+    scenario = replace(default_scenario(), duration=2.0, gains=NeuralGains(kv=5e4))
+    with pytest.raises(
+        ConfigurationError,
+        match=r"gains: too stiff for the control period: the loop's fastest damping rate is λ = 1\.59e\+05 1/s .* λ·dt = 159 against a limit of 2 at dt = 0\.001 s; .*lower K_v, or shorten the control period below 1\.26e-05 s",
+    ):
+        scenario.run()
+
+
+def test_gains_near_the_limit_are_warned_about():
+    from nnac.exceptions import NnacWarning
+    from nnac.stability import loop_stiffness
+
+    scenario = replace(default_scenario(), duration=0.05, gains=NeuralGains(kv=400.0))
+    with pytest.warns(
+        NnacWarning, match=r"gains close to what the control period can hold: .*λ·dt = 1\.\d+"
+    ):
+        log = scenario.run()
+    # the figure is the eigenvalue of M⁻¹ J_eᵀ D J_e, computed here independently
+    robot = scenario.robot()
+    q0 = robot.start_posture
+    jac = robot.jacobian(q0)
+    damping = 400.0 + 0.1 * (log.theta_norm[0] + 10.0)
+    expected = np.max(
+        np.linalg.eigvals(np.linalg.solve(robot.mass_matrix(q0), damping * jac.T @ jac)).real
+    )
+    assert log.metadata["loop_rate_per_s"] == pytest.approx(expected, rel=1e-9)
+    assert loop_stiffness(robot, jac, np.full(2, damping), q0, 1e-3).rate == pytest.approx(expected)
 
 
 def test_ctrl_c_keeps_what_was_simulated():
@@ -199,19 +230,24 @@ def test_bad_duration_and_period(planar3r, value):
 
 def test_a_criterion_undefined_mid_run_is_named(planar3r):
     from nnac.augmented import AugmentedTask
-    from nnac.criteria import JointLimits
+    from nnac.criteria import JointDisplacement
 
-    # limits so tight around the start that the self-motion leaves them within the run
     q0 = np.array([0.3, 0.9, 0.9])
-    criterion = JointLimits(q0 - 0.02, q0 + 0.02)
-    task = AugmentedTask(
-        CartesianTask(planar3r, Circle.starting_at(planar3r.position(q0), 0.2, 5.0)), criterion
-    )
+
+    class DefinedNearTheStart(JointDisplacement):
+        """½qᵀq, but undefined once a joint has moved 0.05 rad from the start (like a barrier)."""
+
+        def gradient(self, q):
+            return q.copy() if np.abs(q - q0).max() < 0.05 else np.full(q.size, np.nan)
+
+    circle = Circle.starting_at(planar3r.position(q0), 0.2, 5.0)
+    task = AugmentedTask(CartesianTask(planar3r, circle), DefinedNearTheStart())
     with pytest.raises(
         SimulationDivergedError,
         match=r"the task's coordinates or Jacobian became non-finite at q = .*joint-limit barrier",
-    ):
+    ) as info:
         simulate(task, NeuralAdaptiveController(), q0, duration=5.0)
+    assert "too stiff" not in str(info.value)
 
 
 def test_progress_bar_reports_on_stderr(capsys):

@@ -73,6 +73,13 @@ class Controller(ABC):
         """
         return np.zeros(0)
 
+    def feedback_damping(self) -> np.ndarray | None:
+        """The task-space velocity feedback gain per row after :meth:`reset` [N·s/m], (m,), or None.
+
+        The simulation uses it to check, before a run, that the digital loop can hold it.
+        """
+        return None
+
     def to_dict(self) -> dict:
         """A JSON-serialisable description for the run summary."""
         return {"kind": type(self).__name__}

@@ -95,6 +95,10 @@ class NeuralAdaptiveController(Controller):
         self._diag[3 * m] = theta_norm
         return signals.jacobian.T @ u
 
+    def feedback_damping(self) -> np.ndarray:
+        """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s."""
+        return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
+
     def estimates(self, q: np.ndarray, qd: np.ndarray) -> networks.NetworkOutputs:
         """The networks' current M̂*, Ĉ*, Ĥ* at (q, q̇), for diagnostics."""
         return networks.evaluate(self.weights, q, qd)
