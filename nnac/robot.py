@@ -29,7 +29,7 @@ from nnac.exceptions import (
     TaskAxesError,
     UrdfError,
 )
-from nnac.urdf import UrdfDescription, read_urdf
+from nnac.urdf import UrdfDescription, read_urdf, visual_meshes
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -241,6 +241,14 @@ class Robot:
                 f"{self.tool_frame!r}: the task cannot be tracked",
             )
         return axes
+
+    def visual_meshes(self) -> dict[str, list[Path]]:
+        """Each link's visual mesh files, resolved against the URDF's folder and ``package_dirs``.
+
+        Raises:
+            UrdfError: for a mesh that cannot be found (the message names where it looked).
+        """
+        return visual_meshes(self.description, self.package_dirs)
 
     def frame_names(self) -> list[str]:
         """Names of every frame of the (reduced) Pinocchio model."""

@@ -22,7 +22,8 @@ A scenario file has up to four tables, every key optional (the defaults above fi
     u = [1, 0]                 # plane of the circle (orthonormal u, v); default the first two axes
     v = [0, 1]
     clockwise = false
-    # for kind = "line": goal = [...] (required), start = [...] (default: the tool),
+    # for kind = "line": goal = [...] or offset = [...] (goal = start + offset; default
+    #                     0.1 m toward −(first task axis)), start = [...] (default: the tool),
     #                     duration = 2.0, delay = 0.0
 
     [simulation]
@@ -134,7 +135,7 @@ class Scenario:
         start = robot.position(self.initial_configuration(robot))
         allowed = {
             "circle": {"radius", "period", "centre", "u", "v", "clockwise"},
-            "line": {"goal", "start", "duration", "delay"},
+            "line": {"goal", "offset", "start", "duration", "delay"},
         }
         if kind not in allowed:
             raise ConfigurationError(
@@ -152,14 +153,15 @@ class Scenario:
             if "centre" in spec:
                 return Circle(spec["centre"], **args)
             return Circle.starting_at(start, **args)
-        if "goal" not in spec:
-            raise ConfigurationError("trajectory.goal", "a line needs a goal position [m]")
-        return MinimumJerkLine(
-            spec.get("start", start),
-            spec["goal"],
-            spec.get("duration", 2.0),
-            spec.get("delay", 0.0),
-        )
+        line_start = np.asarray(spec.get("start", start), dtype=float)
+        if "goal" in spec and "offset" in spec:
+            raise ConfigurationError("trajectory", "give a line's goal or its offset, not both")
+        if "goal" in spec:
+            goal = spec["goal"]
+        else:  # default: 0.1 m toward −(first task axis), a move every catalog arm can make
+            default = -0.1 * np.eye(robot.m)[0]
+            goal = line_start + np.asarray(spec.get("offset", default), dtype=float)
+        return MinimumJerkLine(line_start, goal, spec.get("duration", 2.0), spec.get("delay", 0.0))
 
     def criterion(self, robot: Robot) -> RedundancyCriterion:
         """The strategy-2 criterion Ω for ``robot`` (the paper's ½qᵀq by default)."""
@@ -251,21 +253,52 @@ def default_scenario() -> Scenario:
     return Scenario()
 
 
-#: What suits each catalog arm, as scenario-file tables over the defaults. The Panda's h rows get
-#: K_v = 2: with the paper's 10, the loop's fastest damping rate (eig of M⁻¹ J_eᵀ K J_e) is
-#: 1.8e3 1/s, against the 2/dt = 2e3 1/s that an explicit 1 ms loop can take; with 2 it is 5.7e2.
+#: What suits each catalog arm, as scenario-file tables over the defaults (the paper's, for planar3r).
+#: For the three example-robot-data arms, all position tasks (xyz):
+#: - a vertical circle (x–z) of radius 0.1 m and period 5 s from the start posture, which the catalog
+#:   chooses away from singularities and joint limits;
+#: - Γ = 20 (the paper: 5): they carry 30–50 N of Cartesian gravity at the tool against the planar
+#:   arm's 13 N, so Ĥ* must learn outputs three or four times larger in the same time; with Γ = 5 the
+#:   UR5's strategy-2 error over the last 5 s of 20 s is 13.8 mm, with 20 it is 3.3 mm;
+#: - the rest-posture criterion at the start posture for strategy 2, with h rows K_v, Λ chosen so that
+#:   the loop's fastest damping rate (:mod:`nnac.stability`) stays well inside 2/dt at 1 ms: the
+#:   Panda's light wrist puts K_v = 10 at λ·dt = 2.0, so its h rows use K_v = 2 (λ·dt = 0.77); the
+#:   xArm7's last joints (10⁻⁴ kg·m² for joint 7) put unit weights at λ·dt = 94, so its criterion
+#:   weighs the wrist joints 0.1, 0.1, 0.01 (λ·dt = 0.71 with K_v = 10).
+#: - The xArm7's URDF friction (2 N·m·s/rad on 10⁻⁴ kg·m²) is too stiff for an explicit integrator
+#:   at any useful step, so its plant uses ``integrator = "implicit"``.
+_VERTICAL_CIRCLE = {
+    "kind": "circle",
+    "radius": 0.1,
+    "period": 5.0,
+    "u": [1.0, 0.0, 0.0],
+    "v": [0.0, 0.0, 1.0],
+}
 ROBOT_PRESETS: dict[str, dict] = {
     "planar3r": {},
     "panda": {
         "robot": {"name": "panda"},
-        "trajectory": {
-            "kind": "circle",
-            "radius": 0.1,
-            "period": 5.0,
-            "u": [1.0, 0.0, 0.0],
-            "v": [0.0, 0.0, 1.0],
-        },
+        "trajectory": _VERTICAL_CIRCLE,
         "strategy": {"criterion": "rest_posture", "kv": 2.0, "lam": 5.0},
+        "controller": {"gamma": 20.0},
+    },
+    "ur5": {
+        "robot": {"name": "ur5"},
+        "trajectory": _VERTICAL_CIRCLE,
+        "strategy": {"criterion": "rest_posture", "kv": 10.0, "lam": 5.0},
+        "controller": {"gamma": 20.0},
+    },
+    "xarm7": {
+        "robot": {"name": "xarm7"},
+        "trajectory": _VERTICAL_CIRCLE,
+        "strategy": {
+            "criterion": "rest_posture",
+            "weights": [1.0, 1.0, 1.0, 1.0, 0.1, 0.1, 0.01],
+            "kv": 10.0,
+            "lam": 5.0,
+        },
+        "simulation": {"integrator": "implicit"},
+        "controller": {"gamma": 20.0},
     },
 }
 

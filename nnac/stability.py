@@ -45,7 +45,7 @@ class LoopStiffness:
         row = int(np.argmax(self.row_rates))
         return (
             f"the loop's fastest damping rate is λ = {self.rate:.3g} 1/s (largest eigenvalue of "
-            f"M⁻¹J_eᵀD J_e), λ·dt = {self.product:.3g} against a limit of {UNSTABLE:g} at "
+            f"M⁻¹J_eᵀD J_e), λ·dt = {self.product:.4g} against a limit of {UNSTABLE:g} at "
             f"dt = {self.period:g} s; task row {row} alone gives {self.row_rates[row]:.3g} 1/s"
         )
 

@@ -96,7 +96,10 @@ adaptation = true
             '[trajectory]\nkind = "spiral"',
             r"trajectory.kind: unknown 'spiral'; valid: circle, line",
         ),
-        ('[trajectory]\nkind = "line"', r"trajectory.goal: a line needs a goal position"),
+        (
+            '[trajectory]\nkind = "line"\ngoal = [0.4, 0.7]\noffset = [0.1, 0.0]',
+            r"trajectory: give a line's goal or its offset, not both",
+        ),
     ],
 )
 def test_bad_scenario_files(tmp_path, text, message):
