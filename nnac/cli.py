@@ -92,10 +92,22 @@ def _parser() -> argparse.ArgumentParser:
     ctl.add_argument("--first-layer-sign", choices=["derived", "paper"],
                      help="sign in eq. 11's regressor (default: derived)")  # fmt: skip
     ctl.add_argument("--backend", choices=["compiled", "numpy"])
+    view = run.add_argument_group("viewer")
+    view.add_argument(
+        "--viewer", action="store_true", help="show the run live in Meshcat (prints the URL)"
+    )
+    _viewer_options(view)
+    view.add_argument("--viewer-errors", choices=["continue", "stop"], default="continue",
+                      help="if the viewer fails: run on without it (default) or stop")  # fmt: skip
     out = run.add_argument_group("output")
     out.add_argument("--out", type=Path, help="results folder (default results/<robot>-<time>)")
     out.add_argument("--no-figures", action="store_true", help="write the log only")
     out.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    replay = commands.add_parser("replay", help="show a saved run in Meshcat, or export it as HTML")
+    replay.add_argument("log", type=Path, help="a log.npz written by nnac run")
+    replay.add_argument("--robot", help="the robot to replay on (default: the log's own)")
+    _viewer_options(replay)
 
     info = commands.add_parser("info", help="describe a robot")
     info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
@@ -103,6 +115,18 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--axes", help="task axes")
     info.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE")
     return parser
+
+
+def _viewer_options(group) -> None:
+    group.add_argument(
+        "--port", type=int, help="Meshcat web port (default: the first free from 7000)"
+    )
+    group.add_argument("--speed", type=float, default=1.0,
+                       help="simulated seconds per wall second in the viewer; 'inf' never waits")  # fmt: skip
+    group.add_argument("--export-html", type=Path, metavar="FILE",
+                       help="write the run as a self-contained HTML animation that plays offline")  # fmt: skip
+    group.add_argument("--keep-open", action="store_true",
+                       help="keep the Meshcat server up after the run, until Ctrl-C")  # fmt: skip
 
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
@@ -197,13 +221,51 @@ def write_results(log: SimulationLog, robot, folder: Path, figures: bool) -> lis
     return written
 
 
-def _simulate(scenario: Scenario, quiet: bool) -> tuple[SimulationLog, int]:
+def _simulate(scenario: Scenario, quiet: bool, observer=None, viewer_errors="continue"):
     """Run a scenario; a divergence is reported and its partial log returned with exit status 2."""
+    from nnac.simulation import ViewerStoppedError
+
     try:
-        return scenario.run(progress=not quiet), 0
+        return scenario.run(progress=not quiet, observer=observer, observer_errors=viewer_errors), 0
     except SimulationDivergedError as error:
         print(f"nnac: error: {error}", file=sys.stderr)
         return error.log, 2
+    except ViewerStoppedError as error:
+        print(f"nnac: error: {error}", file=sys.stderr)
+        return error.log, 2
+
+
+def _open_viewer(robot, args):
+    """A live viewer, or None: with --viewer-errors continue a viewer that cannot start is skipped."""
+    from nnac.visualization import Viewer, ViewerError
+
+    try:
+        viewer = Viewer(robot, port=args.port)
+    except ViewerError as error:
+        if getattr(args, "viewer_errors", "stop") == "stop":
+            raise
+        print(f"nnac: warning: {error}; running without the viewer", file=sys.stderr)
+        return None
+    print(f"nnac: viewer at {viewer.url}")
+    return viewer
+
+
+def _finish_viewer(viewer, log, args) -> list[Path]:
+    """Export the run if asked, keep the server up if asked, and close it."""
+    written = []
+    try:
+        if args.export_html:
+            written.append(viewer.export_html(log, args.export_html))
+        if args.keep_open:
+            print(f"nnac: viewer still at {viewer.url}; Ctrl-C to close")
+            try:
+                while True:
+                    time.sleep(1.0)
+            except KeyboardInterrupt:
+                pass
+    finally:
+        viewer.close()
+    return written
 
 
 def _report(log: SimulationLog, label: str = "") -> None:
@@ -222,8 +284,14 @@ def command_run(args: argparse.Namespace) -> int:
           f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
     figures = not args.no_figures
     if args.strategy != "both":
-        log, code = _simulate(scenario, args.quiet)
+        viewer = _open_viewer(robot, args) if args.viewer or args.export_html else None
+        observer = viewer.observer(args.speed) if viewer is not None and args.viewer else None
+        if viewer is not None and args.viewer:
+            viewer.show_desired_path(scenario)
+        log, code = _simulate(scenario, args.quiet, observer, args.viewer_errors)
         written = write_results(log, robot, folder, figures)
+        if viewer is not None:
+            written += _finish_viewer(viewer, log, args)
         _report(log)
     else:
         from nnac import plots
@@ -244,6 +312,31 @@ def command_run(args: argparse.Namespace) -> int:
     names = ", ".join(str(p.relative_to(folder)) for p in written)
     print(f"nnac: results in {folder}/ ({names})")
     return code
+
+
+def command_replay(args: argparse.Namespace) -> int:
+    from nnac.robot import Robot
+    from nnac.visualization import Viewer
+
+    log = SimulationLog.load(args.log)
+    meta = log.metadata
+    robot_name = args.robot or meta.get("scenario", {}).get("robot") or meta.get("urdf")
+    if not robot_name:
+        raise ConfigurationError("--robot", "the log does not say its robot; name it with --robot")
+    scenario_robot = meta.get("scenario", {})
+    robot = Robot.load(robot_name, meta.get("tool_frame"), meta.get("axes"),
+                       scenario_robot.get("locked_joints"))  # fmt: skip
+    viewer = Viewer(robot, port=args.port)
+    print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
+    written = []
+    try:
+        viewer.play(log, args.speed)
+        written = _finish_viewer(viewer, log, args)
+    finally:
+        viewer.close()
+    for path in written:
+        print(f"nnac: wrote {path}")
+    return 0
 
 
 def command_info(args: argparse.Namespace) -> int:
@@ -272,6 +365,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return command_run(args)
+        if args.command == "replay":
+            return command_replay(args)
         return command_info(args)
     except NnacError as error:
         print(f"nnac: error: {error}", file=sys.stderr)

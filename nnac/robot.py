@@ -29,7 +29,7 @@ from nnac.exceptions import (
     TaskAxesError,
     UrdfError,
 )
-from nnac.urdf import UrdfDescription, read_urdf, visual_meshes
+from nnac.urdf import UrdfDescription, absolute_mesh_paths, read_urdf, visual_meshes
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -249,6 +249,30 @@ class Robot:
             UrdfError: for a mesh that cannot be found (the message names where it looked).
         """
         return visual_meshes(self.description, self.package_dirs)
+
+    def visual_geometry(self) -> pin.GeometryModel:
+        """The URDF's visual geometry for this (reduced) model, meshes resolved to absolute paths.
+
+        Raises:
+            UrdfError: for a mesh that cannot be found, or geometry Pinocchio cannot read.
+        """
+        xml = absolute_mesh_paths(self.description, self.package_dirs)
+        try:
+            full = pin.buildModelFromXML(xml)
+            geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.VISUAL)
+        except Exception as error:  # Pinocchio raises bare ValueError/RuntimeError
+            raise UrdfError(
+                f"Pinocchio cannot read the visual geometry: {error}", self.description.path
+            ) from None
+        if self.locked_joints:
+            reference = pin.neutral(full)
+            ids = []
+            for joint, value in self.locked_joints.items():
+                joint_id = full.getJointId(joint)
+                reference[full.idx_qs[joint_id]] = value
+                ids.append(joint_id)
+            _, geometry = pin.buildReducedModel(full, geometry, sorted(ids), reference)
+        return geometry
 
     def frame_names(self) -> list[str]:
         """Names of every frame of the (reduced) Pinocchio model."""

@@ -209,7 +209,13 @@ class Scenario:
         gains = self.gains if self.adaptation else self.gains.with_gamma(0.0)
         return NeuralAdaptiveController(gains, self.shape, self.backend)
 
-    def run(self, progress: bool = False, saturate: bool = True) -> SimulationLog:
+    def run(
+        self,
+        progress: bool = False,
+        saturate: bool = True,
+        observer=None,
+        observer_errors: str = "continue",
+    ) -> SimulationLog:
         """Simulate this scenario and return the log (see :func:`nnac.simulation.simulate`).
 
         Raises:
@@ -225,6 +231,8 @@ class Scenario:
             plant=Plant(robot, self.integrator, self.substeps, saturate),
             progress=progress,
             metadata={"scenario": self.to_dict()},
+            observer=observer,
+            observer_errors=observer_errors,
         )
 
     def to_dict(self) -> dict:

@@ -307,6 +307,7 @@ class _AtomicFile:
     def __exit__(self, kind, value, traceback):
         self.handle.close()
         if kind is None:
+            os.chmod(self.tmp, 0o644)  # mkstemp makes it private; a log is an ordinary file
             os.replace(self.tmp, self.path)
         else:
             os.unlink(self.tmp)
@@ -360,6 +361,9 @@ def simulate(
     plant: Plant | None = None,
     progress: bool = False,
     metadata: dict | None = None,
+    observer=None,
+    observer_rate: float = 30.0,
+    observer_errors: str = "continue",
 ) -> SimulationLog:
     """Run the closed loop and return its log.
 
@@ -372,6 +376,11 @@ def simulate(
         plant: The simulated arm (RK4, effort limits applied) by default.
         progress: Show a progress bar on stderr once the run takes more than 2 s of wall time.
         metadata: Extra entries for the log's metadata.
+        observer: ``callback(t, q, task_values)`` called ``observer_rate`` times per simulated
+            second (a live viewer, see :meth:`nnac.visualization.Viewer.observer`); it may sleep to
+            pace the run, and only reads.
+        observer_errors: If the observer raises: ``"continue"`` (warn once and run on without it)
+            or ``"stop"`` (end the run there, as for Ctrl-C, and re-raise).
 
     Returns:
         The log; ``status`` is ``"interrupted"`` if Ctrl-C stopped the run (the log keeps what ran).
@@ -411,10 +420,15 @@ def simulate(
     log_q[0], log_qd[0] = q0, qd0
     xd, xd_dot, xd_ddot = desired
 
+    if observer_errors not in ("continue", "stop"):
+        raise ConfigurationError(
+            "observer_errors", f"must be 'continue' or 'stop', got {observer_errors!r}"
+        )
+    observe_every = max(1, round(1.0 / (observer_rate * period))) if observer is not None else 0
     measure, compute, step = task.measure, controller.compute, plant.step
     applied = plant.applied_torque
     bar = _Progress(duration, progress)
-    status, failure = "complete", None
+    status, failure, observer_failure = "complete", None, None
     q, qd = q0, qd0
     start = wallclock.perf_counter()
     done = 0  # rows 0..done-1 of the log are complete
@@ -441,6 +455,22 @@ def simulate(
                 failure = _diagnose(k * period, what, log_diag[k], fields, stiffness, stiff)
                 break
             done = k + 1
+            if observe_every and k % observe_every == 0:
+                try:
+                    observer(
+                        k * period,
+                        q,
+                        {n: v[0] for n, v in _unpack(log_task[k : k + 1], task_fields).items()},
+                    )
+                except Exception as error:  # the viewer is optional: never lose the run to it
+                    if observer_errors == "stop":
+                        status = "interrupted"
+                        observer_failure = error
+                        break
+                    warnings.warn(
+                        f"the viewer failed and is left out: {error}", NnacWarning, stacklevel=2
+                    )
+                    observe_every = 0
             if k == steps:
                 break
             q, qd = step(q, qd, tau, period)
@@ -499,7 +529,23 @@ def simulate(
         log.status = "diverged"
         failure.log = log
         raise failure
+    if observer_failure is not None:
+        raise ViewerStoppedError(log, observer_failure)
     return log
+
+
+class ViewerStoppedError(NnacError):
+    """The run stopped because its viewer failed (``observer_errors="stop"``).
+
+    Attributes:
+        log: The run up to the stop.
+    """
+
+    def __init__(self, log: SimulationLog, cause: Exception):
+        self.log = log
+        super().__init__(
+            f"the run stopped at t = {log.t[-1]:.3f} s because the viewer failed: {cause}"
+        )
 
 
 def _check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):

@@ -388,9 +388,25 @@ def visual_meshes(
     return meshes
 
 
+def absolute_mesh_paths(description: UrdfDescription, package_dirs: tuple[Path, ...] = ()) -> str:
+    """The URDF text with every ``<mesh filename>`` replaced by its resolved absolute path.
+
+    Raises:
+        UrdfError: for a mesh that cannot be found.
+    """
+    root = ET.fromstring(description.xml)
+    for mesh in root.iter("mesh"):
+        mesh.set(
+            "filename",
+            str(resolve_mesh_uri(mesh.get("filename", ""), description.path, package_dirs)),
+        )
+    return ET.tostring(root, encoding="unicode")
+
+
 __all__ = [
     "UrdfDescription",
     "UrdfJoint",
+    "absolute_mesh_paths",
     "read_urdf",
     "resolve_mesh_uri",
     "visual_meshes",

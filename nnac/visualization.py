@@ -1,0 +1,375 @@
+"""Meshcat views of a run: live in the browser, replayed from a log, or exported as an offline page.
+
+The viewer is the last stage of the data flow (robot → task signals → controller → τ → plant → log →
+viewer): it only reads joint positions and logged values. It draws the arm from its URDF visuals
+(meshes where the URDF has them, the URDF's boxes, cylinders and spheres otherwise), the desired path,
+the tool's actual trace, and for strategy 2 two bars beside the base: Ω (grey, its height) and |h|
+(orange, its height), so that the optimisation can be watched.
+
+The geometry of each link hangs under one Meshcat node per joint, so one update sends one transform per
+joint rather than one per visual.
+
+Everything here needs a Meshcat server; without one (meshcat missing, the port taken, no network
+socket) :class:`Viewer` raises :class:`ViewerError` and the simulation itself never depends on it.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from nnac.exceptions import NnacError
+from nnac.robot import Robot
+from nnac.simulation import SimulationLog
+
+#: Frames per second of simulated time sent to the viewer (live) or to an exported animation.
+FRAME_RATE = 30.0
+#: Points per Meshcat object of the tool's trace: an update resends only the newest chunk.
+TRACE_CHUNK = 100
+#: The trace is redrawn every this many frames (packing its points costs more than moving the arm).
+TRACE_EVERY = 3
+#: Seconds a Meshcat request may take before the server counts as gone.
+REQUEST_TIMEOUT = 5.0
+_ROOT = "nnac"
+
+
+class ViewerError(NnacError):
+    """The Meshcat viewer cannot start, or cannot show what it was given."""
+
+
+class MeshcatServer:
+    """A Meshcat server in a child process, on ``port`` (or the first free port from 7000).
+
+    Raises:
+        ViewerError: if meshcat is missing or the port cannot be used (the message says which).
+    """
+
+    def __init__(self, port: int | None = None, timeout: float = 30.0):
+        command = [sys.executable, "-u", "-m", "nnac._meshcat_server"]
+        if port is not None:
+            command += ["--port", str(int(port))]
+        self.process = subprocess.Popen(
+            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+        )
+        self.zmq_url = self.web_url = None
+        deadline = time.monotonic() + timeout
+        while self.web_url is None:
+            line = self.process.stdout.readline().decode("utf-8", "replace").strip()
+            if line.startswith("zmq_url="):
+                self.zmq_url = line[len("zmq_url=") :]
+            elif line.startswith("web_url="):
+                self.web_url = line[len("web_url=") :]
+            elif line.startswith("error="):
+                self.close()
+                raise ViewerError(f"the Meshcat server cannot start: {line[len('error=') :]}")
+            elif not line and self.process.poll() is not None:
+                error = self.process.stderr.read().decode("utf-8", "replace").strip()
+                raise ViewerError(f"the Meshcat server exited at start: {error[-500:]}")
+            if time.monotonic() > deadline:
+                self.close()
+                raise ViewerError(f"the Meshcat server did not start within {timeout:g} s")
+
+    @property
+    def port(self) -> int:
+        """The web port the server listens on."""
+        return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
+
+    def close(self) -> None:
+        """Stop the server process."""
+        if self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+
+
+def _scaled(transform: np.ndarray, scale: np.ndarray) -> np.ndarray:
+    out = transform.copy()
+    out[:3, :3] = out[:3, :3] * np.asarray(scale)[None, :]
+    return out
+
+
+class Viewer:
+    """The arm in Meshcat, with its desired path, the tool's trace and, for strategy 2, h and Ω.
+
+    Args:
+        robot: The arm to draw.
+        port: The web port; None takes the first free one from 7000.
+
+    Raises:
+        ViewerError: if the server cannot start or the URDF's visuals cannot be loaded.
+    """
+
+    def __init__(self, robot: Robot, port: int | None = None):
+        try:
+            import meshcat
+            from pinocchio.visualize import MeshcatVisualizer
+        except ImportError as error:
+            raise ViewerError(f"the viewer needs meshcat: {error}") from None
+        self.robot = robot
+        self.server = MeshcatServer(port)
+        try:
+            import zmq
+
+            self.meshcat = meshcat.Visualizer(zmq_url=self.server.zmq_url)
+            # a request to a dead server must fail, not hang the simulation
+            self.meshcat.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(REQUEST_TIMEOUT * 1000))
+            self.meshcat.window.zmq_socket.setsockopt(zmq.LINGER, 0)
+            self._load(MeshcatVisualizer)
+        except ViewerError:
+            self.server.close()
+            raise
+        except Exception as error:  # zmq and meshcat raise assorted errors
+            self.server.close()
+            raise ViewerError(f"cannot load {robot.name} into Meshcat: {error}") from None
+        self._data = robot.model.createData()
+        self._trace: list[np.ndarray] = []
+        self._pace_start: float | None = None
+
+    @property
+    def url(self) -> str:
+        """Where to point a browser."""
+        return self.server.web_url
+
+    def _load(self, visualizer_class) -> None:
+        geometry = self.robot.visual_geometry()
+
+        class JointNodes(visualizer_class):
+            def getViewerNodeName(self, geometry_object, geometry_type):  # noqa: N802 (Pinocchio's)
+                return f"{_ROOT}/robot/joint{geometry_object.parentJoint}/{geometry_object.name}"
+
+        import warnings
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # Pinocchio warns about geometry Meshcat cannot show
+            visualizer = JointNodes(self.robot.model, None, geometry)
+            visualizer.initViewer(viewer=self.meshcat)
+            visualizer.loadViewerModel(rootNodeName=f"{_ROOT}/robot")
+        for item in geometry.geometryObjects:
+            node = self.meshcat[f"{_ROOT}/robot/joint{item.parentJoint}/{item.name}"]
+            node.set_transform(_scaled(item.placement.homogeneous, item.meshScale))
+        self._joints = sorted({item.parentJoint for item in geometry.geometryObjects} - {0})
+        if not geometry.ngeoms:
+            self._joints = list(range(1, self.robot.model.njoints))
+            self._draw_skeleton()
+        self.meshcat["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
+        self.meshcat["/Background"].set_property("bottom_color", [0.85, 0.88, 0.92])
+        self._aim_camera()
+
+    def _aim_camera(self) -> None:
+        """Look at the arm's start posture: from −y for a planar x–z task, obliquely otherwise."""
+        points = self._joint_points(self.robot.start_posture)
+        target = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        size = max(float(np.ptp(points, axis=0).max()), 0.5)
+        if set(self.robot.axes) <= {"x", "z"}:
+            offset = np.array([0.0, -1.9, 0.15]) * size
+        else:
+            offset = np.array([1.1, -1.3, 0.6]) * size
+        transform = np.eye(4)
+        transform[:3, 3] = target  # the orbit controls turn about the camera node's origin
+        self.meshcat["/Cameras/default"].set_transform(transform)
+        # the camera's own position lives in three.js's y-up frame: (x, z, −y)
+        self.meshcat["/Cameras/default/rotated/<object>"].set_property(
+            "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
+        )
+
+    def _joint_points(self, q: np.ndarray) -> np.ndarray:
+        model, data = self.robot.model, self.robot.model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        points = [data.oMi[k].translation for k in range(model.njoints)]
+        points.append(data.oMf[self.robot.tool_frame_id].translation)
+        return np.array(points)
+
+    def _draw_skeleton(self) -> None:
+        """Spheres at the joints, for a URDF with no visuals at all."""
+        import meshcat.geometry as mg
+
+        for joint in self._joints:
+            self.meshcat[f"{_ROOT}/robot/joint{joint}/sphere"].set_object(
+                mg.Sphere(0.03), mg.MeshPhongMaterial(color=0x3366CC)
+            )
+
+    # ------------------------------------------------------------------ drawing
+
+    def _full_positions(self, log: SimulationLog, rows: np.ndarray) -> np.ndarray:
+        """The desired path of a log in 3-D [m]: task axes from x_d, the others from the tool."""
+        points = np.array([self.robot.tool_position(q) for q in log.q[rows]])
+        for column, axis in enumerate(self.robot.axes):
+            points[:, "xyz".index(axis)] = log.xd[rows, column]
+        return points
+
+    def set_desired_path(self, points: np.ndarray) -> None:
+        """Draw the desired tool path, points [m] of shape (N, 3), as a black line."""
+        self._line("desired", points, 0x111111)
+
+    def show_desired_path(self, scenario) -> None:
+        """Draw a :class:`nnac.scenario.Scenario`'s desired tool path (sampled at 100 Hz)."""
+        times = np.arange(0.0, scenario.duration + 1e-9, 0.01)
+        desired = scenario.build_trajectory(self.robot).sample(times).position
+        start = self.robot.tool_position(scenario.initial_configuration(self.robot))
+        points = np.tile(start, (times.size, 1))
+        for column, axis in enumerate(self.robot.axes):
+            points[:, "xyz".index(axis)] = desired[:, column]
+        self.set_desired_path(points)
+
+    def clear_trace(self) -> None:
+        """Forget and erase the tool's trace."""
+        self._trace = []
+        self.meshcat[f"{_ROOT}/trace"].delete()
+
+    def _line(self, name: str, points: np.ndarray, colour: int) -> None:
+        import meshcat.geometry as mg
+
+        self.meshcat[f"{_ROOT}/{name}"].set_object(
+            mg.Line(mg.PointsGeometry(np.asarray(points, dtype=float).T),
+                    mg.LineBasicMaterial(color=colour, linewidth=2))
+        )  # fmt: skip
+
+    def show(self, q: np.ndarray, h: np.ndarray | None = None, omega: float | None = None) -> None:
+        """Place the arm at q [rad], extend the tool's trace, and update the h and Ω bars."""
+        model, data = self.robot.model, self._data
+        pin.forwardKinematics(model, data, q)
+        for joint in self._joints:
+            self.meshcat[f"{_ROOT}/robot/joint{joint}"].set_transform(data.oMi[joint].homogeneous)
+        pin.updateFramePlacement(model, data, self.robot.tool_frame_id)
+        self._trace.append(data.oMf[self.robot.tool_frame_id].translation.copy())
+        count = len(self._trace)
+        if count > 1 and count % TRACE_EVERY == 0:
+            chunk = (count - 2) // TRACE_CHUNK  # chunks overlap by one point, so the line is whole
+            start = chunk * TRACE_CHUNK
+            self._line(f"trace/{chunk}", np.array(self._trace[start:]), 0x1F77B4)
+        if omega is not None:
+            self._bar("omega", float(omega), 0xAAAAAA, offset=-0.25)
+        if h is not None:
+            self._bar("h", float(np.linalg.norm(h)) * 20.0, 0xFF7F0E, offset=-0.35)
+
+    def _bar(self, name: str, height: float, colour: int, offset: float) -> None:
+        import meshcat.geometry as mg
+
+        node = self.meshcat[f"{_ROOT}/indicators/{name}"]
+        if not hasattr(self, "_bars"):
+            self._bars: set[str] = set()
+        if name not in self._bars:
+            node.set_object(mg.Box([0.05, 0.05, 1.0]), mg.MeshPhongMaterial(color=colour))
+            self._bars.add(name)
+        height = max(min(height, 2.0), 1e-3)
+        transform = np.diag([1.0, 1.0, height, 1.0])
+        transform[:3, 3] = [offset, 0.0, height / 2]
+        node.set_transform(transform)
+
+    # ------------------------------------------------------------------ time
+
+    def observer(self, speed: float = 1.0):
+        """A callback for :func:`nnac.simulation.simulate` that shows the run as it is simulated.
+
+        Args:
+            speed: Simulated seconds per wall second (1 = real time); ``math.inf`` never waits.
+
+        Returns:
+            ``callback(t, q, task_values)``, to be called about :data:`FRAME_RATE` times per simulated
+            second.
+        """
+        if not (speed > 0):
+            raise ViewerError(f"speed must be > 0, got {speed}")
+        self._pace_start = None
+
+        def callback(t: float, q: np.ndarray, task_values: dict[str, np.ndarray | float]) -> None:
+            self.show(q, task_values.get("h"), task_values.get("criterion"))
+            self._pace(t, speed)
+
+        return callback
+
+    def _pace(self, t: float, speed: float) -> None:
+        now = time.perf_counter()
+        if self._pace_start is None:
+            self._pace_start = now - t / speed if math.isfinite(speed) else now
+        if math.isfinite(speed):
+            delay = self._pace_start + t / speed - now
+            if delay > 0:
+                time.sleep(delay)
+
+    def _check_log(self, log: SimulationLog) -> None:
+        names = log.metadata.get("joint_names")
+        if log.q.shape[1] != self.robot.n or (
+            names is not None and list(names) != list(self.robot.joint_names)
+        ):
+            raise ViewerError(
+                f"the log is of robot {log.metadata.get('robot', '?')!r} with joints {names}, "
+                f"not of {self.robot.name!r} ({list(self.robot.joint_names)}): replay it on its own robot"
+            )
+
+    def _frames(self, log: SimulationLog) -> np.ndarray:
+        if log.t.size < 2:
+            return np.arange(log.t.size)
+        stride = max(1, round(1.0 / (FRAME_RATE * (log.t[1] - log.t[0]))))
+        return np.arange(0, log.t.size, stride)
+
+    def play(self, log: SimulationLog, speed: float = 1.0) -> None:
+        """Replay a saved run without simulating again, ``speed`` times real time.
+
+        Raises:
+            ViewerError: if the log is of another robot.
+        """
+        self._check_log(log)
+        rows = self._frames(log)
+        self.set_desired_path(self._full_positions(log, rows))
+        self.clear_trace()
+        self._pace_start = None
+        h = log.h
+        criterion = log.task_values.get("criterion")
+        for k in rows:
+            self.show(
+                log.q[k], None if h is None else h[k], None if criterion is None else criterion[k]
+            )
+            self._pace(float(log.t[k]), speed)
+
+    def export_html(self, log: SimulationLog, path: str | Path) -> Path:
+        """Write the run as a self-contained HTML page with a Meshcat animation that plays offline.
+
+        Raises:
+            ViewerError: if the log is of another robot.
+        """
+        import meshcat.animation
+
+        self._check_log(log)
+        rows = self._frames(log)
+        self.set_desired_path(self._full_positions(log, rows))
+        self.clear_trace()
+        self._line("trace/0", [self.robot.tool_position(q) for q in log.q[rows]], 0x1F77B4)
+        self.show(log.q[0])  # the still picture before the animation starts
+        animation = meshcat.animation.Animation(default_framerate=FRAME_RATE)
+        data = self.robot.model.createData()
+        for frame, k in enumerate(rows):
+            pin.forwardKinematics(self.robot.model, data, log.q[k])
+            with animation.at_frame(self.meshcat, frame) as at:
+                for joint in self._joints:
+                    at[f"{_ROOT}/robot/joint{joint}"].set_transform(data.oMi[joint].homogeneous)
+        self.meshcat.set_animation(animation, play=True, repetitions=1000)
+        html = self.meshcat.static_html()
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
+        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+            handle.write(html)
+        os.chmod(temporary, 0o644)
+        os.replace(temporary, path)
+        return path
+
+    def close(self) -> None:
+        """Stop the Meshcat server."""
+        self.server.close()
+
+    def __enter__(self) -> Viewer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

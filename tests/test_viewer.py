@@ -1,0 +1,154 @@
+"""The Meshcat viewer, checked in a real (headless) browser, and the run's independence from it."""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import warnings
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import load_robot
+
+from nnac.exceptions import NnacWarning
+from nnac.scenario import default_scenario, scenario_for
+from nnac.screenshot import chromium, read_png, screenshot
+from nnac.simulation import SimulationLog, ViewerStoppedError
+
+pytestmark = pytest.mark.skipif(
+    chromium() is None and not os.environ.get("CI"),
+    reason="Chromium is not installed (apt-get install chromium); CI installs it",
+)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
+    """Pixels that differ visibly between two screenshots."""
+    return np.abs(a.astype(int) - b.astype(int)).max(axis=2) > threshold
+
+
+@pytest.mark.parametrize("name", ["planar3r", "panda"])
+def test_the_viewer_draws_the_arm_and_follows_the_simulation(name, tmp_path):
+    from nnac.visualization import Viewer
+
+    robot = load_robot(name)
+    meshes = robot.visual_geometry().ngeoms
+    port = _free_port()
+    with Viewer(robot, port=port) as viewer:
+        assert viewer.url == f"http://127.0.0.1:{port}/static/"
+        viewer.meshcat["nnac/robot"].set_property("visible", False)
+        empty = read_png(screenshot(viewer.url, tmp_path / "empty.png", min_meshes=meshes))
+        viewer.meshcat["nnac/robot"].set_property("visible", True)
+        viewer.show(robot.start_posture)
+        before = read_png(screenshot(viewer.url, tmp_path / "before.png", min_meshes=meshes))
+        arm = changed(before, empty)
+        assert arm.sum() > 500, "the arm is not drawn"
+        # advance the simulation with the viewer attached, at its fastest
+        scenario = replace(scenario_for(name), duration=1.5)
+        log = scenario.run(observer=viewer.observer(math.inf))
+        moved = float(np.abs(log.q[-1] - log.q[0]).max())
+        assert moved > 0.05
+        after = read_png(screenshot(viewer.url, tmp_path / "after.png", min_meshes=meshes))
+    difference = changed(after, before)
+    rows, cols = np.nonzero(arm)
+    box = difference[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
+    assert box.sum() > 100, "the picture did not change where the arm is"
+
+
+def test_exported_html_plays_offline(tmp_path):
+    from nnac.visualization import Viewer
+
+    robot = load_robot("planar3r")
+    log = replace(default_scenario(), duration=2.0).run()
+    with Viewer(robot) as viewer:
+        viewer.meshcat["nnac/robot"].set_property("visible", False)
+        empty = read_png(screenshot(viewer.url, tmp_path / "empty.png", min_meshes=8))
+        viewer.meshcat["nnac/robot"].set_property("visible", True)
+        page = viewer.export_html(log, tmp_path / "run.html")
+    # the server is closed: the page must stand alone
+    text = page.read_text()
+    assert "http://" not in text.split("<script>")[0] and "MeshCat.Viewer" in text
+    shot = read_png(screenshot(page.as_uri(), tmp_path / "page.png", min_meshes=8))
+    assert changed(shot, empty).sum() > 500
+
+
+def test_a_port_in_use_is_a_clear_error():
+    from nnac.visualization import Viewer, ViewerError
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(
+            ViewerError,
+            match=rf"the Meshcat server cannot start: cannot listen on 127\.0\.0\.1:{port}",
+        ):
+            Viewer(load_robot("planar3r"), port=port)
+
+
+def test_a_log_of_another_robot_is_refused(tmp_path):
+    from nnac.visualization import Viewer, ViewerError
+
+    log = replace(default_scenario(), duration=0.1).run()
+    with (
+        Viewer(load_robot("panda")) as viewer,
+        pytest.raises(
+            ViewerError,
+            match=r"the log is of robot 'planar3r' with joints \['joint1', 'joint2', 'joint3'\], not of 'panda'",
+        ),
+    ):
+        viewer.play(log)
+
+
+def test_replay_from_a_saved_log_through_the_cli(tmp_path):
+    from nnac.cli import main
+
+    log = replace(default_scenario(), duration=0.5).run()
+    log.save(tmp_path / "log")
+    page = tmp_path / "replay.html"
+    assert (
+        main(["replay", str(tmp_path / "log.npz"), "--speed", "inf", "--export-html", str(page)])
+        == 0
+    )
+    assert page.stat().st_size > 100_000
+
+
+def test_a_failing_viewer_never_loses_the_run():
+    def broken(t, q, values):
+        raise ConnectionError("the viewer went away")
+
+    scenario = replace(default_scenario(), duration=0.5)
+    with pytest.warns(
+        NnacWarning, match=r"the viewer failed and is left out: the viewer went away"
+    ):
+        log = scenario.run(observer=broken)
+    assert log.status == "complete" and log.t[-1] == pytest.approx(0.5)
+    with pytest.raises(
+        ViewerStoppedError, match=r"the run stopped at t = 0\.000 s because the viewer failed"
+    ) as info:
+        scenario.run(observer=broken, observer_errors="stop")
+    assert isinstance(info.value.log, SimulationLog) and info.value.log.status == "interrupted"
+
+
+def test_cli_runs_on_without_a_viewer_that_cannot_start(tmp_path, capsys):
+    from nnac.cli import main
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = str(taken.getsockname()[1])
+        args = ["run", "--viewer", "--port", port, "--duration", "0.3", "--no-figures", "--quiet"]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            assert main([*args, "--out", str(tmp_path / "a")]) == 0
+        assert "running without the viewer" in capsys.readouterr().err
+        assert (tmp_path / "a" / "log.npz").is_file()
+        assert main([*args, "--viewer-errors", "stop", "--out", str(tmp_path / "b")]) == 2
+        assert "the Meshcat server cannot start" in capsys.readouterr().err
