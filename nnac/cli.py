@@ -109,6 +109,20 @@ def _parser() -> argparse.ArgumentParser:
     replay.add_argument("--robot", help="the robot to replay on (default: the log's own)")
     _viewer_options(replay)
 
+    compare = commands.add_parser(
+        "compare", help="the neural controller against four baselines: one table, one figure"
+    )
+    compare.add_argument(
+        "--robot", help="catalog name or URDF path (default: the paper's scenario)"
+    )
+    compare.add_argument("--scenario", type=Path, help="a TOML scenario file")
+    compare.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
+    compare.add_argument("--disturbance", action="store_true",
+                         help="a 1 kg payload on the tool at t = 10 s and noise on the measured q̇")  # fmt: skip
+    compare.add_argument("--learned-model", action="store_true",
+                         help="also plot what the networks learned against the true model")  # fmt: skip
+    compare.add_argument("--out", type=Path, help="results folder (default results/compare-<time>)")
+
     info = commands.add_parser("info", help="describe a robot")
     info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
     info.add_argument("--tool", help="tool frame")
@@ -339,6 +353,29 @@ def command_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_compare(args: argparse.Namespace) -> int:
+    from nnac.compare import compare, learned_model_figure
+
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    elif args.robot:
+        scenario = scenario_for(args.robot)
+    else:
+        scenario = default_scenario()
+    if args.duration is not None:
+        scenario = apply_overrides(scenario, {"simulation": {"duration": args.duration}})
+    folder = args.out or Path("results") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
+    compare(scenario, folder, disturbance=args.disturbance)
+    print((folder / "table.md").read_text(), end="")
+    if args.learned_model:
+        summary = learned_model_figure(scenario, folder / "learned_model.png")
+        print("learned model, relative errors over the last 5 s: " + ", ".join(
+            f"{k} {v:.3g}" for k, v in summary.items()))  # fmt: skip
+    print(f"nnac: results in {folder}/ (table.md, table.csv, figure.png"
+          + (", learned_model.png)" if args.learned_model else ")"))  # fmt: skip
+    return 0
+
+
 def command_info(args: argparse.Namespace) -> int:
     from nnac.robot import Robot
 
@@ -367,6 +404,8 @@ def main(argv: list[str] | None = None) -> int:
             return command_run(args)
         if args.command == "replay":
             return command_replay(args)
+        if args.command == "compare":
+            return command_compare(args)
         return command_info(args)
     except NnacError as error:
         print(f"nnac: error: {error}", file=sys.stderr)

@@ -24,7 +24,13 @@ import pinocchio as pin
 from nnac.controllers.base import Controller, TaskSignals
 from nnac.exceptions import ConfigurationError, NnacError, NnacWarning, SimulationDivergedError
 from nnac.robot import Robot
-from nnac.stability import MARGINAL, UNSTABLE, LoopStiffness, loop_stiffness
+from nnac.stability import (
+    MARGINAL,
+    UNSTABLE,
+    LoopStiffness,
+    joint_loop_stiffness,
+    loop_stiffness,
+)
 from nnac.tasks import Task
 
 INTEGRATORS = ("rk4", "euler", "implicit")
@@ -46,10 +52,19 @@ class Plant:
             largest slope, with ABA on a copy of the model whose armature is raised by hD.
         substeps: Integration steps per control period, ≥ 1.
         saturate: Clip the commanded torque to the URDF effort limits (counted in the log).
+        payload_mass: A point mass [kg] fixed to the tool frame at ``payload_time`` [s]: a
+            disturbance of the plant alone (the controller is not told).
+        payload_time: When the payload is attached [s].
     """
 
     def __init__(
-        self, robot: Robot, integrator: str = "rk4", substeps: int = 1, saturate: bool = True
+        self,
+        robot: Robot,
+        integrator: str = "rk4",
+        substeps: int = 1,
+        saturate: bool = True,
+        payload_mass: float = 0.0,
+        payload_time: float = math.inf,
     ):
         if integrator not in INTEGRATORS:
             raise ConfigurationError(
@@ -66,6 +81,10 @@ class Plant:
         self._limits = robot.effort_limits
         self._friction = robot.has_friction
         self._implicit_model = None
+        if not (math.isfinite(payload_mass) and payload_mass >= 0):
+            raise ConfigurationError("payload_mass", f"must be >= 0 kg, got {payload_mass!r}")
+        self.payload_mass, self.payload_time = float(payload_mass), float(payload_time)
+        self._payload = None  # (model, data) with the payload, built in prepare
 
     def friction_rate(self, q: np.ndarray) -> float:
         """The fastest decay rate the URDF friction gives the plant at q [1/s]: max eig M⁻¹D."""
@@ -83,12 +102,21 @@ class Plant:
                 with the rate, the step and what to change.
         """
         h = period / self.substeps
+        self._model, self._data = self.robot.model, self.robot.model.createData()
+        if self.payload_mass > 0:
+            self._payload = self._with_payload(self.robot.model)
         if self.integrator == "implicit":
             slope = self.robot.damping + self.robot.coulomb_friction / self.robot.coulomb_smoothing
-            self._implicit_model = self.robot.model.copy()
-            self._implicit_model.armature = self._implicit_model.armature + h * slope
-            self._model = self._implicit_model
-            self._data = self._implicit_model.createData()
+            for which in ("plain", "payload"):
+                base = self._model if which == "plain" else (self._payload or (None,))[0]
+                if base is None:
+                    continue
+                model = base.copy()
+                model.armature = model.armature + h * slope
+                if which == "plain":
+                    self._model, self._data = model, model.createData()
+                else:
+                    self._payload = (model, model.createData())
             return
         rate = self.friction_rate(q0)
         if rate * h > EXPLICIT_LIMIT:
@@ -107,15 +135,31 @@ class Plant:
         clipped = np.clip(tau, -self._limits, self._limits)
         return clipped, bool(np.any(clipped != tau))
 
-    def _acceleration(self, q, qd, tau):
+    def _with_payload(self, model):
+        """A copy of ``model`` with the payload as a point mass at the tool frame."""
+        frame = model.frames[self.robot.tool_frame_id]
+        heavier = model.copy()
+        point = pin.Inertia(self.payload_mass, frame.placement.translation, np.zeros((3, 3)))
+        heavier.inertias[frame.parentJoint] = heavier.inertias[frame.parentJoint] + point
+        return heavier, heavier.createData()
+
+    def _acceleration(self, q, qd, tau, model=None, data=None):
         if self._friction:
             tau = tau - self.robot.friction(qd)
-        return pin.aba(self._model, self._data, q, qd, tau)
+        return pin.aba(model or self._model, data or self._data, q, qd, tau)
 
-    def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, period: float):
-        """Advance (q, q̇) over one control period [s] with τ held; returns the new (q, q̇)."""
+    def step(
+        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, period: float, time: float = 0.0
+    ):
+        """Advance (q, q̇) over one control period [s] from ``time`` [s] with τ held; new (q, q̇)."""
         h = period / self.substeps
         accel = self._acceleration
+        if self._payload is not None and time >= self.payload_time:
+            model, data = self._payload
+
+            def accel(q, qd, tau):
+                return self._acceleration(q, qd, tau, model, data)
+
         for _ in range(self.substeps):
             if self.integrator != "rk4":  # euler, or implicit (friction inside the ABA solve)
                 qd = qd + h * accel(q, qd, tau)
@@ -150,6 +194,8 @@ class SimulationLog:
         omega: Ω(q) = ½qᵀq [rad²], (N,).
         metadata: Scenario, robot and controller description (JSON-serialisable).
         status: ``"complete"``, ``"interrupted"`` (Ctrl-C) or ``"diverged"``.
+        snapshots: Where asked for, the controller's state at sampled times: ``t`` (K,) and
+            ``state`` (K, dim).
     """
 
     t: np.ndarray
@@ -164,6 +210,7 @@ class SimulationLog:
     omega: np.ndarray | None = None
     metadata: dict = field(default_factory=dict)
     status: str = "complete"
+    snapshots: dict[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self):
         if self.omega is None:
@@ -256,6 +303,7 @@ class SimulationLog:
         }  # fmt: skip
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays.update({f"task_{k}": v for k, v in self.task_values.items()})
+        arrays.update({f"snap_{k}": v for k, v in self.snapshots.items()})
         npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
         with _AtomicFile(npz_path, "wb") as handle:
             np.savez(handle, **arrays)
@@ -282,12 +330,13 @@ class SimulationLog:
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
             diagnostics = {k[5:]: v for k, v in arrays.items() if k.startswith("diag_")}
             task_values = {k[5:]: v for k, v in arrays.items() if k.startswith("task_")}
+            snapshots = {k[5:]: v for k, v in arrays.items() if k.startswith("snap_")}
             return cls(
                 t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
                 tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays["omega"],
                 diagnostics=diagnostics, task_values=task_values,
                 metadata=document.get("metadata", {}),
-                status=document.get("status", "complete"),
+                status=document.get("status", "complete"), snapshots=snapshots,
             )  # fmt: skip
         except (KeyError, ValueError, OSError) as error:
             raise NnacError(f"{npz_path}: not an nnac log ({error})") from None
@@ -364,6 +413,9 @@ def simulate(
     observer=None,
     observer_rate: float = 30.0,
     observer_errors: str = "continue",
+    velocity_noise: float = 0.0,
+    noise_seed: int = 0,
+    snapshot_every: float | None = None,
 ) -> SimulationLog:
     """Run the closed loop and return its log.
 
@@ -381,6 +433,10 @@ def simulate(
             pace the run, and only reads.
         observer_errors: If the observer raises: ``"continue"`` (warn once and run on without it)
             or ``"stop"`` (end the run there, as for Ctrl-C, and re-raise).
+        velocity_noise: Standard deviation of white noise on the q̇ the controller measures
+            [rad/s] (the plant and the log keep the true q̇); seeded by ``noise_seed``.
+        snapshot_every: Record the controller's internal state (:meth:`Controller.state`: the
+            network weights, a parameter estimate) every this many seconds, for diagnostics.
 
     Returns:
         The log; ``status`` is ``"interrupted"`` if Ctrl-C stopped the run (the log keeps what ran).
@@ -425,6 +481,15 @@ def simulate(
             "observer_errors", f"must be 'continue' or 'stop', got {observer_errors!r}"
         )
     observe_every = max(1, round(1.0 / (observer_rate * period))) if observer is not None else 0
+    if not (math.isfinite(velocity_noise) and velocity_noise >= 0):
+        raise ConfigurationError("velocity_noise", f"must be >= 0 rad/s, got {velocity_noise!r}")
+    noise = (
+        np.random.default_rng(noise_seed).normal(0.0, velocity_noise, (steps + 1, n))
+        if velocity_noise > 0
+        else None
+    )
+    snap_every = 0 if snapshot_every is None else max(1, round(snapshot_every / period))
+    snap_t, snap_state = [], []
     measure, compute, step = task.measure, controller.compute, plant.step
     applied = plant.applied_torque
     bar = _Progress(duration, progress)
@@ -437,7 +502,11 @@ def simulate(
             x, jacobian = measure(q)
             log_x[k] = x[:tool]
             log_task[k] = task.log_vector
-            tau = compute(TaskSignals(q, qd, x, jacobian, xd[k], xd_dot[k], xd_ddot[k]))
+            measured = qd if noise is None else qd + noise[k]
+            if snap_every and k % snap_every == 0:
+                snap_t.append(k * period)
+                snap_state.append(controller.state())
+            tau = compute(TaskSignals(q, measured, x, jacobian, xd[k], xd_dot[k], xd_ddot[k]))
             log_diag[k] = controller.diagnostic_vector
             tau, saturated[k] = applied(tau)
             log_tau[k] = tau
@@ -473,7 +542,7 @@ def simulate(
                     observe_every = 0
             if k == steps:
                 break
-            q, qd = step(q, qd, tau, period)
+            q, qd = step(q, qd, tau, period, k * period)
             if not (math.isfinite(q.sum()) and math.isfinite(qd.sum())):
                 failure = _diagnose(
                     (k + 1) * period,
@@ -525,6 +594,8 @@ def simulate(
         diagnostics=_unpack(log_diag[:rows], fields), task_values=_unpack(log_task[:rows], task_fields),
         metadata=info, status=status,
     )  # fmt: skip
+    if snap_t:
+        log.snapshots = {"t": np.array(snap_t), "state": np.array(snap_state)}
     if failure is not None:
         log.status = "diverged"
         failure.log = log
@@ -551,11 +622,15 @@ class ViewerStoppedError(NnacError):
 def _check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
     """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness."""
     damping = controller.feedback_damping()
-    if damping is None:
-        return None
     _, jacobian = task.measure(q0)
     task.reset(q0)  # measure may have advanced the task's state (the aligned null space)
-    stiffness = loop_stiffness(task.robot, jacobian, damping, q0, period)
+    joint = controller.joint_damping(q0, jacobian)
+    if joint is not None:
+        stiffness = joint_loop_stiffness(task.robot, joint, q0, period)
+    elif damping is not None:
+        stiffness = loop_stiffness(task.robot, jacobian, damping, q0, period)
+    else:
+        return None
     if stiffness.product > UNSTABLE:
         raise ConfigurationError(
             "gains",

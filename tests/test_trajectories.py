@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nnac import ConfigurationError
-from nnac.trajectories import Circle, MinimumJerkLine
+from nnac.trajectories import Circle, Lissajous, MinimumJerkLine
 
 
 def _check_derivatives(trajectory, times, step=1e-5):
@@ -58,6 +58,14 @@ def test_minimum_jerk_line_starts_and_ends_at_rest():
     np.testing.assert_allclose(mid.position, [0.15, -0.05])  # symmetric profile
     np.testing.assert_allclose(np.linalg.norm(mid.velocity), 1.875 * np.hypot(0.3, 0.1) / 2.0)
     _check_derivatives(line, np.linspace(0.6, 2.4, 37))
+
+
+def test_lissajous_passes_its_start_and_matches_its_derivatives():
+    figure = Lissajous([0.3, 0.8], [0.1, 0.05], [1.3, 2.1], phases=[0.4, 0.0])
+    np.testing.assert_allclose(figure.at(0.0).position, [0.3, 0.8], atol=1e-15)
+    _check_derivatives(figure, np.linspace(0, 10, 101))
+    with pytest.raises(ConfigurationError, match=r"lissajous frequencies: must be > 0 rad/s"):
+        Lissajous([0, 0], [0.1, 0.1], [1.0, 0.0])
 
 
 @pytest.mark.parametrize(

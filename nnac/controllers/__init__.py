@@ -1,7 +1,26 @@
-"""Controllers (one class per file) behind one interface: :class:`TaskSignals` in, τ out."""
+"""Controllers (one class per file) behind one interface: :class:`TaskSignals` in, τ out.
+
+The paper's :class:`NeuralAdaptiveController`, and the baselines a user would pick instead:
+:class:`CartesianPD` (no model), :class:`PDGravity` (exact gravity), :class:`OperationalSpaceController`
+(Khatib, exact model) and :class:`SlotineLi` (adaptive, exact structure, wrong parameters).
+"""
 
 from nnac.controllers.base import Controller, TaskSignals
 from nnac.controllers.gains import NetworkShape, NeuralGains
 from nnac.controllers.neural_adaptive import NeuralAdaptiveController
+from nnac.controllers.osc import OperationalSpaceController
+from nnac.controllers.pd import CartesianPD
+from nnac.controllers.pd_gravity import PDGravity
+from nnac.controllers.slotine_li import SlotineLi
 
-__all__ = ["Controller", "NetworkShape", "NeuralAdaptiveController", "NeuralGains", "TaskSignals"]
+__all__ = [
+    "CartesianPD",
+    "Controller",
+    "NetworkShape",
+    "NeuralAdaptiveController",
+    "NeuralGains",
+    "OperationalSpaceController",
+    "PDGravity",
+    "SlotineLi",
+    "TaskSignals",
+]

@@ -80,6 +80,18 @@ class Controller(ABC):
         """
         return None
 
+    def state(self) -> np.ndarray:
+        """A copy of the controller's internal state for diagnostics (weights, estimates), or empty."""
+        return np.zeros(0)
+
+    def joint_damping(self, q: np.ndarray, jacobian: np.ndarray) -> np.ndarray | None:
+        """The joint-space velocity feedback gain after :meth:`reset`, (n, n) [N·m·s/rad], or None.
+
+        For a controller that damps in joint space; by default None (the check uses
+        :meth:`feedback_damping` instead).
+        """
+        return None
+
     def to_dict(self) -> dict:
         """A JSON-serialisable description for the run summary."""
         return {"kind": type(self).__name__}

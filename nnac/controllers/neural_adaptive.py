@@ -95,6 +95,10 @@ class NeuralAdaptiveController(Controller):
         self._diag[3 * m] = theta_norm
         return signals.jacobian.T @ u
 
+    def state(self) -> np.ndarray:
+        """A copy of θ̂, the flat weight vector."""
+        return self.weights.theta.copy()
+
     def feedback_damping(self) -> np.ndarray:
         """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s."""
         return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)

@@ -1,0 +1,36 @@
+"""Baseline (b): Cartesian PD with exact gravity compensation, τ = Jᵀ(−K_p e − K_d ė) + g(q)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nnac.controllers.base import TaskSignals
+from nnac.controllers.pd import CartesianPD
+from nnac.robot import Robot
+
+
+class PDGravity(CartesianPD):
+    """τ = Jᵀ(−K_p e − K_d ė) + g(q), g from the arm's exact model (and its URDF friction).
+
+    Args:
+        model: The arm whose model the controller is given (a model-based baseline: it assumes the
+            user has identified the arm exactly).
+        kp, kd: As :class:`CartesianPD`.
+        compensate_friction: Also add the URDF's joint friction at the measured q̇.
+    """
+
+    def __init__(
+        self, model: Robot, kp: float = 200.0, kd: float = 20.0, compensate_friction: bool = True
+    ):
+        super().__init__(kp, kd)
+        self.model = model
+        self.compensate_friction = compensate_friction
+
+    def compute(self, signals: TaskSignals) -> np.ndarray:
+        tau = super().compute(signals) + self.model.gravity(signals.q)
+        if self.compensate_friction and self.model.has_friction:
+            tau = tau + self.model.friction(signals.qd)
+        return tau
+
+    def to_dict(self) -> dict:
+        return {"kind": "pd_gravity", "kp": self.kp, "kd": self.kd}
