@@ -149,14 +149,11 @@ def plot_omega_comparison(
 
 
 def _criterion_of(reference: SimulationLog, log: SimulationLog) -> np.ndarray:
-    """The reference run's criterion evaluated along ``log`` (½qᵀq unless a rest posture is given)."""
-    spec = reference.metadata.get("task", {}).get("criterion", {})
-    if spec.get("kind") == "rest_posture":
-        rest, weights = np.asarray(spec["rest"]), np.asarray(spec["weights"])
-        return 0.5 * np.sum(weights * (log.q - rest) ** 2, axis=1)
-    if spec.get("kind") == "joint_limits":
-        from nnac.criteria import JointLimits
+    """The reference run's criterion evaluated along ``log`` (½qᵀq where it cannot be rebuilt)."""
+    from nnac.criteria import from_dict
 
-        criterion = JointLimits(spec["lower"], spec["upper"])
-        return np.array([criterion.value(q) for q in log.q])
-    return log.omega
+    try:
+        criterion = from_dict(reference.metadata.get("task", {}).get("criterion", {}))
+    except ValueError:
+        return log.omega
+    return np.array([criterion.value(q) for q in log.q])

@@ -35,6 +35,17 @@ _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def _locking(full: pin.Model, locked: Mapping[str, float]) -> tuple[list[int], np.ndarray]:
+    """The joint ids to lock and the reference configuration holding them at their values."""
+    reference = pin.neutral(full)
+    ids = []
+    for joint, value in locked.items():
+        joint_id = full.getJointId(joint)
+        reference[full.idx_qs[joint_id]] = value
+        ids.append(joint_id)
+    return sorted(ids), reference
+
+
 @dataclass(frozen=True)
 class CartesianModel:
     """The arm's dynamics in task coordinates, paper eq. 4: M* ẍ + C* ẋ + H* = τ*, τ = Jᵀ τ*.
@@ -214,16 +225,7 @@ class Robot:
             raise UrdfError(
                 f"Pinocchio cannot build the model: {error}", description.path
             ) from None
-        if locked:
-            reference = pin.neutral(full)
-            ids = []
-            for joint, value in locked.items():
-                joint_id = full.getJointId(joint)
-                reference[full.idx_qs[joint_id]] = value
-                ids.append(joint_id)
-            model = pin.buildReducedModel(full, sorted(ids), reference)
-        else:
-            model = full
+        model = pin.buildReducedModel(full, *_locking(full, locked)) if locked else full
         return model, model.createData()
 
     def _check_axes(self, axes: str) -> str:
@@ -265,13 +267,7 @@ class Robot:
                 f"Pinocchio cannot read the visual geometry: {error}", self.description.path
             ) from None
         if self.locked_joints:
-            reference = pin.neutral(full)
-            ids = []
-            for joint, value in self.locked_joints.items():
-                joint_id = full.getJointId(joint)
-                reference[full.idx_qs[joint_id]] = value
-                ids.append(joint_id)
-            _, geometry = pin.buildReducedModel(full, geometry, sorted(ids), reference)
+            _, geometry = pin.buildReducedModel(full, geometry, *_locking(full, self.locked_joints))
         return geometry
 
     def frame_names(self) -> list[str]:

@@ -134,6 +134,7 @@ class Viewer:
         self._data = robot.model.createData()
         self._trace: list[np.ndarray] = []
         self._pace_start: float | None = None
+        self._bars: set[str] = set()
 
     @property
     def url(self) -> str:
@@ -256,8 +257,6 @@ class Viewer:
         import meshcat.geometry as mg
 
         node = self.meshcat[f"{_ROOT}/indicators/{name}"]
-        if not hasattr(self, "_bars"):
-            self._bars: set[str] = set()
         if name not in self._bars:
             node.set_object(mg.Box([0.05, 0.05, 1.0]), mg.MeshPhongMaterial(color=colour))
             self._bars.add(name)
@@ -313,16 +312,21 @@ class Viewer:
         stride = max(1, round(1.0 / (FRAME_RATE * (log.t[1] - log.t[0]))))
         return np.arange(0, log.t.size, stride)
 
+    def _start_replay(self, log: SimulationLog) -> np.ndarray:
+        """Check the log is this robot's, draw its desired path, clear the trace; the frame rows."""
+        self._check_log(log)
+        rows = self._frames(log)
+        self.set_desired_path(self._full_positions(log, rows))
+        self.clear_trace()
+        return rows
+
     def play(self, log: SimulationLog, speed: float = 1.0) -> None:
         """Replay a saved run without simulating again, ``speed`` times real time.
 
         Raises:
             ViewerError: if the log is of another robot.
         """
-        self._check_log(log)
-        rows = self._frames(log)
-        self.set_desired_path(self._full_positions(log, rows))
-        self.clear_trace()
+        rows = self._start_replay(log)
         self._pace_start = None
         h = log.h
         criterion = log.task_values.get("criterion")
@@ -340,10 +344,7 @@ class Viewer:
         """
         import meshcat.animation
 
-        self._check_log(log)
-        rows = self._frames(log)
-        self.set_desired_path(self._full_positions(log, rows))
-        self.clear_trace()
+        rows = self._start_replay(log)
         self._line("trace/0", [self.robot.tool_position(q) for q in log.q[rows]], 0x1F77B4)
         self.show(log.q[0])  # the still picture before the animation starts
         animation = meshcat.animation.Animation(default_framerate=FRAME_RATE)

@@ -133,3 +133,14 @@ def test_check_names_wrong_size_shape_and_non_finite_gradients():
         WrongShape().check(q)
     with pytest.raises(ConfigurationError, match=r"NotFinite: gradient is not finite at q"):
         NotFinite().check(q)
+
+
+@pytest.mark.parametrize("criterion", criteria_for(7)[:3], ids=lambda c: type(c).__name__)
+def test_shipped_criteria_rebuild_from_their_description(criterion, rng):
+    from nnac.criteria import from_dict
+
+    rebuilt = from_dict(criterion.to_dict())
+    q = rng.uniform(-1.5, 1.5, 7)
+    assert rebuilt.value(q) == pytest.approx(criterion.value(q), rel=1e-12)
+    with pytest.raises(ValueError, match=r"cannot rebuild criterion 'ElbowUp'"):
+        from_dict(ElbowUp().to_dict())

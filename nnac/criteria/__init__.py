@@ -17,4 +17,21 @@ from nnac.criteria.joint_displacement import JointDisplacement
 from nnac.criteria.joint_limits import JointLimits
 from nnac.criteria.rest_posture import RestPosture
 
-__all__ = ["JointDisplacement", "JointLimits", "RedundancyCriterion", "RestPosture"]
+
+def from_dict(spec: dict) -> RedundancyCriterion:
+    """Rebuild a shipped criterion from its ``to_dict()`` (as logs store it).
+
+    Raises:
+        ValueError: for a kind that is not shipped (a user's own criterion is not rebuilt).
+    """
+    kind = spec.get("kind")
+    if kind == "joint_displacement":
+        return JointDisplacement()
+    if kind == "rest_posture":
+        return RestPosture(spec["rest"], spec["weights"])
+    if kind == "joint_limits":
+        return JointLimits(spec["lower"], spec["upper"])
+    raise ValueError(f"cannot rebuild criterion {kind!r} from a description")
+
+
+__all__ = ["JointDisplacement", "JointLimits", "RedundancyCriterion", "RestPosture", "from_dict"]
