@@ -454,6 +454,12 @@ def simulate(
             raise ConfigurationError(name, f"must be > 0 s, got {value!r}")
     if period > duration:
         raise ConfigurationError("period", f"{period} s is longer than the run ({duration} s)")
+    if observer_errors not in ("continue", "stop"):
+        raise ConfigurationError(
+            "observer_errors", f"must be 'continue' or 'stop', got {observer_errors!r}"
+        )
+    if not (math.isfinite(velocity_noise) and velocity_noise >= 0):
+        raise ConfigurationError("velocity_noise", f"must be >= 0 rad/s, got {velocity_noise!r}")
     plant = plant or Plant(robot)
     steps = round(duration / period)
     times = np.arange(steps + 1) * period
@@ -476,13 +482,7 @@ def simulate(
     log_q[0], log_qd[0] = q0, qd0
     xd, xd_dot, xd_ddot = desired
 
-    if observer_errors not in ("continue", "stop"):
-        raise ConfigurationError(
-            "observer_errors", f"must be 'continue' or 'stop', got {observer_errors!r}"
-        )
     observe_every = max(1, round(1.0 / (observer_rate * period))) if observer is not None else 0
-    if not (math.isfinite(velocity_noise) and velocity_noise >= 0):
-        raise ConfigurationError("velocity_noise", f"must be >= 0 rad/s, got {velocity_noise!r}")
     noise = (
         np.random.default_rng(noise_seed).normal(0.0, velocity_noise, (steps + 1, n))
         if velocity_noise > 0
@@ -529,7 +529,10 @@ def simulate(
                     observer(
                         k * period,
                         q,
-                        {n: v[0] for n, v in _unpack(log_task[k : k + 1], task_fields).items()},
+                        {
+                            name: v[0]
+                            for name, v in _unpack(log_task[k : k + 1], task_fields).items()
+                        },
                     )
                 except Exception as error:  # the viewer is optional: never lose the run to it
                     if observer_errors == "stop":
@@ -594,8 +597,9 @@ def simulate(
         diagnostics=_unpack(log_diag[:rows], fields), task_values=_unpack(log_task[:rows], task_fields),
         metadata=info, status=status,
     )  # fmt: skip
-    if snap_t:
-        log.snapshots = {"t": np.array(snap_t), "state": np.array(snap_state)}
+    kept = [i for i, t in enumerate(snap_t) if t <= log.t[-1] + 1e-12]  # rows the log still has
+    if kept:
+        log.snapshots = {"t": np.array(snap_t)[kept], "state": np.array(snap_state)[kept]}
     if failure is not None:
         log.status = "diverged"
         failure.log = log
