@@ -152,3 +152,13 @@ def test_cli_runs_on_without_a_viewer_that_cannot_start(tmp_path, capsys):
         assert (tmp_path / "a" / "log.npz").is_file()
         assert main([*args, "--viewer-errors", "stop", "--out", str(tmp_path / "b")]) == 2
         assert "the Meshcat server cannot start" in capsys.readouterr().err
+
+
+def test_meshcat_absent_is_a_clear_error(monkeypatch):
+    import sys
+
+    from nnac.visualization import Viewer, ViewerError
+
+    monkeypatch.setitem(sys.modules, "meshcat", None)  # import meshcat now fails
+    with pytest.raises(ViewerError, match=r"the viewer needs meshcat"):
+        Viewer(load_robot("planar3r"))
