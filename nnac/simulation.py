@@ -34,8 +34,9 @@ from nnac.stability import (
 from nnac.tasks import Task
 
 INTEGRATORS = ("rk4", "euler", "implicit")
-#: Largest λ·h an explicit integrator is allowed on the plant's own friction (RK4 is stable to 2.78).
-EXPLICIT_LIMIT = 2.5
+#: Largest λ·h each explicit integrator is allowed on the plant's own friction: RK4 is stable to
+#: 2.78 on the negative real axis, semi-implicit Euler (q̇ ← (1 − λh) q̇) to 2.
+EXPLICIT_LIMITS = {"rk4": 2.5, "euler": 1.8}
 #: A joint speed beyond this is taken as a runaway, not a motion [rad/s].
 RUNAWAY_SPEED = 1.0e3
 
@@ -119,13 +120,14 @@ class Plant:
                     self._payload = (model, model.createData())
             return
         rate = self.friction_rate(q0)
-        if rate * h > EXPLICIT_LIMIT:
-            needed = int(np.ceil(rate * period / EXPLICIT_LIMIT))
+        limit = EXPLICIT_LIMITS[self.integrator]
+        if rate * h > limit:
+            needed = int(np.ceil(rate * period / limit))
             raise ConfigurationError(
                 "integrator",
                 f"the URDF's joint friction makes {self.robot.name}'s plant stiff: its fastest rate "
                 f"is {rate:.3g} 1/s, so {self.integrator} at h = {h:.3g} s has λ·h = {rate * h:.3g} > "
-                f"{EXPLICIT_LIMIT}; use integrator = 'implicit', or substeps >= {needed}",
+                f"{limit}; use integrator = 'implicit', or substeps >= {needed}",
             )
 
     def applied_torque(self, tau: np.ndarray) -> tuple[np.ndarray, bool]:

@@ -252,3 +252,16 @@ def test_implicit_plant_matches_rk4_where_both_are_stable():
         warnings.simplefilter("error")
         implicit = replace(base, integrator="implicit", substeps=10).run()
     assert np.abs(implicit.q - rk4.q).max() < 2e-3
+
+
+def test_semi_implicit_euler_has_its_own_stability_limit():
+    # Euler's friction mode is q̇ ← (1 − λh) q̇: unstable past λh = 2, where RK4 still holds (2.78)
+    from nnac.simulation import Plant
+
+    robot = scenario_for("xarm7").robot()
+    q0 = robot.start_posture
+    rate = Plant(robot).friction_rate(q0)
+    period = 2.2 / rate  # λh = 2.2
+    Plant(robot, "rk4").prepare(q0, period)
+    with pytest.raises(ConfigurationError, match=r"euler at h = .* has λ·h = 2\.2 > 1\.8"):
+        Plant(robot, "euler").prepare(q0, period)

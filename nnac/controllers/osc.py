@@ -14,23 +14,24 @@ class OperationalSpaceController(Controller):
 
     Λ, μ, p are Khatib's operational-space inertia, Coriolis/centrifugal and gravity (+ friction)
     terms from the exact model, J̄ = M⁻¹JᵀΛ the dynamically consistent inverse, and
-    τ₀ = −K_null (q − q_rest) − D_null q̇ a posture task acting in the null space only.
+    τ₀ = M(−k_null (q − q_rest) − d_null q̇) a posture task acting in the null space only, written
+    as an acceleration so that its rates are the same on light and heavy joints.
 
     Args:
         model: The arm whose exact model the controller is given.
         kp: Task stiffness as an acceleration gain [1/s²]. Default 100 (ω = 10 rad/s).
         kd: Task damping [1/s]. Default 20 (critically damped with kp = 100).
-        k_null: Posture stiffness [N·m/rad].  d_null: posture damping [N·m·s/rad].
+        k_null: Posture stiffness [1/s²].  d_null: posture damping [1/s].
         rest: q_rest [rad]; default the configuration at the first step.
     """
 
     def __init__(self, model: Robot, kp: float = 100.0, kd: float = 20.0, k_null: float = 10.0,
-                 d_null: float = 2.0, rest: np.ndarray | None = None):  # fmt: skip
+                 d_null: float = 6.0, rest: np.ndarray | None = None):  # fmt: skip
         self.model = model
         self.kp = positive_gain(kp, "kp", "1/s²")
         self.kd = positive_gain(kd, "kd", "1/s")
-        self.k_null = positive_gain(k_null, "k_null", "N·m/rad")
-        self.d_null = positive_gain(d_null, "d_null", "N·m·s/rad")
+        self.k_null = positive_gain(k_null, "k_null", "1/s²")
+        self.d_null = positive_gain(d_null, "d_null", "1/s")
         self.rest = None if rest is None else np.asarray(rest, dtype=float)
 
     def reset(self, n, m, period, row_gains=None) -> None:
@@ -52,9 +53,17 @@ class OperationalSpaceController(Controller):
         # Λ(ẍ* − J̇q̇) + J̄ᵀ(Cq̇ + g + friction) = F, i.e. ẍ = ẍ* in closed loop
         command = signals.xd_ddot - self.kd * e_dot - self.kp * e
         force = inertia @ (command - j_dot_qd) + j_bar_t @ bias
-        posture = -self.k_null * (q - self._rest) - self.d_null * qd
+        posture = mass @ (-self.k_null * (q - self._rest) - self.d_null * qd)
         null_projector = np.eye(q.size) - jacobian.T @ j_bar_t
         return jacobian.T @ force + null_projector @ posture
+
+    def joint_damping(self, q: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+        """kd·JᵀΛJ + d_null·(I − JᵀJ̄ᵀ)M, what multiplies q̇ in τ [N·m·s/rad], (n, n)."""
+        mass = self.model.mass_matrix(q)
+        m_inv_jt = np.linalg.solve(mass, jacobian.T)
+        inertia = np.linalg.inv(jacobian @ m_inv_jt)
+        null_projector = np.eye(q.size) - jacobian.T @ inertia @ m_inv_jt.T
+        return self.kd * jacobian.T @ inertia @ jacobian + self.d_null * null_projector @ mass
 
     def diagnostic_fields(self) -> dict[str, int | None]:
         return {"e": self.m, "e_dot": self.m}
