@@ -2,6 +2,9 @@
 
 nnac run                      the default scenario (the paper's section 4) → results/<name>/
 nnac run --scenario FILE.toml every option of a run in one file (see nnac.scenario)
+nnac run --viewer             the same, live in Meshcat (--speed, --export-html run.html)
+nnac replay results/…/log.npz show a saved run again, or export it (--export-html)
+nnac compare                  the neural controller against four baselines (--disturbance)
 nnac info [ROBOT]             what nnac knows of a robot: joints, limits, tool frame, task axes
 """
 
@@ -24,6 +27,7 @@ from nnac.scenario import (
     default_scenario,
     load_scenario,
     scenario_for,
+    validated,
 )
 from nnac.simulation import SimulationLog
 
@@ -77,7 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     sim = run.add_argument_group("simulation")
     sim.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
-    sim.add_argument("--integrator", choices=["rk4", "euler"])
+    sim.add_argument("--integrator", choices=["rk4", "euler", "implicit"])
     sim.add_argument("--substeps", type=int)
     ctl = run.add_argument_group("controller")
     ctl.add_argument("--kv", type=float, help="K_v [N·s/m] (paper: 20)")
@@ -208,7 +212,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     }
     table = {"robot": robot, "trajectory": trajectory, "strategy": strategy,
              "simulation": simulation, "controller": controller}  # fmt: skip
-    return apply_overrides(scenario, {k: v for k, v in table.items() if v})
+    return validated(apply_overrides(scenario, {k: v for k, v in table.items() if v}))
 
 
 def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -265,20 +269,22 @@ def _open_viewer(robot, args):
 
 
 def _finish_viewer(viewer, log, args) -> list[Path]:
-    """Export the run if asked, keep the server up if asked, and close it."""
+    """Export the run if asked and keep the server up if asked (the caller closes it)."""
+    from nnac.visualization import ViewerError
+
     written = []
-    try:
-        if args.export_html:
+    if args.export_html:
+        try:
             written.append(viewer.export_html(log, args.export_html))
-        if args.keep_open:
-            print(f"nnac: viewer still at {viewer.url}; Ctrl-C to close")
-            try:
-                while True:
-                    time.sleep(1.0)
-            except KeyboardInterrupt:
-                pass
-    finally:
-        viewer.close()
+        except ViewerError as error:
+            print(f"nnac: error: {error}", file=sys.stderr)
+    if args.keep_open:
+        print(f"nnac: viewer still at {viewer.url}; Ctrl-C to close")
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
     return written
 
 
@@ -291,37 +297,51 @@ def _report(log: SimulationLog, label: str = "") -> None:
 
 
 def command_run(args: argparse.Namespace) -> int:
+    if not (args.speed > 0):
+        raise ConfigurationError(
+            "--speed", f"must be > 0 (inf: as fast as it goes), got {args.speed}"
+        )
     scenario = scenario_from_args(args)
     robot = scenario.robot()
     folder = _results_folder(args, scenario)
+    folder.mkdir(parents=True, exist_ok=True)  # a bad --out fails now, not after the run
+    if args.strategy == "both" and (args.viewer or args.export_html):
+        raise ConfigurationError("--viewer", "shows one run: use --strategy cartesian or augmented")
     print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
           f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
     figures = not args.no_figures
+    logs: dict[str, SimulationLog] = {}
+    written: list[Path] = []
+    code = 0
     if args.strategy != "both":
         viewer = _open_viewer(robot, args) if args.viewer or args.export_html else None
-        observer = viewer.observer(args.speed) if viewer is not None and args.viewer else None
-        if viewer is not None and args.viewer:
-            viewer.show_desired_path(scenario)
-        log, code = _simulate(scenario, args.quiet, observer, args.viewer_errors)
-        written = write_results(log, robot, folder, figures)
-        if viewer is not None:
-            written += _finish_viewer(viewer, log, args)
-        _report(log)
+        try:
+            observer = None
+            if viewer is not None and args.viewer:
+                observer = viewer.observer(args.speed)
+                viewer.show_desired_path(scenario)
+            logs["run"], code = _simulate(scenario, args.quiet, observer, args.viewer_errors)
+            written = write_results(logs["run"], robot, folder, figures)
+            if viewer is not None:
+                written += _finish_viewer(viewer, logs["run"], args)
+        finally:
+            if viewer is not None:
+                viewer.close()
+        _report(logs["run"])
     else:
         from nnac import plots
 
-        logs, code, written = {}, 0, []
         for kind in ("cartesian", "augmented"):
             logs[kind], status = _simulate(scenario.with_strategy(kind), args.quiet)
             code = max(code, status)
             written += write_results(logs[kind], robot, folder / kind, figures)
             _report(logs[kind], kind)
-        if figures and logs["augmented"].h is not None:
+            if logs[kind].status == "interrupted":
+                break
+        if figures and "augmented" in logs and logs["augmented"].h is not None:
             written.append(plots.plot_omega_comparison(logs["augmented"], logs["cartesian"],
                                                        folder / "omega_comparison.png"))  # fmt: skip
-    if any(
-        log.status == "interrupted" for log in ([log] if args.strategy != "both" else logs.values())
-    ):
+    if any(log.status == "interrupted" for log in logs.values()):
         code = 130
     names = ", ".join(str(p.relative_to(folder)) for p in written)
     print(f"nnac: results in {folder}/ ({names})")
@@ -332,22 +352,26 @@ def command_replay(args: argparse.Namespace) -> int:
     from nnac.robot import Robot
     from nnac.visualization import Viewer
 
+    if not (args.speed > 0):
+        raise ConfigurationError(
+            "--speed", f"must be > 0 (inf: as fast as it goes), got {args.speed}"
+        )
     log = SimulationLog.load(args.log)
     meta = log.metadata
-    robot_name = args.robot or meta.get("scenario", {}).get("robot") or meta.get("urdf")
-    if not robot_name:
-        raise ConfigurationError("--robot", "the log does not say its robot; name it with --robot")
-    scenario_robot = meta.get("scenario", {})
-    robot = Robot.load(robot_name, meta.get("tool_frame"), meta.get("axes"),
-                       scenario_robot.get("locked_joints"))  # fmt: skip
-    viewer = Viewer(robot, port=args.port)
-    print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
-    written = []
-    try:
+    if args.robot:  # the user's robot: its own tool and axes; the viewer checks the joints match
+        robot = Robot.load(args.robot)
+    else:
+        name = meta.get("scenario", {}).get("robot") or meta.get("urdf")
+        if not name:
+            raise ConfigurationError(
+                "--robot", "the log does not say its robot; name it with --robot"
+            )
+        robot = Robot.load(name, meta.get("tool_frame"), meta.get("axes"),
+                           meta.get("scenario", {}).get("locked_joints"))  # fmt: skip
+    with Viewer(robot, port=args.port) as viewer:
+        print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
         viewer.play(log, args.speed)
         written = _finish_viewer(viewer, log, args)
-    finally:
-        viewer.close()
     for path in written:
         print(f"nnac: wrote {path}")
     return 0
@@ -396,9 +420,16 @@ def command_info(args: argparse.Namespace) -> int:
     return 0
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"nnac: warning: {message}", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nnac`` command; returns the exit status."""
+    import warnings
+
     args = _parser().parse_args(argv)
+    previous, warnings.showwarning = warnings.showwarning, _show_warning  # one line, like errors
     try:
         if args.command == "run":
             return command_run(args)
@@ -410,8 +441,14 @@ def main(argv: list[str] | None = None) -> int:
     except NnacError as error:
         print(f"nnac: error: {error}", file=sys.stderr)
         return 2
+    except OSError as error:  # a results folder or file that cannot be written
+        print(f"nnac: error: {error}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
+        print("nnac: interrupted", file=sys.stderr)
         return 130
+    finally:
+        warnings.showwarning = previous
 
 
 if __name__ == "__main__":

@@ -210,7 +210,10 @@ class Robot:
                 locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
                 name=spec.name,
                 package_dirs=spec.package_dirs,
-                start_posture=spec.start if locked_joints is None else None,
+                # the catalog's start posture holds for the catalog's joints
+                start_posture=spec.start
+                if locked_joints is None or set(locked_joints) == set(spec.locked_joints)
+                else None,
             )
         path = Path(text)
         if not path.suffix and not path.exists():

@@ -341,7 +341,19 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     Raises:
         ConfigurationError: for an unknown table or key, or an invalid value.
     """
+    try:
+        return _apply_overrides(scenario, table)
+    except (TypeError, ValueError) as error:  # a string where a number goes, and the like
+        raise ConfigurationError(
+            "scenario", f"an entry has the wrong type or value: {error}"
+        ) from None
+
+
+def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     _check_keys(table, {"robot", "trajectory", "strategy", "simulation", "controller"}, "scenario")
+    for name, value in table.items():
+        if not isinstance(value, dict):
+            raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}")
     changes: dict = {}
     robot = dict(table.get("robot", {}))
     _check_keys(robot, {"name", "urdf", "tool", "axes", "lock", "q0"}, "[robot]")
@@ -380,6 +392,10 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
         size = controller.pop("hidden")
         shape_changes.update(hidden_m=size, hidden_c=size, hidden_h=size)
     changes.update(gains=gains, shape=replace(scenario.shape, **shape_changes))
+    if "adaptation" in controller and not isinstance(controller["adaptation"], bool):
+        raise ConfigurationError(
+            "controller.adaptation", f"must be true or false, got {controller['adaptation']!r}"
+        )
     changes.update(controller)  # adaptation, backend
     return replace(scenario, **changes)
 
@@ -400,6 +416,34 @@ def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     except tomllib.TOMLDecodeError as error:
         raise ConfigurationError("scenario", f"{path}: invalid TOML: {error}") from None
     robot = table.get("robot", {})
-    if "urdf" in robot and not Path(robot["urdf"]).is_absolute():
-        robot["urdf"] = str((path.parent / robot["urdf"]).resolve())
-    return apply_overrides(base or default_scenario(), table)
+    if isinstance(robot, dict) and "urdf" in robot and not Path(str(robot["urdf"])).is_absolute():
+        robot["urdf"] = str((path.parent / str(robot["urdf"])).resolve())
+    if base is None:  # a named arm starts from its preset, as `nnac run --robot NAME` does
+        name = robot.get("name") if isinstance(robot, dict) else None
+        base = scenario_for(str(name)) if name else default_scenario()
+    return validated(apply_overrides(base, table))
+
+
+def validated(scenario: Scenario) -> Scenario:
+    """The scenario, after building its robot, trajectory, task and controller once.
+
+    Raises:
+        ConfigurationError: for any entry of the wrong type or value, named as well as Python
+            allows (a scenario file's numbers that are strings, say).
+    """
+    for name in ("duration", "period"):
+        value = getattr(scenario, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigurationError(
+                f"simulation.{name}", f"must be a number of seconds, got {value!r}"
+            )
+    try:
+        robot = scenario.robot()
+        scenario.task(robot)
+        scenario.controller()
+        Plant(robot, scenario.integrator, scenario.substeps)
+    except (TypeError, ValueError) as error:
+        raise ConfigurationError(
+            "scenario", f"an entry has the wrong type or value: {error}"
+        ) from None
+    return scenario

@@ -327,7 +327,7 @@ class SimulationLog:
         if not npz_path.is_file():
             raise NnacError(f"{npz_path}: no such log file")
         try:
-            with np.load(npz_path) as data:
+            with np.load(npz_path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
             diagnostics = {k[5:]: v for k, v in arrays.items() if k.startswith("diag_")}
@@ -340,8 +340,10 @@ class SimulationLog:
                 metadata=document.get("metadata", {}),
                 status=document.get("status", "complete"), snapshots=snapshots,
             )  # fmt: skip
-        except (KeyError, ValueError, OSError) as error:
-            raise NnacError(f"{npz_path}: not an nnac log ({error})") from None
+        except Exception as error:  # zip, pickle, JSON and shape errors all mean the same here
+            raise NnacError(
+                f"{npz_path}: not a readable nnac log ({type(error).__name__}: {error})"
+            ) from None
 
 
 class _AtomicFile:
@@ -576,7 +578,7 @@ def simulate(
     wall = wallclock.perf_counter() - start
     info = {
         "robot": robot.name,
-        "urdf": str(robot.urdf_path),
+        "urdf": str(robot.urdf_path.resolve()),
         "tool_frame": robot.tool_frame,
         "axes": robot.axes,
         "joint_names": list(robot.joint_names),

@@ -15,8 +15,11 @@ socket) :class:`Viewer` raises :class:`ViewerError` and the simulation itself ne
 
 from __future__ import annotations
 
+import contextlib
+import io
 import math
 import os
+import select
 import subprocess
 import sys
 import tempfile
@@ -56,12 +59,20 @@ class MeshcatServer:
         command = [sys.executable, "-u", "-m", "nnac._meshcat_server"]
         if port is not None:
             command += ["--port", str(int(port))]
+        # the server logs every browser connection on stderr: a file, so that no pipe ever fills
+        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 (closed in close())
+        # unbuffered, so that select() sees every line that has not been read yet
         self.process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True
+            command, stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True, bufsize=0
         )
         self.zmq_url = self.web_url = None
         deadline = time.monotonic() + timeout
         while self.web_url is None:
+            remaining = deadline - time.monotonic()
+            ready, _, _ = select.select([self.process.stdout], [], [], max(remaining, 0.0))
+            if not ready:
+                self.close()
+                raise ViewerError(f"the Meshcat server did not start within {timeout:g} s")
             line = self.process.stdout.readline().decode("utf-8", "replace").strip()
             if line.startswith("zmq_url="):
                 self.zmq_url = line[len("zmq_url=") :]
@@ -71,11 +82,10 @@ class MeshcatServer:
                 self.close()
                 raise ViewerError(f"the Meshcat server cannot start: {line[len('error=') :]}")
             elif not line and self.process.poll() is not None:
-                error = self.process.stderr.read().decode("utf-8", "replace").strip()
-                raise ViewerError(f"the Meshcat server exited at start: {error[-500:]}")
-            if time.monotonic() > deadline:
+                self._stderr.seek(0)
+                error = self._stderr.read().decode("utf-8", "replace").strip()
                 self.close()
-                raise ViewerError(f"the Meshcat server did not start within {timeout:g} s")
+                raise ViewerError(f"the Meshcat server exited at start: {error[-500:]}")
 
     @property
     def port(self) -> int:
@@ -83,13 +93,29 @@ class MeshcatServer:
         return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
 
     def close(self) -> None:
-        """Stop the server process."""
+        """Stop the server process (safe to call twice)."""
         if self.process.poll() is None:
             self.process.terminate()
             try:
                 self.process.wait(timeout=5)
             except subprocess.TimeoutExpired:
                 self.process.kill()
+                self.process.wait()
+        self.process.stdout.close()
+        self._stderr.close()
+
+
+@contextlib.contextmanager
+def _server_errors():
+    """Turn the zmq errors of a gone or stuck Meshcat server into :class:`ViewerError`."""
+    try:
+        yield
+    except (ViewerError, OSError):
+        raise
+    except Exception as error:
+        if type(error).__module__.startswith("zmq"):
+            raise ViewerError(f"the Meshcat server does not answer: {error}") from None
+        raise
 
 
 def _scaled(transform: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -120,7 +146,8 @@ class Viewer:
         try:
             import zmq
 
-            self.meshcat = meshcat.Visualizer(zmq_url=self.server.zmq_url)
+            with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints the URL; nnac does
+                self.meshcat = meshcat.Visualizer(zmq_url=self.server.zmq_url)
             # a request to a dead server must fail, not hang the simulation
             self.meshcat.window.zmq_socket.setsockopt(zmq.RCVTIMEO, int(REQUEST_TIMEOUT * 1000))
             self.meshcat.window.zmq_socket.setsockopt(zmq.LINGER, 0)
@@ -324,8 +351,14 @@ class Viewer:
         """Replay a saved run without simulating again, ``speed`` times real time.
 
         Raises:
-            ViewerError: if the log is of another robot.
+            ViewerError: if the log is of another robot, the speed is not > 0, or the server is gone.
         """
+        if not (speed > 0):
+            raise ViewerError(f"speed must be > 0, got {speed}")
+        with _server_errors():
+            self._play(log, speed)
+
+    def _play(self, log: SimulationLog, speed: float) -> None:
         rows = self._start_replay(log)
         self._pace_start = None
         h = log.h
@@ -340,8 +373,12 @@ class Viewer:
         """Write the run as a self-contained HTML page with a Meshcat animation that plays offline.
 
         Raises:
-            ViewerError: if the log is of another robot.
+            ViewerError: if the log is of another robot, or the server is gone.
         """
+        with _server_errors():
+            return self._export_html(log, path)
+
+    def _export_html(self, log: SimulationLog, path: str | Path) -> Path:
         import meshcat.animation
 
         rows = self._start_replay(log)

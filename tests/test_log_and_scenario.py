@@ -207,3 +207,58 @@ def test_unknown_strategy_and_criterion(tmp_path):
         path.write_text(text)
         with pytest.raises(ConfigurationError, match=message):
             load_scenario(path).task()
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ('[robot]\nq0 = "abc"', r"scenario: an entry has the wrong type or value"),
+        (
+            '[simulation]\nduration = "2"',
+            r"simulation.duration: must be a number of seconds, got '2'",
+        ),
+        (
+            '[controller]\nadaptation = "false"',
+            r"controller.adaptation: must be true or false, got 'false'",
+        ),
+        ('robot = "panda"', r"\[robot\]: must be a table of keys, got 'panda'"),
+        ('[trajectory]\nradius = "x"', r"scenario: an entry has the wrong type or value"),
+    ],
+)
+def test_scenario_values_of_the_wrong_type(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigurationError, match=message):
+        load_scenario(path)
+
+
+def test_a_named_arm_in_a_scenario_file_starts_from_its_preset(tmp_path):
+    path = tmp_path / "xarm.toml"
+    path.write_text('[robot]\nname = "xarm7"\n')
+    scenario = load_scenario(path)
+    assert scenario.integrator == "implicit" and scenario.gains.gamma_h_output == 20.0
+
+
+def test_locking_the_catalogs_own_joints_keeps_its_start_posture():
+    from nnac import Robot
+
+    default = Robot.load("panda")
+    explicit = Robot.load(
+        "panda", locked_joints={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}
+    )
+    np.testing.assert_array_equal(explicit.start_posture, default.start_posture)
+
+
+def test_cli_errors_on_output_paths_and_speed_are_one_line(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    assert main(["run", "--out", str(blocker), "--duration", "0.1"]) == 2
+    assert "nnac: error: [Errno 17] File exists" in capsys.readouterr().err
+    assert main(["run", "--speed", "0", "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
+    assert "nnac: error: --speed: must be > 0" in capsys.readouterr().err
+
+
+def test_a_damaged_log_is_a_clear_error(tmp_path):
+    (tmp_path / "log.npz").write_bytes(b"PK\x03\x04 not really a zip")
+    with pytest.raises(NnacError, match=r"not a readable nnac log"):
+        SimulationLog.load(tmp_path / "log.npz")
