@@ -37,9 +37,16 @@ class NullSpace:
         singular_values: Of J, shape (m,), descending.
     """
 
-    def __init__(self, jacobian: np.ndarray, previous: np.ndarray | None = None):
+    def __init__(self, jacobian: np.ndarray, previous: np.ndarray | None = None, where: str = ""):
+        """Raises ConfigurationError if J is singular (``where`` says where, for the message)."""
         m = jacobian.shape[0]
         u, singular, vt = np.linalg.svd(jacobian)
+        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"J became singular{where} (singular values {np.round(singular, 6).tolist()}): "
+                "the null space, h and J_h are undefined there",
+            )
         basis = vt[m:].T
         if previous is not None:
             overlap = basis.T @ previous
@@ -147,7 +154,7 @@ class AugmentedTask(Task):
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """X = (x, h) and J_e = [J; J_h]; advances the aligned null-space basis by one step."""
         x, jacobian = self.robot.kinematics(q)
-        null_space = NullSpace(jacobian, self._previous)
+        null_space = NullSpace(jacobian, self._previous, where=f" at q = {np.round(q, 4).tolist()}")
         self._previous = null_space.basis
         gradient = self.criterion.gradient(q)
         h = null_space.basis.T @ gradient

@@ -500,7 +500,7 @@ def simulate(
     status, failure, observer_failure = "complete", None, None
     q, qd = q0, qd0
     start = wallclock.perf_counter()
-    done = 0  # rows 0..done-1 of the log are complete
+    k = done = 0  # rows 0..done-1 of the log are complete
     try:
         for k in range(steps + 1):
             x, jacobian = measure(q)
@@ -573,6 +573,8 @@ def simulate(
                 bar.update(k * period)
     except KeyboardInterrupt:
         status = "interrupted"
+    except NnacError as error:  # the task or controller refused mid-run: keep what ran
+        failure = SimulationDivergedError(k * period, str(error))
     finally:
         bar.close()
     wall = wallclock.perf_counter() - start

@@ -181,3 +181,28 @@ def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(pa
     assert _rest_omega(cartesian)[-1] > 100 * _rest_omega(augmented).max()
     omega = _rest_omega(cartesian)
     assert omega[cartesian.t >= 15.0].mean() > 3 * omega[cartesian.t <= 5.0].mean()  # still growing
+
+
+def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):
+    from nnac import SimulationDivergedError
+    from nnac.controllers import NeuralAdaptiveController
+    from nnac.simulation import simulate
+
+    task = AugmentedTask(CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement())
+    task.reset(np.array([0.3, 0.9, 0.9]))
+    with pytest.raises(ConfigurationError, match=r"J became singular at q = \[0.0, 0.0, 0.0\]"):
+        task.measure(np.zeros(3))  # stretched out: rank 1
+
+    class SingularAfter(AugmentedTask):
+        calls = 0
+
+        def measure(self, q):
+            self.calls += 1
+            return super().measure(np.zeros(3) if self.calls > 50 else q)
+
+    q0 = np.array([0.3, 0.9, 0.9])
+    circle = Circle.starting_at(planar3r.position(q0), 0.2, 5.0)
+    failing = SingularAfter(CartesianTask(planar3r, circle), JointDisplacement())
+    with pytest.raises(SimulationDivergedError, match=r"J became singular") as info:
+        simulate(failing, NeuralAdaptiveController(), q0, duration=1.0)
+    assert info.value.log.t.size >= 40 and info.value.log.status == "diverged"
