@@ -55,7 +55,8 @@ def chromium() -> str | None:
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def _free_port() -> int:
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -115,7 +116,7 @@ def screenshot(url: str, path: Path, min_meshes: int = 1, timeout: float = 90.0,
     """
     if chromium() is None:
         raise ScreenshotError("no chromium on the PATH (Debian: apt-get install chromium)")
-    port = _free_port()
+    port = free_port()
     profile = tempfile.mkdtemp(prefix="nnac-chromium-")
     process = subprocess.Popen(
         [chromium(), *FLAGS, f"--user-data-dir={profile}", f"--remote-debugging-port={port}",

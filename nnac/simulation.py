@@ -81,7 +81,6 @@ class Plant:
         self._data = robot.model.createData()
         self._limits = robot.effort_limits
         self._friction = robot.has_friction
-        self._implicit_model = None
         if not (math.isfinite(payload_mass) and payload_mass >= 0):
             raise ConfigurationError("payload_mass", f"must be >= 0 kg, got {payload_mass!r}")
         self.payload_mass, self.payload_time = float(payload_mass), float(payload_time)
@@ -103,21 +102,14 @@ class Plant:
                 with the rate, the step and what to change.
         """
         h = period / self.substeps
-        self._model, self._data = self.robot.model, self.robot.model.createData()
-        if self.payload_mass > 0:
-            self._payload = self._with_payload(self.robot.model)
+        model = self.robot.model
         if self.integrator == "implicit":
             slope = self.robot.damping + self.robot.coulomb_friction / self.robot.coulomb_smoothing
-            for which in ("plain", "payload"):
-                base = self._model if which == "plain" else (self._payload or (None,))[0]
-                if base is None:
-                    continue
-                model = base.copy()
-                model.armature = model.armature + h * slope
-                if which == "plain":
-                    self._model, self._data = model, model.createData()
-                else:
-                    self._payload = (model, model.createData())
+            model = model.copy()
+            model.armature = model.armature + h * slope
+        self._model, self._data = model, model.createData()
+        self._payload = self._with_payload(model) if self.payload_mass > 0 else None
+        if self.integrator == "implicit":
             return
         rate = self.friction_rate(q0)
         limit = EXPLICIT_LIMITS[self.integrator]

@@ -14,19 +14,13 @@ from conftest import load_robot
 
 from nnac.exceptions import NnacWarning
 from nnac.scenario import default_scenario, scenario_for
-from nnac.screenshot import chromium, read_png, screenshot
+from nnac.screenshot import chromium, free_port, read_png, screenshot
 from nnac.simulation import SimulationLog, ViewerStoppedError
 
 pytestmark = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
     reason="Chromium is not installed (apt-get install chromium); CI installs it",
 )
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
@@ -40,7 +34,7 @@ def test_the_viewer_draws_the_arm_and_follows_the_simulation(name, tmp_path):
 
     robot = load_robot(name)
     meshes = robot.visual_geometry().ngeoms
-    port = _free_port()
+    port = free_port()
     with Viewer(robot, port=port) as viewer:
         assert viewer.url == f"http://127.0.0.1:{port}/static/"
         viewer.meshcat["nnac/robot"].set_property("visible", False)

@@ -5,15 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from nnac.controllers.base import TaskSignals
-from nnac.exceptions import ConfigurationError
+from nnac.trajectories.base import positive as positive_gain  # one check for every gain
 
-
-def positive_gain(value: float, name: str, unit: str) -> float:
-    """``value`` as a float after checking that it is finite and > 0."""
-    number = float(value)
-    if not (np.isfinite(number) and number > 0):
-        raise ConfigurationError(name, f"must be > 0 {unit}, got {value!r}")
-    return number
+__all__ = ["positive_gain", "task_errors"]
 
 
 def task_errors(signals: TaskSignals) -> tuple[np.ndarray, np.ndarray]:
