@@ -8,6 +8,7 @@ needs the port the user asked for, or a clear error when it is taken. Prints ``z
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 
 
@@ -21,8 +22,17 @@ def main() -> int:
     except ImportError as error:
         print(f"error=meshcat is not installed ({error})", flush=True)
         return 3
+
+    class LoopbackBridge(ZMQWebSocketBridge):
+        """Meshcat's bridge with its web server bound to ``host`` (meshcat's binds every interface)."""
+
+        def make_app(self):
+            app = super().make_app()
+            app.listen = functools.partial(app.listen, address=self.host)
+            return app
+
     try:
-        bridge = ZMQWebSocketBridge(host=args.host, port=args.port)
+        bridge = LoopbackBridge(host=args.host, port=args.port)
     except OSError as error:
         print(f"error=cannot listen on {args.host}:{args.port}: {error}", flush=True)
         return 3

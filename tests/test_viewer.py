@@ -87,6 +87,36 @@ def test_a_port_in_use_is_a_clear_error():
             Viewer(load_robot("planar3r"), port=port)
 
 
+def listening_addresses(port: int) -> set[str]:
+    """The local addresses of every socket listening on ``port``, from the kernel's tables."""
+    addresses = set()
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        with open(table) as rows:
+            next(rows)
+            for row in rows:
+                local, state = row.split()[1], row.split()[3]
+                address, hex_port = local.split(":")
+                if state != "0A" or int(hex_port, 16) != port:  # 0A: LISTEN
+                    continue
+                raw = bytes.fromhex(address)
+                # the kernel prints each 32-bit word in host (little-endian) order
+                words = b"".join(raw[i : i + 4][::-1] for i in range(0, len(raw), 4))
+                addresses.add(
+                    socket.inet_ntop(socket.AF_INET if len(raw) == 4 else socket.AF_INET6, words)
+                )
+    return addresses
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="reads Linux's socket tables")
+def test_the_viewer_listens_on_loopback_only():
+    from nnac.visualization import Viewer
+
+    port = free_port()
+    with Viewer(load_robot("planar3r"), port=port):
+        assert listening_addresses(port) == {"127.0.0.1"}
+    assert listening_addresses(port) == set()
+
+
 def test_a_log_of_another_robot_is_refused(tmp_path):
     from nnac.visualization import Viewer, ViewerError
 
