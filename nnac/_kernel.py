@@ -6,7 +6,8 @@ kernel computes exactly the same equations with plain loops; a test holds it to 
 It reads and updates the flat weight vector θ̂ laid out as in :class:`nnac.networks.NetworkWeights`.
 
 Parameter vector layout (``params``): Λ (m), K_v (m), K_θ, θ_max, κ, Γ (6, in
-:meth:`NeuralGains.gamma_names` order), sign (−1 derived, +1 paper), dt.
+:meth:`NeuralGains.gamma_names` order), sign (−1 derived, +1 paper), dt, the per-row factors on
+the output layers' Γ (m).
 Diagnostics written to ``diag``: e (m), s (m), u (m), ‖θ̂‖_F before the update.
 """
 
@@ -80,6 +81,7 @@ def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_d
     k_theta, theta_max, kappa = params[2 * m], params[2 * m + 1], params[2 * m + 2]
     g = params[2 * m + 3 : 2 * m + 9]
     sign, dt = params[2 * m + 9], params[2 * m + 10]
+    rows = params[2 * m + 11 : 3 * m + 11]
 
     s = np.empty(m)
     xr_dot = np.empty(m)
@@ -117,11 +119,11 @@ def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_d
     u = np.empty(m)
     for i in range(m):
         value = _row_network(theta, at_mh, at_mo, q, n, p_m, i, m, xr_ddot, True, s[i], s_norm,
-                             g[0], g[1], kappa, sign, dt, activation, wr)  # fmt: skip
+                             g[0], rows[i] * g[1], kappa, sign, dt, activation, wr)  # fmt: skip
         value += _row_network(theta, at_ch, at_co, z_dot, 2 * n, p_c, i, m, xr_dot, True, s[i],
-                              s_norm, g[2], g[3], kappa, sign, dt, activation, wr)  # fmt: skip
+                              s_norm, g[2], rows[i] * g[3], kappa, sign, dt, activation, wr)  # fmt: skip
         value += _row_network(theta, at_hh, at_ho, z_dot, 2 * n, p_h, i, m, xr_dot, False, s[i],
-                              s_norm, g[4], g[5], kappa, sign, dt, activation, wr)  # fmt: skip
+                              s_norm, g[4], rows[i] * g[5], kappa, sign, dt, activation, wr)  # fmt: skip
         u[i] = value - kv[i] * s[i] - robust * s[i]
         diag[2 * m + i] = u[i]
     for k in range(n):

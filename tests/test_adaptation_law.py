@@ -3,6 +3,8 @@ and the compiled kernel held to the numpy reference."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -171,3 +173,53 @@ def test_compiled_kernel_matches_numpy_reference(sign, rng):
         update_n = controllers[1].weights.theta - before
         np.testing.assert_allclose(update_c, update_n, rtol=0, atol=1e-12)
         controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
+
+
+def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
+    weights = _random_weights(rng)
+    q, qd = rng.normal(size=N), rng.normal(size=N)
+    s, xr_dot, xr_ddot = rng.normal(size=M), rng.normal(size=M), rng.normal(size=M)
+    signals = networks.TrackingSignals(np.zeros(M), np.zeros(M), s, xr_dot, xr_ddot)
+    out = networks.evaluate(weights, q, qd)
+    base = NeuralGains(kappa=0.02).with_gamma(GAMMA)
+    plain = networks.weight_rates(weights, q, qd, out, signals, base)
+    scaled = networks.weight_rates(
+        weights, q, qd, out, signals, replace(base, gamma_rows=(2.0, 1.0))
+    )
+    for name in ("m_output", "c_output", "h_output"):
+        np.testing.assert_allclose(
+            getattr(scaled, name)[0], 2 * getattr(plain, name)[0], rtol=1e-12
+        )
+        np.testing.assert_array_equal(getattr(scaled, name)[1], getattr(plain, name)[1])
+    for name in ("m_hidden", "c_hidden", "h_hidden"):
+        np.testing.assert_array_equal(getattr(scaled, name), getattr(plain, name))
+
+
+def test_compiled_kernel_matches_numpy_reference_with_distinct_gains_per_layer_and_row(rng):
+    gains = NeuralGains(
+        kv=(20.0, 15.0), lam=(10.0, 8.0), kappa=0.03, k_theta=0.2, theta_max=7.0,
+        gamma_m_hidden=0.3, gamma_m_output=1.1, gamma_c_hidden=0.7, gamma_c_output=2.3,
+        gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=(0.5, 3.0),
+    )  # fmt: skip
+    controllers = [
+        NeuralAdaptiveController(gains, SHAPE, backend) for backend in ("compiled", "numpy")
+    ]
+    for controller in controllers:
+        controller.reset(N, M, 1e-3)
+        controller.weights.theta[:] = _random_weights(np.random.default_rng(3), 0.5).theta
+    for _ in range(50):
+        q, qd = rng.normal(size=N), rng.normal(size=N)
+        signals = TaskSignals(
+            q, qd, rng.normal(size=M), rng.normal(size=(M, N)),
+            rng.normal(size=M), rng.normal(size=M), rng.normal(size=M),
+        )  # fmt: skip
+        before = controllers[0].weights.theta.copy()
+        tau_compiled, tau_numpy = (c.compute(signals) for c in controllers)
+        np.testing.assert_allclose(
+            tau_compiled, tau_numpy, rtol=0, atol=1e-12 * max(1, abs(tau_numpy).max())
+        )
+        np.testing.assert_allclose(
+            controllers[0].weights.theta - before, controllers[1].weights.theta - before,
+            rtol=0, atol=1e-12,
+        )  # fmt: skip
+        controllers[1].weights.theta[:] = controllers[0].weights.theta

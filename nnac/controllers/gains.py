@@ -46,6 +46,9 @@ class NeuralGains:
         first_layer_sign: The sign in the hidden→output law's regressor (σ ∓ σ'⊙a): ``"derived"``
             (σ − σ'⊙a, which the Lyapunov derivation gives; default) or ``"paper"`` (σ + σ'⊙a, as
             printed in eq. 11).
+        gamma_rows: A factor on each task row's output-layer Γ, one for all or one per row [-]:
+            the adaptation gain as a diagonal matrix over the rows, under which the Lyapunov
+            argument holds row by row. Paper: 1 (every row alike).
 
     Raises:
         ConfigurationError: a non-positive K_v or Λ, a negative κ, K_θ, θ_max or Γ, an unknown sign.
@@ -63,12 +66,23 @@ class NeuralGains:
     gamma_h_hidden: float = 5.0
     gamma_h_output: float = 5.0
     first_layer_sign: str = "derived"
+    gamma_rows: float | tuple[float, ...] = 1.0
 
     def __post_init__(self):
         object.__setattr__(self, "kv", _row_gain(self.kv, "kv", "N·s/m"))
         object.__setattr__(self, "lam", _row_gain(self.lam, "lam", "1/s"))
         for name in ("kappa", "k_theta", "theta_max", *self.gamma_names()):
             object.__setattr__(self, name, _non_negative(getattr(self, name), name))
+        factors = np.atleast_1d(np.asarray(self.gamma_rows, dtype=float))
+        if factors.ndim != 1 or not (np.all(np.isfinite(factors)) and np.all(factors >= 0)):
+            raise ConfigurationError(
+                "gamma_rows", f"must be >= 0 on every row, got {self.gamma_rows!r}"
+            )
+        object.__setattr__(
+            self,
+            "gamma_rows",
+            float(factors[0]) if np.ndim(self.gamma_rows) == 0 else tuple(factors.tolist()),
+        )
         if self.first_layer_sign not in FIRST_LAYER_SIGNS:
             raise ConfigurationError(
                 "first_layer_sign",
@@ -112,6 +126,21 @@ class NeuralGains:
                 )
             out.append(value)
         return out[0], out[1]
+
+    def row_factors(self, dimension: int) -> np.ndarray:
+        """:attr:`gamma_rows` broadcast to ``dimension`` task rows, shape (dimension,).
+
+        Raises:
+            ConfigurationError: if a per-row factor has another length.
+        """
+        factors = np.atleast_1d(np.asarray(self.gamma_rows, dtype=float))
+        if factors.size == 1:
+            return np.full(dimension, factors[0])
+        if factors.size != dimension:
+            raise ConfigurationError(
+                "gamma_rows", f"has {factors.size} rows but the task has {dimension}"
+            )
+        return factors
 
     def to_dict(self) -> dict:
         """The gains as a JSON-serialisable dict."""

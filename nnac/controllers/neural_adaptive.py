@@ -47,16 +47,19 @@ class NeuralAdaptiveController(Controller):
         if not (np.isfinite(period) and period > 0):
             raise ConfigurationError("period", f"must be > 0 s, got {period}")
         self.n, self.m, self.period = n, m, float(period)
-        self.kv, self.lam = self.gains.rows(m)
-        if row_gains is not None:
-            task_kv, task_lam = (np.asarray(g, dtype=float) for g in row_gains)
-            self.kv = np.where(np.isnan(task_kv), self.kv, task_kv)
-            self.lam = np.where(np.isnan(task_lam), self.lam, task_lam)
+        self.kv, self.lam = _row_gains(self.gains, m, row_gains)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         sign = 1.0 if self.gains.first_layer_sign == "paper" else -1.0
         g = self.gains
         self._params = np.concatenate(
-            [self.lam, self.kv, [g.k_theta, g.theta_max, g.kappa], g.gammas(), [sign, period]]
+            [
+                self.lam,
+                self.kv,
+                [g.k_theta, g.theta_max, g.kappa],
+                g.gammas(),
+                [sign, period],
+                g.row_factors(m),
+            ]
         )
         self._sizes = (n, m, *self.shape.hidden_sizes())
         self._tau = np.zeros(n)
@@ -122,3 +125,20 @@ class NeuralAdaptiveController(Controller):
             "shape": self.shape.to_dict(),
             "backend": self.backend,
         }
+
+
+def _row_gains(gains: NeuralGains, m: int, row_gains) -> tuple[np.ndarray, np.ndarray]:
+    """K_v and Λ on each of the m rows: the task's where it sets them, the gains' on the others.
+
+    A per-row ``kv`` or ``lam`` lists the rows the task leaves to the controller (NaN rows of
+    ``row_gains``), in order: the tool rows of an augmented task.
+    """
+    if row_gains is None:
+        return gains.rows(m)
+    task_kv, task_lam = (np.asarray(g, dtype=float) for g in row_gains)
+    free = np.isnan(task_kv) | np.isnan(task_lam)
+    own_kv, own_lam = gains.rows(int(free.sum()))
+    kv, lam = task_kv.copy(), task_lam.copy()
+    kv[np.isnan(task_kv)] = own_kv[np.isnan(task_kv)[free]]
+    lam[np.isnan(task_lam)] = own_lam[np.isnan(task_lam)[free]]
+    return kv, lam
