@@ -35,6 +35,21 @@ _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def _neutral_value(joint) -> float:
+    """Where an off-chain joint is locked: 0, or the nearer limit where 0 is outside its range."""
+    return float(np.clip(0.0, joint.lower, joint.upper))
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """The id of frame ``name``, preferring the link where a link and a joint share the name."""
+    for kind in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT):
+        if model.existFrame(name, kind):
+            return model.getFrameId(name, kind)
+    if model.existFrame(name):
+        return model.getFrameId(name)
+    raise FrameNotFoundError(name, [f.name for f in model.frames])
+
+
 def _locking(full: pin.Model, locked: Mapping[str, float]) -> tuple[list[int], np.ndarray]:
     """The joint ids to lock and the reference configuration holding them at their values."""
     reference = pin.neutral(full)
@@ -86,13 +101,25 @@ class Robot:
         tool_frame: The frame (link or joint name) whose position is the task. Default: the single
             leaf link of an unbranched chain.
         axes: The world axes of the tool position that form the task, e.g. ``"xz"`` or ``"xyz"``.
-        locked_joints: Joints to remove from the model, with their fixed positions [rad or m]. Every
-            movable joint off the path from the base to the tool frame must be listed here.
+        locked_joints: Joints to remove from the model, with their fixed positions [rad or m]. Movable
+            joints off the path from the base to the tool frame that are not listed are locked at
+            their neutral value (0, or the nearer limit where 0 is outside the range); see
+            :attr:`auto_locked`.
         name: A name for messages and logs; the URDF's robot name by default.
         coulomb_smoothing: Joint speed below which Coulomb friction ramps through zero, f·tanh(q̇/ε)
             [rad/s]; it keeps the plant's friction smooth for the integrator.
         start_posture: The configuration runs start from when none is given [rad], shape (n,).
-            Default: the middle of each joint's range where it is finite, else 0.
+            Default: chosen from the URDF by :func:`nnac.posture.choose_start_posture` (inside the
+            limits with a margin, far from singularity, light on the motors), on first use.
+
+    Attributes:
+        auto_locked: The off-chain joints this constructor locked itself, with their values.
+        start_given: Whether the start posture was given (the catalog's, or the caller's) rather
+            than chosen.
+        joints_without_effort_limit: Joints whose URDF gives no (or a non-positive) effort limit:
+            their torque is not clipped.
+        joints_without_position_limits: Revolute or prismatic joints whose URDF gives no position
+            range (lower = upper, the URDF default): they are treated as unbounded.
 
     Raises:
         UrdfError: for a missing or malformed file, a non-serial model or a floating base.
@@ -133,16 +160,12 @@ class Robot:
                 raise JointNotFoundError(joint, movable)
             if joint not in movable:
                 raise JointNotFoundError(joint, movable, reason="cannot lock fixed joint")
-        off_chain = [j for j in movable if j not in chain and j not in locked]
-        if off_chain:
-            raise UrdfError(
-                f"frame {self.tool_frame!r} is not at the end of a serial chain: joints "
-                f"{', '.join(map(repr, off_chain))} move links off the path from "
-                f"{description.root_link!r} to it; lock them (locked_joints={{name: value}}, "
-                "or --lock NAME=VALUE) or choose another tool frame",
-                description.path,
-                self.tool_frame,
-            )
+        self.auto_locked = {
+            j: _neutral_value(description.joints[j])
+            for j in movable
+            if j not in chain and j not in locked
+        }
+        locked.update(self.auto_locked)
 
         self.model, self.data = self._build_model(description, locked)
         self.n = self.model.nv
@@ -158,9 +181,7 @@ class Robot:
                 description.path,
                 self.tool_frame,
             )
-        if not self.model.existFrame(self.tool_frame):
-            raise FrameNotFoundError(self.tool_frame, [f.name for f in self.model.frames])
-        self.tool_frame_id = self.model.getFrameId(self.tool_frame)
+        self.tool_frame_id = _frame_id(self.model, self.tool_frame)
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
 
         self.axes = self._check_axes(axes)
@@ -173,14 +194,44 @@ class Robot:
         self.upper_limits = np.array([joints[j].upper for j in self.joint_names])  # [rad]
         self.damping = np.array(self.model.damping, dtype=float)  # viscous [N·m·s/rad]
         self.coulomb_friction = np.array(self.model.friction, dtype=float)  # [N·m]
+        self.joints_without_effort_limit = tuple(
+            j for j in self.joint_names if not joints[j].effort_given
+        )
+        self.joints_without_position_limits = tuple(
+            j
+            for j in self.joint_names
+            if joints[j].type != "continuous" and not joints[j].limits_given
+        )
         self._gravity_data = self.model.createData()
-        if start_posture is None:
-            finite = np.isfinite(self.lower_limits) & np.isfinite(self.upper_limits)
-            middle = 0.5 * (
-                np.where(finite, self.lower_limits, 0) + np.where(finite, self.upper_limits, 0)
-            )
-            start_posture = np.where(finite, middle, 0.0)
-        self.start_posture = self.check_configuration(start_posture, "start_posture")
+        self.start_given = start_posture is not None
+        self._start_posture = (
+            None
+            if start_posture is None
+            else self.check_within_limits(start_posture, "start_posture")
+        )
+        self._start_report = None
+
+    @property
+    def start_posture(self) -> np.ndarray:
+        """The configuration runs start from when none is given [rad], shape (n,) (a copy).
+
+        The catalog's for a named arm; otherwise chosen from the URDF on first use (deterministic):
+        see :func:`nnac.posture.choose_start_posture`.
+        """
+        if self._start_posture is None:
+            self._start_posture = self.start_report().q
+        return self._start_posture.copy()
+
+    def start_report(self):
+        """The :class:`nnac.posture.StartPosture` figures of :attr:`start_posture` (σ_min, margins, gravity)."""
+        from nnac import posture
+
+        if self._start_report is None:
+            if self._start_posture is None:
+                self._start_report = posture.choose_start_posture(self)
+            else:
+                self._start_report = posture.describe_posture(self, self._start_posture)
+        return self._start_report
 
     # ------------------------------------------------------------------ construction
 
@@ -279,6 +330,24 @@ class Robot:
 
     # ------------------------------------------------------------------ input checks
 
+    def check_within_limits(self, q: np.ndarray, name: str = "q0") -> np.ndarray:
+        """:meth:`check_configuration`, and every joint inside its URDF position limits.
+
+        Raises:
+            ShapeError: wrong shape.
+            ConfigurationError: a non-finite entry, or a joint outside its limits (named).
+        """
+        array = self.check_configuration(q, name)
+        outside = np.flatnonzero((array < self.lower_limits) | (array > self.upper_limits))
+        if outside.size:
+            k = outside[0]
+            raise ConfigurationError(
+                name,
+                f"joint {self.joint_names[k]!r} at {array[k]:.4g} is outside its limits "
+                f"[{self.lower_limits[k]:.4g}, {self.upper_limits[k]:.4g}]",
+            )
+        return array
+
     def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
         """Return ``q`` as a float array after checking its shape (n,) and finiteness.
 
@@ -308,6 +377,8 @@ class Robot:
     def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n), in one pass (the control hot path)."""
         jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
+        # (6, n) even for n = 1, where Pinocchio hands back a vector
+        jacobian = jacobian.reshape(6, self.n)
         return self.data.oMf[self.tool_frame_id].translation[self._rows], jacobian[self._rows]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
@@ -319,7 +390,7 @@ class Robot:
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
         pin.updateFramePlacements(self.model, self.data)
         dj = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame_id, _LWA)
-        return dj[self._rows]
+        return dj.reshape(6, self.n)[self._rows]
 
     def jacobian_derivatives(self, q: np.ndarray) -> np.ndarray:
         """All partial derivatives ∂J/∂q_k [m/rad²], shape (n, m, n); entry k is ∂J/∂q_k.
@@ -338,12 +409,14 @@ class Robot:
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) [kg·m²], shape (n, n), symmetric positive definite."""
-        upper = pin.crba(self.model, self.data, q)
+        upper = pin.crba(self.model, self.data, q).reshape(self.n, self.n)
         return np.triu(upper) + np.triu(upper, 1).T
 
     def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, q̇) [N·m·s/rad], shape (n, n), with Ṁ − 2C skew-symmetric."""
-        return pin.computeCoriolisMatrix(self.model, self.data, q, qd).copy()
+        return (
+            pin.computeCoriolisMatrix(self.model, self.data, q, qd).reshape(self.n, self.n).copy()
+        )
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque g(q) [N·m], shape (n,)."""

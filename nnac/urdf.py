@@ -33,7 +33,12 @@ UNBOUNDED_LIMIT = 1.0e10
 
 @dataclass(frozen=True)
 class UrdfJoint:
-    """One joint of a URDF file, as written in the file."""
+    """One joint of a URDF file, as the file gives it.
+
+    A missing or non-positive ``effort`` (the URDF default is 0) means "no limit given", not "no
+    torque": ``effort`` is then inf and ``effort_given`` False. Equal lower and upper limits (the URDF
+    default, 0 and 0, where a file leaves them out) likewise mean "no position limits given".
+    """
 
     name: str
     type: str  # revolute, continuous, prismatic, fixed, ...
@@ -42,6 +47,8 @@ class UrdfJoint:
     effort: float  # effort limit [N·m or N], inf where the file gives none
     lower: float  # lower position limit [rad or m], -inf where none
     upper: float  # upper position limit [rad or m], +inf where none
+    effort_given: bool = True  # False where the file gives no (or a non-positive) effort limit
+    limits_given: bool = True  # False where the file gives no (or an empty) position range
 
     @property
     def movable(self) -> bool:
@@ -135,10 +142,6 @@ class UrdfDescription:
         )
 
 
-def _float(text: str | None, default: float) -> float:
-    return default if text is None else float(text)
-
-
 def _parse_joints(root: ET.Element, path: Path | None) -> dict[str, UrdfJoint]:
     joints: dict[str, UrdfJoint] = {}
     for element in root.findall("joint"):
@@ -152,23 +155,53 @@ def _parse_joints(root: ET.Element, path: Path | None) -> dict[str, UrdfJoint]:
         child = element.find("child")
         if parent is None or child is None or not parent.get("link") or not child.get("link"):
             raise UrdfError(f"joint {name!r} lacks a <parent link> or <child link>", path, name)
-        limit = element.find("limit")
-        if joint_type in ("revolute", "prismatic") and limit is None:
-            raise UrdfError(f"{joint_type} joint {name!r} has no <limit> element", path, name)
-        try:
-            effort = _float(None if limit is None else limit.get("effort"), math.inf)
-            lower = _float(None if limit is None else limit.get("lower"), -math.inf)
-            upper = _float(None if limit is None else limit.get("upper"), math.inf)
-        except ValueError as error:
-            raise UrdfError(
-                f"joint {name!r} has a non-numeric limit: {error}", path, name
-            ) from None
-        if joint_type == "continuous":
-            lower, upper = -math.inf, math.inf
-        joints[name] = UrdfJoint(
-            name, joint_type, parent.get("link"), child.get("link"), effort, lower, upper
+        joints[name] = _joint_with_limits(
+            element, name, joint_type, parent.get("link"), child.get("link"), path
         )
     return joints
+
+
+def _joint_with_limits(
+    element: ET.Element, name: str, joint_type: str, parent: str, child: str, path: Path | None
+) -> UrdfJoint:
+    limit = element.find("limit")
+    if joint_type in ("revolute", "prismatic") and limit is None:
+        raise UrdfError(f"{joint_type} joint {name!r} has no <limit> element", path, name)
+    values = {}
+    for key in ("effort", "lower", "upper"):
+        text = None if limit is None else limit.get(key)
+        try:
+            values[key] = None if text is None else float(text)
+        except ValueError:
+            raise UrdfError(
+                f"joint {name!r} has a non-numeric {key} limit {text!r}", path, name
+            ) from None
+        if values[key] is not None and not math.isfinite(values[key]):
+            raise UrdfError(f"joint {name!r} has a non-finite {key} limit {text!r}", path, name)
+    effort = values["effort"]
+    effort_given = effort is not None and effort > 0
+    lower = -math.inf if values["lower"] is None else values["lower"]
+    upper = math.inf if values["upper"] is None else values["upper"]
+    if lower > upper:
+        raise UrdfError(
+            f"joint {name!r} has its lower limit {lower:g} above its upper limit {upper:g}",
+            path,
+            name,
+        )
+    limits_given = joint_type != "continuous" and lower < upper
+    if not limits_given:
+        lower, upper = -math.inf, math.inf
+    return UrdfJoint(
+        name,
+        joint_type,
+        parent,
+        child,
+        effort if effort_given else math.inf,
+        lower,
+        upper,
+        effort_given,
+        limits_given,
+    )
 
 
 def _check_tree(links: tuple[str, ...], joints: dict[str, UrdfJoint], path: Path | None) -> str:

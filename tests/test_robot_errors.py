@@ -134,12 +134,9 @@ def test_branching_tree_needs_a_tool_frame(tmp_path):
         Robot(branching(tmp_path), axes="x")
 
 
-def test_tool_on_a_branch_is_not_a_serial_chain(tmp_path):
-    with pytest.raises(
-        UrdfError,
-        match=r"frame 'b' is not at the end of a serial chain: joints 'jc' move links off the path",
-    ):
-        Robot(branching(tmp_path), tool_frame="b", axes="x")
+def test_a_joint_off_the_tools_chain_is_locked_at_its_neutral_value(tmp_path):
+    robot = Robot(branching(tmp_path), tool_frame="b", axes="x")
+    assert robot.joint_names == ("ja", "jb") and robot.auto_locked == {"jc": 0.0}
 
 
 def test_locking_the_other_branch_makes_it_serial(tmp_path):
