@@ -3,7 +3,7 @@
     python benchmarks/arms_table.py [--duration 20] [--out docs/arms_table.md]
 
 For each arm (planar3r with the paper's scenario; Panda, UR5 and xArm7 with the presets of
-``nnac.scenario.ROBOT_PRESETS``) and each strategy: RMS tool error over the last 5 s, peak |τ| as a
+``nnac.presets.ROBOT_PRESETS``) and each strategy: RMS tool error over the last 5 s, peak |τ| as a
 fraction of the URDF effort limit (and the steps the limit clipped), max |h| over the last 5 s, the mean
 and max of the strategy-2 criterion Ω along the run (evaluated on strategy 1's joints too, so the two
 rows compare), and wall time per simulated second. Writes the markdown table and prints it.
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from nnac.catalog import robot_names
-from nnac.scenario import scenario_for
+from nnac.presets import scenario_for
 
 
 def row(name: str, kind: str, scenario) -> str:

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nnac.scenario import default_scenario, scenario_for
+from nnac.presets import scenario_for
+from nnac.scenario import default_scenario
 
 
 def describe(label: str, log, criterion: np.ndarray) -> None:

@@ -11,7 +11,7 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from nnac.scenario import scenario_for
+from nnac.presets import scenario_for
 from nnac.screenshot import screenshot
 from nnac.visualization import Viewer
 
@@ -21,10 +21,11 @@ HERE = Path(__file__).resolve().parent
 def main() -> None:
     for name in ("planar3r", "panda"):
         scenario = replace(scenario_for(name), duration=5.0).with_strategy("augmented")
-        robot = scenario.robot()
+        prepared = scenario.prepare()
+        robot = prepared.robot
         with Viewer(robot) as viewer:
-            viewer.show_desired_path(scenario)
-            scenario.run(observer=viewer.observer(math.inf))
+            viewer.show_desired_path(prepared.trajectory, prepared.q0, scenario.duration)
+            prepared.run(observer=viewer.observer(math.inf))
             path = screenshot(
                 viewer.url, HERE / f"viewer_{name}.png", robot.visual_geometry().ngeoms
             )

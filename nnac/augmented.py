@@ -97,8 +97,11 @@ class AugmentedTask(Task):
     Args:
         cartesian: The tool task (its robot, axes and trajectory).
         criterion: Ω, the function the redundant joints minimise.
-        kv: K_v of the h rows [N·s/m]. Paper: 10.
+        kv: K_v of the h rows [N·s/m], one for all or one per h row. Paper: 10.
         lam: Λ of the h rows [1/s]. Paper: 5.
+        scale: The factor c on the controlled rows, X = (x, c·h): the units of h are the criterion's,
+            and c makes them commensurate with the tool rows (:mod:`nnac.tuning` derives it). The
+            log keeps h = Nᵀ∇Ω itself. Paper: 1.
 
     Raises:
         ConfigurationError: a task that is not redundant, non-positive h gains, or (at the start of a
@@ -111,6 +114,7 @@ class AugmentedTask(Task):
         criterion: RedundancyCriterion,
         kv: float = 10.0,
         lam: float = 5.0,
+        scale: float = 1.0,
     ):
         robot = cartesian.robot
         self.redundancy = robot.n - cartesian.dimension
@@ -120,14 +124,20 @@ class AugmentedTask(Task):
                 f"the task {robot.axes!r} has {cartesian.dimension} rows and the arm {robot.n} "
                 "joints: there is no redundancy to resolve",
             )
-        for name, value in (("kv", kv), ("lam", lam)):
-            if not (np.isfinite(value) and value > 0):
+        for name, value in (("kv", kv), ("lam", lam), ("scale", scale)):
+            array = np.asarray(value, dtype=float)
+            if array.size == 0 or not (np.all(np.isfinite(array)) and np.all(array > 0)):
                 raise ConfigurationError(f"AugmentedTask.{name}", f"must be > 0, got {value}")
+        if np.ndim(kv) and np.size(kv) != self.redundancy:
+            raise ConfigurationError(
+                "AugmentedTask.kv", f"has {np.size(kv)} rows but there are {self.redundancy} h rows"
+            )
         self.cartesian = cartesian
         self.robot = robot
         self.trajectory = cartesian.trajectory
         self.criterion = criterion
-        self.kv_h, self.lam_h = float(kv), float(lam)
+        self.kv_h = float(kv) if np.ndim(kv) == 0 else tuple(float(k) for k in kv)
+        self.lam_h, self.scale = float(lam), float(scale)
         self.dimension = robot.n
         self.tool_dimension = cartesian.dimension
         self._previous: np.ndarray | None = None
@@ -163,7 +173,7 @@ class AugmentedTask(Task):
         )
         self._log[:-1] = h
         self._log[-1] = self.criterion.value(q)
-        return np.concatenate([x, h]), np.vstack([jacobian, j_h])
+        return np.concatenate([x, self.scale * h]), np.vstack([jacobian, self.scale * j_h])
 
     def desired(self, times: np.ndarray) -> DesiredSamples:
         """(x_d, 0), (ẋ_d, 0), (ẍ_d, 0): h_d = ḣ_d = ḧ_d = 0 (eq. 29)."""
@@ -178,7 +188,7 @@ class AugmentedTask(Task):
     def row_gains(self) -> tuple[np.ndarray, np.ndarray]:
         """NaN (the controller's gains) on the x rows, (kv_h, lam_h) on the h rows."""
         m = self.cartesian.dimension
-        kv = np.concatenate([np.full(m, np.nan), np.full(self.redundancy, self.kv_h)])
+        kv = np.concatenate([np.full(m, np.nan), np.broadcast_to(self.kv_h, (self.redundancy,))])
         lam = np.concatenate([np.full(m, np.nan), np.full(self.redundancy, self.lam_h)])
         return kv, lam
 
@@ -198,4 +208,5 @@ class AugmentedTask(Task):
             "criterion": self.criterion.to_dict(),
             "kv_h": self.kv_h,
             "lam_h": self.lam_h,
+            "scale": self.scale,
         }

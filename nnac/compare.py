@@ -65,25 +65,25 @@ def settling_time(log: SimulationLog, band: float = BAND) -> float:
 def run_entry(
     entry: Entry, scenario: Scenario, disturbance: bool, snapshot_every: float | None = None
 ):
-    """Simulate one controller; returns (log, controller, wall time [s])."""
+    """Simulate one controller; returns (log, controller, task, wall time [s])."""
     scenario = scenario.with_strategy(entry.strategy)
-    robot = scenario.robot()
-    task = scenario.task(robot)
-    controller: Controller = scenario.controller() if entry.make is None else entry.make(robot)
+    prepared = scenario.prepare()  # the same posture, path, task and plant for every controller
+    robot = prepared.robot
+    controller: Controller = prepared.controller if entry.make is None else entry.make(robot)
     plant = Plant(
         robot,
-        scenario.integrator,
+        prepared.integrator,
         scenario.substeps,
         payload_mass=PAYLOAD_MASS if disturbance else 0.0,
         payload_time=PAYLOAD_TIME,
     )
     start = time.perf_counter()
     log = simulate(
-        task, controller, scenario.initial_configuration(robot), duration=scenario.duration,
+        prepared.task, controller, prepared.q0, duration=scenario.duration,
         period=scenario.period, plant=plant, velocity_noise=NOISE_STD if disturbance else 0.0,
         snapshot_every=snapshot_every, metadata={"controller_name": entry.name},
     )  # fmt: skip
-    return log, controller, time.perf_counter() - start
+    return log, controller, prepared.task, time.perf_counter() - start
 
 
 def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:
@@ -136,7 +136,7 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     criterion = scenario.criterion(scenario.robot())
     rows, logs = [], {}
     for entry in entries():
-        log, _, wall = run_entry(entry, scenario, disturbance)
+        log, _, _, wall = run_entry(entry, scenario, disturbance)
         logs[entry.name] = log
         rows.append({"name": entry.name, **metrics(log, wall, criterion)})
     header = "| controller | " + " | ".join(COLUMNS.values()) + " |"
@@ -177,8 +177,7 @@ def learned_model_figure(scenario: Scenario, path: Path) -> dict[str, float]:
     figure, axes = plt.subplots(1, 2, figsize=(9, 3.5))
     summary = {}
     for entry, style in zip(entries()[:2], ("--", "-")):
-        log, controller, _ = run_entry(entry, replace(scenario), False, snapshot_every=0.1)
-        task = scenario.with_strategy(entry.strategy).task()
+        log, controller, task, _ = run_entry(entry, replace(scenario), False, snapshot_every=0.1)
         errors = learned_model_errors(log, task, controller.shape)
         late = errors.t >= errors.t[-1] - 5.0
         label = (

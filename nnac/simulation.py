@@ -464,7 +464,7 @@ def simulate(
     plant.prepare(q0, period)
     task.reset(q0)
     controller.reset(n, m, period, task.row_gains())
-    stiffness = _check_loop(task, controller, q0, period)
+    stiffness = check_loop(task, controller, q0, period)
 
     fields = controller.diagnostic_fields()
     width = _width(fields)
@@ -621,8 +621,14 @@ class ViewerStoppedError(NnacError):
         )
 
 
-def _check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
-    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness."""
+def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
+    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness.
+
+    The controller must have been reset for this task and period.
+
+    Raises:
+        ConfigurationError: above λ·dt = 2, with the figure, the joint and what to change.
+    """
     damping = controller.feedback_damping()
     _, jacobian = task.measure(q0)
     task.reset(q0)  # measure may have advanced the task's state (the aligned null space)

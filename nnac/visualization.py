@@ -239,11 +239,14 @@ class Viewer:
         """Draw the desired tool path, points [m] of shape (N, 3), as a black line."""
         self._line("desired", points, 0x111111)
 
-    def show_desired_path(self, scenario) -> None:
-        """Draw a :class:`nnac.scenario.Scenario`'s desired tool path (sampled at 100 Hz)."""
-        times = np.arange(0.0, scenario.duration + 1e-9, 0.01)
-        desired = scenario.build_trajectory(self.robot).sample(times).position
-        start = self.robot.tool_position(scenario.initial_configuration(self.robot))
+    def show_desired_path(self, trajectory, q0: np.ndarray, duration: float) -> None:
+        """Draw a desired tool path over ``duration`` [s] (sampled at 100 Hz) from q0 [rad].
+
+        The task's axes come from the trajectory; the other coordinates stay where the tool is at q0.
+        """
+        times = np.arange(0.0, duration + 1e-9, 0.01)
+        desired = trajectory.sample(times).position
+        start = self.robot.tool_position(q0)
         points = np.tile(start, (times.size, 1))
         for column, axis in enumerate(self.robot.axes):
             points[:, "xyz".index(axis)] = desired[:, column]

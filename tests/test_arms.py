@@ -5,6 +5,7 @@ The 20 s figures are those of ``python benchmarks/arms_table.py`` (README table)
 
 from __future__ import annotations
 
+import re
 import warnings
 from dataclasses import replace
 
@@ -15,7 +16,7 @@ from nnac import ConfigurationError, UrdfError
 from nnac.catalog import robot_names
 from nnac.cli import main
 from nnac.exceptions import NnacWarning
-from nnac.scenario import scenario_for
+from nnac.presets import scenario_for
 from nnac.simulation import SimulationLog
 
 STRATEGIES = ("cartesian", "augmented")
@@ -198,23 +199,28 @@ def test_cli_names_a_branching_urdf_without_a_tool_frame(tmp_path, capsys):
     assert (
         "the kinematic tree branches, so there is no single tool frame" in capsys.readouterr().err
     )
-    assert (
-        main(
-            [
-                "run",
-                "--urdf",
-                str(urdf),
-                "--tool",
-                "l",
-                "--duration",
-                "0.1",
-                "--out",
-                str(tmp_path / "o"),
-            ]
-        )
-        == 2
+    # naming the tool locks the joint off its chain (jr) at its neutral value, and says so
+    inertial = (
+        '<inertial><origin xyz="0.15 0 0"/><mass value="1"/>'
+        '<inertia ixx="0.001" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
     )
-    assert "frame 'l' is not at the end of a serial chain: joints 'jr'" in capsys.readouterr().err
+    urdf.write_text(
+        body.replace('<link name="l"/>', f'<link name="l">{inertial}</link><link name="tip"/>')
+        .replace('<link name="r"/>', f'<link name="r">{inertial}</link>')
+        .replace("<limit", '<axis xyz="0 0 1"/><limit')
+        .replace(
+            "</robot>",
+            '<joint name="tj" type="fixed"><parent link="l"/><child link="tip"/>'
+            '<origin xyz="0.3 0 0"/></joint></robot>',
+        )
+    )
+    out = tmp_path / "o"
+    code = main(["run", "--urdf", str(urdf), "--tool", "tip", "--axes", "x", "--duration", "0.1",
+                 "--no-figures", "--out", str(out), "--quiet"])  # fmt: skip
+    assert code == 0
+    assert "locked 1 joint(s) off the chain to 'tip' at their neutral values: jr" in (
+        capsys.readouterr().out
+    )
 
 
 def test_cli_names_a_task_with_more_axes_than_joints(tmp_path, capsys):
@@ -229,11 +235,24 @@ def test_cli_names_a_task_with_more_axes_than_joints(tmp_path, capsys):
 
 
 def test_the_pandas_h_rows_at_the_papers_gain_are_flagged():
-    scenario = replace(scenario_for("panda"), duration=0.05).with_strategy("augmented", kv=10.0)
+    scenario = replace(scenario_for("panda"), duration=0.05, gain_mode="paper")
+    scenario = scenario.with_strategy("augmented", kv=10.0)
     with pytest.warns(
-        NnacWarning, match=r"λ·dt = 1\.99\d* .*task row 6 alone .*lower K_v of the h rows"
-    ):
-        scenario.run()
+        NnacWarning, match=r"gains close to what the control period can hold"
+    ) as caught:
+        prepared = scenario.prepare()
+    message = str(caught[0].message)
+    assert "the h rows are the stiffest: lower their K_v (--h-kv)" in message
+    # the figure, against an independent symmetric computation of λ_max(M⁻¹J_eᵀDJ_e)
+    task, q0 = prepared.task, prepared.q0
+    task.reset(q0)
+    _, stacked = task.measure(q0)
+    damping = prepared.controller.feedback_damping()
+    lower = np.linalg.cholesky(prepared.robot.mass_matrix(q0))
+    joint = stacked.T @ (damping[:, None] * stacked)
+    rate = np.linalg.eigvalsh(np.linalg.solve(lower, np.linalg.solve(lower, joint).T)).max()
+    stated = float(re.search(r"λ·dt = ([\d.]+)", message).group(1))
+    assert stated == pytest.approx(rate * 1e-3, rel=1e-3) and 1.0 < stated < 2.0
 
 
 def test_xarm7_friction_is_refused_by_an_explicit_integrator():

@@ -129,7 +129,7 @@ def test_singular_start_is_refused():
                        trajectory={"kind": "circle", "radius": 0.1, "period": 5.0, "centre": [0.9, 0.0]})  # fmt: skip
     with pytest.raises(
         ConfigurationError,
-        match=r"J is singular at the start q0 = \[0.0, 0.0, 0.0\].*null space is not of dimension 1",
+        match=r"q0: J is singular at the start q0 = \[0.0, 0.0, 0.0\].*null space is not of dimension 1",
     ):
         scenario.run()
 
@@ -157,29 +157,40 @@ def test_non_redundant_task_is_refused(tmp_path):
 
 @pytest.fixture(scope="module")
 def panda_logs():
-    from nnac.scenario import scenario_for
+    from nnac.presets import scenario_for
 
     scenario = scenario_for("panda")
     return scenario.with_strategy("cartesian").run(), scenario.with_strategy("augmented").run()
 
 
-def _rest_omega(log):
-    return 0.5 * np.sum((log.q - log.q[0]) ** 2, axis=1)
+def _rest_omega(log, weights):
+    return 0.5 * np.sum(weights * (log.q - log.q[0]) ** 2, axis=1)
 
 
 def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(panda_logs):
     cartesian, augmented = panda_logs
-    # the criterion is the rest posture at the start posture, unit weights
+    # the criterion is the rest posture at the start posture, each joint weighed by √(M_jj/max M)
+    from conftest import load_robot
+
+    diagonal = np.diag(load_robot("panda").mass_matrix(augmented.q[0]))
+    weights = np.sqrt(diagonal / diagonal.max())
+    np.testing.assert_allclose(augmented.metadata["task"]["criterion"]["weights"], weights)
     np.testing.assert_allclose(
-        augmented.task_values["criterion"], _rest_omega(augmented), rtol=1e-12
+        augmented.task_values["criterion"], _rest_omega(augmented, weights), rtol=1e-12
     )
     assert augmented.status == "complete" and not augmented.saturated.any()
-    assert _rest_omega(augmented).max() < 1.0
+    assert _rest_omega(augmented, weights).max() < 1.0
     assert augmented.rms_error(5.0) <= 10e-3
-    assert np.abs(augmented.h[-1]).max() <= 5e-3
+    # h is driven to zero: at the end it is a small share of what strategy 1's joints give it
+    from nnac.presets import scenario_for
+
+    task = scenario_for("panda").with_strategy("augmented").prepare().task
+    task.reset(cartesian.q[0])
+    wandering = np.array([task.measure(q)[0][3:] for q in cartesian.q[::10]]) / task.scale
+    assert np.abs(augmented.h[-1]).max() <= 0.01 * np.abs(wandering).max()
     # strategy 1 lets the redundant joints wind: Ω ends two orders of magnitude above strategy 2's
-    assert _rest_omega(cartesian)[-1] > 100 * _rest_omega(augmented).max()
-    omega = _rest_omega(cartesian)
+    assert _rest_omega(cartesian, weights)[-1] > 100 * _rest_omega(augmented, weights).max()
+    omega = _rest_omega(cartesian, weights)
     assert omega[cartesian.t >= 15.0].mean() > 3 * omega[cartesian.t <= 5.0].mean()  # still growing
 
 
@@ -206,3 +217,19 @@ def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):
     with pytest.raises(SimulationDivergedError, match=r"J became singular") as info:
         simulate(failing, NeuralAdaptiveController(), q0, duration=1.0)
     assert info.value.log.t.size >= 40 and info.value.log.status == "diverged"
+
+
+def test_per_row_gains_of_an_augmented_task_list_its_tool_rows(planar3r):
+    from nnac.controllers import NeuralAdaptiveController, NeuralGains
+
+    task = AugmentedTask(
+        CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0
+    )
+    controller = NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0), lam=(10.0, 8.0)))
+    controller.reset(3, 3, 1e-3, task.row_gains())
+    np.testing.assert_array_equal(controller.kv, [20.0, 15.0, 3.0])
+    np.testing.assert_array_equal(controller.lam, [10.0, 8.0, 4.0])
+    with pytest.raises(ConfigurationError, match=r"kv: has 3 rows but the task has 2"):
+        NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0, 1.0))).reset(
+            3, 3, 1e-3, task.row_gains()
+        )

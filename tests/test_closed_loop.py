@@ -7,6 +7,7 @@ of a 60 s run.
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -115,11 +116,26 @@ def test_divergence_stops_with_the_time_and_keeps_the_log():
 
 def test_gains_the_loop_cannot_hold_are_refused_before_the_run():
     scenario = replace(default_scenario(), duration=2.0, gains=NeuralGains(kv=5e4))
-    with pytest.raises(
-        ConfigurationError,
-        match=r"gains: too stiff for the control period: the loop's fastest damping rate is λ = 1\.59e\+05 1/s .* λ·dt = 159 against a limit of 2 at dt = 0\.001 s; .*lower K_v, or shorten the control period below 1\.26e-05 s",
-    ):
+    with pytest.raises(ConfigurationError) as refusal:
         scenario.run()
+    message = str(refusal.value)
+    assert message.startswith("gains: too stiff for the control period")
+    # the figure, against an independent symmetric computation of λ_max(M⁻¹JᵀDJ)
+    robot = scenario.robot()
+    q0 = scenario.initial_configuration(robot)
+    lower = np.linalg.cholesky(robot.mass_matrix(q0))
+    jacobian = robot.jacobian(q0)
+    from nnac.networks import NetworkWeights
+
+    theta0 = NetworkWeights.initial(robot.n, robot.m, scenario.shape).norm()
+    damping = 5e4 + 0.1 * (theta0 + 10.0)  # K_v + K_θ(‖θ̂₀‖ + θ_max), the paper's K_θ and θ_max
+    joint = damping * jacobian.T @ jacobian
+    rate = np.linalg.eigvalsh(np.linalg.solve(lower, np.linalg.solve(lower, joint).T)).max()
+    stated = float(re.search(r"λ = ([\d.e+]+) 1/s", message).group(1))
+    assert stated == pytest.approx(rate, rel=5e-3)
+    assert "the tool rows are the stiffest: lower K_v (--kv)" in message
+    period = float(re.search(r"a control period of at most ([\d.e-]+) s", message).group(1))
+    assert period == pytest.approx(0.5 / rate, rel=5e-3) and period < scenario.period
 
 
 def test_gains_near_the_limit_are_warned_about():

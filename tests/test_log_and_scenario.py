@@ -10,7 +10,8 @@ import pytest
 
 from nnac import ConfigurationError, NnacError
 from nnac.cli import main
-from nnac.scenario import default_scenario, load_scenario
+from nnac.scenario import default_scenario
+from nnac.scenario_file import load_scenario
 from nnac.simulation import SimulationLog
 
 
@@ -236,7 +237,8 @@ def test_a_named_arm_in_a_scenario_file_starts_from_its_preset(tmp_path):
     path = tmp_path / "xarm.toml"
     path.write_text('[robot]\nname = "xarm7"\n')
     scenario = load_scenario(path)
-    assert scenario.integrator == "implicit" and scenario.gains.gamma_h_output == 20.0
+    assert scenario.gain_mode == "auto" and scenario.trajectory["u"] == [1.0, 0.0, 0.0]
+    assert scenario.prepare().integrator == "implicit"  # the URDF's friction is too stiff for RK4
 
 
 def test_locking_the_catalogs_own_joints_keeps_its_start_posture():

@@ -13,7 +13,8 @@ import pytest
 from conftest import load_robot
 
 from nnac.exceptions import NnacWarning
-from nnac.scenario import default_scenario, scenario_for
+from nnac.presets import scenario_for
+from nnac.scenario import default_scenario
 from nnac.screenshot import chromium, free_port, read_png, screenshot
 from nnac.simulation import SimulationLog, ViewerStoppedError
 

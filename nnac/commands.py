@@ -1,0 +1,290 @@
+"""The ``nnac`` subcommands: run, replay, compare, info (the options are in :mod:`nnac.cli`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from nnac.exceptions import ConfigurationError, SimulationDivergedError
+from nnac.presets import scenario_for
+from nnac.scenario import Scenario, default_scenario
+from nnac.scenario_file import apply_overrides, load_scenario
+from nnac.simulation import SimulationLog
+
+
+def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
+    if args.out:
+        return args.out
+    stem = Path(scenario.robot_name).stem
+    return Path("results") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def write_results(log: SimulationLog, robot, folder: Path, figures: bool) -> list[Path]:
+    """Write the log, its summary and (optionally) the figures into ``folder``; return the files."""
+    from nnac import plots
+
+    npz, summary = log.save(folder / "log")
+    written = [npz, summary]
+    if figures and log.t.size > 1:
+        written += [
+            plots.plot_tool_path(log, folder / "tool_path.png"),
+            plots.plot_configurations(log, robot, folder / "configurations.png"),
+            plots.plot_tracking_error(log, folder / "tracking_error.png"),
+        ]
+        if log.h is not None:
+            written.append(plots.plot_h(log, folder / "h.png"))
+    return written
+
+
+def _simulate(prepared, quiet: bool, observer=None, viewer_errors="continue"):
+    """Run a prepared scenario; a divergence is reported and its partial log returned (status 2)."""
+    from nnac.simulation import ViewerStoppedError
+
+    try:
+        return prepared.run(progress=not quiet, observer=observer, observer_errors=viewer_errors), 0
+    except (SimulationDivergedError, ViewerStoppedError) as error:
+        print(f"nnac: error: {error}", file=sys.stderr)
+        return error.log, 2
+
+
+def _open_viewer(robot, args):
+    """A live viewer, or None: with --viewer-errors continue a viewer that cannot start is skipped."""
+    from nnac.visualization import Viewer, ViewerError
+
+    try:
+        viewer = Viewer(robot, port=args.port)
+    except ViewerError as error:
+        if getattr(args, "viewer_errors", "stop") == "stop":
+            raise
+        print(f"nnac: warning: {error}; running without the viewer", file=sys.stderr)
+        return None
+    print(f"nnac: viewer at {viewer.url}")
+    return viewer
+
+
+def _finish_viewer(viewer, log, args) -> list[Path]:
+    """Export the run if asked and keep the server up if asked (the caller closes it)."""
+    from nnac.visualization import ViewerError
+
+    written = []
+    if args.export_html:
+        try:
+            written.append(viewer.export_html(log, args.export_html))
+        except ViewerError as error:
+            print(f"nnac: error: {error}", file=sys.stderr)
+    if args.keep_open:
+        print(f"nnac: viewer still at {viewer.url}; Ctrl-C to close")
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+    return written
+
+
+def _report(log: SimulationLog, label: str = "") -> None:
+    summary = log.summary()
+    if log.status == "interrupted":
+        print(f"nnac: interrupted at t = {log.t[-1]:.3f} s; the log keeps what was simulated")
+    shown = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
+    print((f"{label}: " if label else "") + json.dumps(shown, indent=2))
+
+
+def _prepare_all(scenario: Scenario, kinds: list[str]) -> dict:
+    """Every requested strategy built and checked before any runs (a refusal stops them all)."""
+    prepared = {}
+    for kind in kinds:
+        try:
+            prepared[kind] = scenario.with_strategy(kind).prepare()
+        except ConfigurationError as error:
+            if len(kinds) > 1:
+                raise ConfigurationError(
+                    "--strategy both", f"strategy {kind} cannot run, so neither runs: {error}"
+                ) from None
+            raise
+    return prepared
+
+
+def _strategies(args: argparse.Namespace, scenario: Scenario) -> list[str]:
+    """The strategies to run: both, or strategy 1 alone where the arm has no redundancy."""
+    if args.strategy != "both":
+        return [scenario.strategy_kind]
+    robot = scenario.robot()
+    if robot.n == robot.m:
+        print(f"nnac: {robot.name} has no redundancy (n = m = {robot.n}): strategy 2 does not "
+              "apply, running strategy 1 alone")  # fmt: skip
+        return ["cartesian"]
+    return ["cartesian", "augmented"]
+
+
+def _run_one(prepared, args, folder: Path, figures: bool):
+    viewer = _open_viewer(prepared.robot, args) if args.viewer or args.export_html else None
+    try:
+        observer = None
+        if viewer is not None and args.viewer:
+            observer = viewer.observer(args.speed)
+            viewer.show_desired_path(prepared.trajectory, prepared.q0, prepared.scenario.duration)
+        log, code = _simulate(prepared, args.quiet, observer, args.viewer_errors)
+        written = write_results(log, prepared.robot, folder, figures)
+        if viewer is not None:
+            written += _finish_viewer(viewer, log, args)
+    finally:
+        if viewer is not None:
+            viewer.close()
+    _report(log)
+    return log, code, written
+
+
+def command_run(args: argparse.Namespace) -> int:
+    """``nnac run``: prepare every requested strategy, then simulate, save and report each."""
+    from nnac import plots
+    from nnac.cli import scenario_from_args
+
+    if not (args.speed > 0):
+        raise ConfigurationError(
+            "--speed", f"must be > 0 (inf: as fast as it goes), got {args.speed}"
+        )
+    if args.strategy == "both" and (args.viewer or args.export_html):
+        raise ConfigurationError("--viewer", "shows one run: use --strategy cartesian or augmented")
+    scenario = scenario_from_args(args)
+    folder = _results_folder(args, scenario)
+    folder.mkdir(parents=True, exist_ok=True)  # a bad --out fails now, not after the run
+    kinds = _strategies(args, scenario)
+    prepared = _prepare_all(scenario, kinds)
+    first = next(iter(prepared.values()))
+    robot = first.robot
+    print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
+          f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
+    shown: set[str] = set()
+    for kind, run in prepared.items():
+        for note in run.notes:
+            if note not in shown:
+                label = f"{kind}: " if len(prepared) > 1 and note.startswith("gains") else ""
+                print(f"nnac: {label}{note}")
+                shown.add(note)
+    figures = not args.no_figures
+    logs: dict[str, SimulationLog] = {}
+    written: list[Path] = []
+    code = 0
+    if args.strategy != "both":
+        logs["run"], code, written = _run_one(first, args, folder, figures)
+    else:
+        for kind, run in prepared.items():
+            logs[kind], status = _simulate(run, args.quiet)
+            code = max(code, status)
+            written += write_results(logs[kind], robot, folder / kind, figures)
+            _report(logs[kind], kind)
+            if logs[kind].status == "interrupted":
+                break
+        if (
+            figures
+            and "augmented" in logs
+            and "cartesian" in logs
+            and logs["augmented"].h is not None
+        ):
+            written.append(plots.plot_omega_comparison(logs["augmented"], logs["cartesian"],
+                                                       folder / "omega_comparison.png"))  # fmt: skip
+    if any(log.status == "interrupted" for log in logs.values()):
+        code = 130
+    names = ", ".join(str(p.relative_to(folder)) for p in written)
+    print(f"nnac: results in {folder}/ ({names})")
+    return code
+
+
+def command_replay(args: argparse.Namespace) -> int:
+    """``nnac replay``: show a saved run in Meshcat (or export it)."""
+    from nnac.robot import Robot
+    from nnac.visualization import Viewer
+
+    if not (args.speed > 0):
+        raise ConfigurationError(
+            "--speed", f"must be > 0 (inf: as fast as it goes), got {args.speed}"
+        )
+    log = SimulationLog.load(args.log)
+    meta = log.metadata
+    if args.robot:  # the user's robot: its own tool and axes; the viewer checks the joints match
+        robot = Robot.load(args.robot)
+    else:
+        name = meta.get("scenario", {}).get("robot") or meta.get("urdf")
+        if not name:
+            raise ConfigurationError(
+                "--robot", "the log does not say its robot; name it with --robot"
+            )
+        robot = Robot.load(name, meta.get("tool_frame"), meta.get("axes"),
+                           meta.get("scenario", {}).get("locked_joints"))  # fmt: skip
+    with Viewer(robot, port=args.port) as viewer:
+        print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
+        viewer.play(log, args.speed)
+        written = _finish_viewer(viewer, log, args)
+    for path in written:
+        print(f"nnac: wrote {path}")
+    return 0
+
+
+def command_compare(args: argparse.Namespace) -> int:
+    """``nnac compare``: the neural controller and four baselines on one scenario."""
+    from nnac.compare import compare, learned_model_figure
+
+    if args.scenario:
+        scenario = load_scenario(args.scenario)
+    elif args.robot:
+        scenario = scenario_for(args.robot)
+    else:
+        scenario = default_scenario()
+    if args.duration is not None:
+        scenario = apply_overrides(scenario, {"simulation": {"duration": args.duration}})
+    folder = args.out or Path("results") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
+    compare(scenario, folder, disturbance=args.disturbance)
+    print((folder / "table.md").read_text(), end="")
+    if args.learned_model:
+        summary = learned_model_figure(scenario, folder / "learned_model.png")
+        print("learned model, relative errors over the last 5 s: " + ", ".join(
+            f"{k} {v:.3g}" for k, v in summary.items()))  # fmt: skip
+    print(f"nnac: results in {folder}/ (table.md, table.csv, figure.png"
+          + (", learned_model.png)" if args.learned_model else ")"))  # fmt: skip
+    return 0
+
+
+def command_info(args: argparse.Namespace) -> int:
+    """``nnac info``: the joints, the start posture and its figures, the default path's margins."""
+    robot_table = {"name": args.robot}
+    if args.tool:
+        robot_table["tool"] = args.tool
+    if args.axes:
+        robot_table["axes"] = args.axes
+    if args.lock:
+        robot_table["lock"] = dict(args.lock)
+    scenario = apply_overrides(scenario_for(args.robot), {"robot": robot_table})
+    prepared = scenario.prepare()
+    robot, start, path = prepared.robot, prepared.start, prepared.path
+    print(f"{robot.name}: {robot.urdf_path}")
+    print(
+        f"  tool frame {robot.tool_frame!r}, task axes {robot.axes!r} (m = {robot.m}), n = {robot.n}"
+    )
+    if robot.auto_locked:
+        print(f"  locked off the chain: {robot.auto_locked}")
+    user_locked = {k: v for k, v in robot.locked_joints.items() if k not in robot.auto_locked}
+    if user_locked:
+        print(f"  locked: {user_locked}")
+    gravity = robot.gravity(prepared.q0)
+    print(f"  {'joint':<24}{'lower':>9}{'upper':>9}{'effort':>9}{'damping':>9}{'q0':>9}"
+          f"{'gravity':>9}{'share':>7}")  # fmt: skip
+    for k, name in enumerate(robot.joint_names):
+        print(f"  {name:<24}{robot.lower_limits[k]:9.3f}{robot.upper_limits[k]:9.3f}"
+              f"{robot.effort_limits[k]:9.1f}{robot.damping[k]:9.3f}{prepared.q0[k]:9.3f}"
+              f"{gravity[k]:9.3f}{100 * start.gravity_share[k]:6.0f}%")  # fmt: skip
+    source = "given" if scenario.q0 is not None else "catalog" if robot.start_given else "chosen"
+    print(f"  start posture ({source}): σ_min(J) = {start.sigma_min:.4g} m/rad (reach "
+          f"{start.reach:.3g} m), tool at {np.round(robot.tool_position(prepared.q0), 4).tolist()} m")  # fmt: skip
+    print(
+        f"  default path: {prepared.trajectory.to_dict()['kind']}, σ_min(J) along it ≥ "
+        f"{path.sigma_min:.4g} m/rad, reach margin {path.reach_margin:.3g} m, largest gravity "
+        f"load {100 * path.gravity_share:.0f} % (joint {path.gravity_joint!r})"
+    )
+    print(f"  redundancy n − m = {robot.n - robot.m}")
+    return 0

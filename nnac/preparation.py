@@ -1,0 +1,344 @@
+"""From a scenario to a run that is ready to start: every piece built, every check made, nothing simulated.
+
+:func:`prepare` turns a :class:`nnac.scenario.Scenario` into a :class:`PreparedRun`: the start
+posture, the path, the task, the gains (the paper's or derived, :mod:`nnac.tuning`), the controller and
+the plant. Before anything is simulated it refuses what cannot work, with the joint and the figure:
+
+* gravity at the start, or along the path, beyond :data:`GRAVITY_LIMIT` of a joint's effort limit
+  (the arm cannot hold itself with a margin for control);
+* a path the arm cannot follow (:func:`nnac.placement.check_path`);
+* gains the digital loop cannot hold (:func:`nnac.simulation.check_loop`).
+
+It warns where the URDF gives no effort limit (torques are then not clipped) or no position range,
+and where a given path passes near a singularity or past a joint limit. ``nnac run --strategy both``
+prepares both strategies before it runs either.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from nnac.augmented import SINGULAR_TOLERANCE, AugmentedTask
+from nnac.controllers import NeuralAdaptiveController
+from nnac.exceptions import ConfigurationError, NnacWarning
+from nnac.placement import PathCheck, check_path
+from nnac.posture import StartPosture, describe_posture
+from nnac.robot import Robot
+from nnac.self_motion import EQUILIBRIUM
+from nnac.simulation import Plant, SimulationLog, check_loop, simulate
+from nnac.tasks import CartesianTask, Task, check_reachable
+from nnac.trajectories import Trajectory
+from nnac.tuning import Tuning, tune
+
+#: Gravity torque, as a share of a joint's effort limit, above which a run is refused.
+GRAVITY_LIMIT = 0.9
+#: Coulomb friction, as a share of a joint's effort limit, above which a run warns.
+FRICTION_SHARE = 0.25
+
+
+@dataclass
+class PreparedRun:
+    """A scenario built and checked, ready to simulate (or to drive a real arm's loop).
+
+    Attributes:
+        scenario: What was asked for.
+        robot: The arm.  q0: the start posture [rad], (n,).
+        start: The start posture's figures (σ_min, limit margins, gravity shares).
+        trajectory: The desired tool path.  path: what following it offline found.
+        task: The task of the scenario's strategy.  controller: the neural controller.
+        integrator: The plant's integrator (``"auto"`` resolved).
+        tuning: The derived gains and their figures, or None with the paper's gains.
+        notes: One-line remarks for the user (chosen posture, locked joints, derived gains).
+    """
+
+    scenario: object
+    robot: Robot
+    q0: np.ndarray
+    start: StartPosture
+    trajectory: Trajectory
+    path: PathCheck
+    task: Task
+    controller: NeuralAdaptiveController
+    integrator: str
+    tuning: Tuning | None = None
+    notes: list[str] = field(default_factory=list)
+
+    def plant(self, saturate: bool = True) -> Plant:
+        """The simulated arm for this run."""
+        return Plant(self.robot, self.integrator, self.scenario.substeps, saturate)
+
+    def metadata(self) -> dict:
+        """What the log keeps of the preparation: the scenario, the start, the path, the tuning."""
+        start = self.start
+        info = {
+            "scenario": self.scenario.to_dict(),
+            "start_posture": {
+                "q0": self.q0.tolist(),
+                "sigma_min_m_per_rad": start.sigma_min,
+                "gravity_share": start.gravity_share.tolist(),
+            },
+            "path": {
+                "sigma_min_m_per_rad": self.path.sigma_min,
+                "reach_margin_m": self.path.reach_margin,
+                "gravity_share": self.path.gravity_share,
+            },
+            "auto_locked": self.robot.auto_locked,
+        }
+        if self.tuning is not None:
+            info["tuning"] = {**self.tuning.report, "gains": self.controller.gains.to_dict()}
+            if self.tuning.h_scale is not None:
+                info["tuning"].update(
+                    h_kv=self.task.kv_h, h_lam=self.task.lam_h, h_scale=self.task.scale
+                )
+        return info
+
+    def run(
+        self,
+        progress: bool = False,
+        saturate: bool = True,
+        observer=None,
+        observer_errors: str = "continue",
+    ) -> SimulationLog:
+        """Simulate the prepared run (see :func:`nnac.simulation.simulate`).
+
+        Raises:
+            SimulationDivergedError: with the log up to the last finite step.
+        """
+        scenario = self.scenario
+        return simulate(
+            self.task,
+            self.controller,
+            self.q0,
+            duration=scenario.duration,
+            period=scenario.period,
+            plant=self.plant(saturate),
+            progress=progress,
+            metadata=self.metadata(),
+            observer=observer,
+            observer_errors=observer_errors,
+        )
+
+
+def check_gravity(robot: Robot, share: np.ndarray, where: str) -> None:
+    """Refuse a posture whose gravity torque needs more than :data:`GRAVITY_LIMIT` of an effort limit.
+
+    Args:
+        share: |g_j| / effort limit per joint, (n,).
+        where: Where the posture is, for the message ("at the start posture").
+    """
+    joint = int(np.argmax(share))
+    if share[joint] > GRAVITY_LIMIT:
+        torque = share[joint] * robot.effort_limits[joint]
+        raise ConfigurationError(
+            "effort",
+            f"joint {robot.joint_names[joint]!r} needs {100 * share[joint]:.0f} % of its effort "
+            f"limit ({torque:.3g} of {robot.effort_limits[joint]:.3g}) to hold {robot.name} "
+            f"against gravity {where}, more than the {100 * GRAVITY_LIMIT:.0f} % that leaves room "
+            "to control it; give another start (--q0) or a stronger joint in the URDF",
+        )
+
+
+def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: int, name: str):
+    """The integrator to use: ``name``, or for ``"auto"`` rk4 unless the URDF friction is too stiff."""
+    if name != "auto":
+        return name
+    try:
+        Plant(robot, "rk4", substeps).prepare(q0, period)
+    except ConfigurationError:
+        return "implicit"
+    return "rk4"
+
+
+def _warn_about_limits(robot: Robot) -> None:
+    if robot.joints_without_effort_limit:
+        warnings.warn(
+            f"the URDF gives no effort limit (or 0) for {_joints(robot.joints_without_effort_limit)}: "
+            "their torque is not clipped",
+            NnacWarning,
+            stacklevel=3,
+        )
+    if robot.joints_without_position_limits:
+        warnings.warn(
+            f"the URDF gives no position range (lower = upper) for "
+            f"{_joints(robot.joints_without_position_limits)}: they are treated as unbounded",
+            NnacWarning,
+            stacklevel=3,
+        )
+
+
+def _warn_about_the_start(robot: Robot, start: StartPosture, kind: str) -> None:
+    """Warn where strategy 1 will let the self-motion fall, or friction takes most of a motor."""
+    if kind == "cartesian" and start.null_space_gravity > EQUILIBRIUM:
+        warnings.warn(
+            f"gravity pulls the arm's self-motion at the start (N Nᵀg is "
+            f"{100 * start.null_space_gravity:.0f} % of an effort limit): strategy 1 leaves the "
+            "self-motion uncontrolled, so the arm will fall along it; strategy 2 "
+            "(--strategy augmented) holds it",
+            NnacWarning,
+            stacklevel=3,
+        )
+    friction = robot.coulomb_friction / robot.effort_limits
+    joint = int(np.argmax(friction))
+    if friction[joint] > FRICTION_SHARE:
+        warnings.warn(
+            f"the URDF's Coulomb friction of joint {robot.joint_names[joint]!r} "
+            f"({robot.coulomb_friction[joint]:.3g} N·m) is {100 * friction[joint]:.0f} % of its "
+            "effort limit: little is left to move and control it, expect clipped torques",
+            NnacWarning,
+            stacklevel=3,
+        )
+
+
+def _joints(names) -> str:
+    shown = ", ".join(repr(n) for n in names[:6])
+    return (
+        f"joint {shown}"
+        if len(names) == 1
+        else f"joints {shown}" + (" …" if len(names) > 6 else "")
+    )
+
+
+def _check_singular_start(robot: Robot, q0: np.ndarray, start: StartPosture, kind: str) -> None:
+    """Refuse a start where J is singular: the tool cannot move along every task axis from there."""
+    singular = np.linalg.svd(robot.jacobian(q0), compute_uv=False)
+    if singular[-1] >= SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+        return
+    consequence = (
+        f"its null space is not of dimension {robot.n - robot.m}"
+        if kind == "augmented"
+        else "the tool cannot move along every task axis from there"
+    )
+    raise ConfigurationError(
+        "q0",
+        f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
+        f"{np.round(singular, 6).tolist()}): {consequence}; start from another posture (--q0)",
+    )
+
+
+def _check_path(robot: Robot, path: PathCheck, placed: bool) -> None:
+    problem = path.problem(robot.start_report().reach)
+    if path.residual > 1e-4 * robot.start_report().reach:
+        raise ConfigurationError("trajectory", f"the desired path is out of reach: {problem}")
+    if problem is not None and not placed:
+        warnings.warn(f"the desired path: {problem}", NnacWarning, stacklevel=3)
+    if path.gravity_share > 1.0:
+        joint = robot.joint_names.index(path.gravity_joint)
+        check_gravity(robot, np.eye(robot.n)[joint] * path.gravity_share, "along the path")
+
+
+def prepare(scenario, robot: Robot) -> PreparedRun:
+    """Build and check every piece of ``scenario`` on ``robot`` (see the module docstring).
+
+    Raises:
+        ConfigurationError, TrajectoryError: for what cannot work, before any simulation.
+    """
+    kind = scenario.strategy_kind
+    _warn_about_limits(robot)
+    q0 = scenario.initial_configuration(robot)
+    start = robot.start_report() if scenario.q0 is None else describe_posture(robot, q0)
+    check_gravity(robot, start.gravity_share, "at the start posture")
+    if robot.n > robot.m or np.any(robot.coulomb_friction):
+        _warn_about_the_start(robot, start, kind)
+    _check_singular_start(robot, q0, start, kind)
+    trajectory = scenario.build_trajectory(robot)
+    times = np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period
+    check_reachable(robot, trajectory.sample(times).position, times)
+    placed = scenario.trajectory.get("plane") == "auto"
+    path = check_path(robot, q0, trajectory, scenario.duration)
+    _check_path(robot, path, placed)
+    integrator = resolve_integrator(
+        robot, q0, scenario.period, scenario.substeps, scenario.integrator
+    )
+    cartesian = CartesianTask(robot, trajectory)
+    task, tuning = _task_and_tuning(scenario, robot, q0, cartesian, kind)
+    gains = scenario.gains if tuning is None else replace(tuning.gains, **scenario.gain_overrides)
+    if not scenario.adaptation:
+        gains = gains.with_gamma(0.0)
+    controller = NeuralAdaptiveController(gains, scenario.shape, scenario.backend)
+    prepared = PreparedRun(
+        scenario, robot, q0, start, trajectory, path, task, controller, integrator, tuning
+    )
+    prepared.plant().prepare(q0, scenario.period)
+    controller.reset(robot.n, task.dimension, scenario.period, task.row_gains())
+    check_loop(task, controller, q0, scenario.period)
+    prepared.notes = _notes(prepared)
+    return prepared
+
+
+def _task_and_tuning(scenario, robot, q0, cartesian, kind):
+    """The task of the strategy and, with derived gains, the tuning (the h rows need both)."""
+    spec = scenario.strategy
+    augmented = None
+    if kind == "augmented":
+        criterion = scenario.criterion(robot, q0)
+        augmented = AugmentedTask(cartesian, criterion, kv=1.0, lam=1.0)  # unit scale, for J_h
+        augmented.reset(q0)
+    if scenario.gain_mode != "auto":
+        if augmented is None:
+            return cartesian, None
+        return AugmentedTask(
+            cartesian, augmented.criterion, kv=spec.get("kv", 10.0), lam=spec.get("lam", 5.0)
+        ), None
+    desired = cartesian.desired(
+        np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period
+    )
+    tuning = tune(robot, q0, desired, scenario.period, scenario.shape, augmented)
+    if augmented is None:
+        return cartesian, tuning
+    task = AugmentedTask(
+        cartesian,
+        augmented.criterion,
+        kv=spec.get("kv", tuning.h_kv),
+        lam=spec.get("lam", tuning.h_lam),
+        scale=tuning.h_scale,
+    )
+    return task, tuning
+
+
+def _notes(prepared: PreparedRun) -> list[str]:
+    robot, notes = prepared.robot, []
+    if robot.auto_locked:
+        names = ", ".join(robot.auto_locked)
+        notes.append(
+            f"locked {len(robot.auto_locked)} joint(s) off the chain to {robot.tool_frame!r} at "
+            f"their neutral values: {names}"
+        )
+    if prepared.scenario.q0 is None and robot.name != "planar3r":
+        start = prepared.start
+        notes.append(
+            f"start posture {np.round(prepared.q0, 3).tolist()} rad: σ_min(J) = "
+            f"{start.sigma_min:.3g} m/rad, heaviest gravity load {100 * start.gravity_share.max():.0f} % "
+            f"of an effort limit (joint {robot.joint_names[start.heaviest_joint()]!r})"
+        )
+    if prepared.tuning is not None:
+        gains, report = prepared.controller.gains, prepared.tuning.report
+        rows = gains.row_factors(prepared.task.dimension)
+        text = (
+            f"gains auto: ω = {report['bandwidth_rad_s']:.3g} rad/s, ζ = {report['damping_ratio']:g} → "
+            f"K_v = {_rounded(gains.kv)} N·s/m, Λ = {_rounded(gains.lam)} 1/s, Γ_H = "
+            f"{_span(gains.gamma_h_output * rows)}, Γ_C = {_span(gains.gamma_c_output * rows)}, "
+            f"Γ_M = {_span(gains.gamma_m_output * rows)} (per row), Γ_hidden = "
+            f"{gains.gamma_h_hidden:.3g}, K_θ = {gains.k_theta:.3g}, κ = {gains.kappa:.3g}"
+        )
+        if isinstance(prepared.task, AugmentedTask):
+            task = prepared.task
+            text += f"; h rows K_v = {_rounded(task.kv_h)}, Λ = {task.lam_h:.3g}, scale {task.scale:.3g}"
+        notes.append(text + f"; λ·dt = {report['loop_rate_dt']:.2g}")
+    return notes
+
+
+def _span(values: np.ndarray) -> str:
+    low, high = float(np.min(values)), float(np.max(values))
+    return f"{low:.3g}" if np.isclose(low, high) else f"{low:.3g}–{high:.3g}"
+
+
+def _rounded(value) -> str:
+    values = np.atleast_1d(np.asarray(value, dtype=float))
+    text = ", ".join(f"{v:.3g}" for v in values)
+    return text if values.size == 1 else f"({text})"
+
+
+__all__ = ["GRAVITY_LIMIT", "PreparedRun", "check_gravity", "prepare", "resolve_integrator"]
