@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnac.exceptions import ConfigurationError
-from nnac.self_motion import null_basis, null_space_gravity_share, settle
+from nnac.self_motion import at_rest, null_basis, null_space_gravity_share, settle
 
 #: Share of each joint's range kept free at both ends of the search box [-].
 LIMIT_MARGIN = 0.1
@@ -36,7 +36,7 @@ SAMPLES = 256
 SEED = 0
 #: Best samples refined by the local search, and best samples also let fall to rest unrefined.
 REFINED = 6
-SETTLED = 16
+SETTLED = 64
 #: σ_min(J) (relative to the reach) below which no posture of the arm can track the task rows.
 DEGENERATE = 1e-4
 #: While settling: the share of each range kept free, and the share of the candidate's σ_min(J)
@@ -58,6 +58,8 @@ class StartPosture:
         gravity_share: |g_j(q)| / effort limit of joint j, (n,); 0 where the URDF gives no limit.
         null_space_gravity: The gravity torque along the self-motion, N Nᵀ g(q), as a share of
             the effort limits (:func:`nnac.self_motion.null_space_gravity_share`; 0 if n = m).
+        at_rest: Whether the self-motion rests at q, stably (:func:`nnac.self_motion.at_rest`):
+            where it does not, strategy 1 lets the arm fall along it. True if n = m.
     """
 
     q: np.ndarray
@@ -66,6 +68,7 @@ class StartPosture:
     limit_margin: np.ndarray
     gravity_share: np.ndarray
     null_space_gravity: float
+    at_rest: bool = True
 
     @property
     def dexterity(self) -> float:
@@ -138,6 +141,7 @@ def describe_posture(robot, q: np.ndarray) -> StartPosture:
             if robot.n > robot.m
             else 0.0
         ),
+        at_rest=at_rest(robot, q),
     )
 
 

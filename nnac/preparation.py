@@ -27,7 +27,6 @@ from nnac.exceptions import ConfigurationError, NnacWarning
 from nnac.placement import PathCheck, check_path
 from nnac.posture import StartPosture, describe_posture
 from nnac.robot import Robot
-from nnac.self_motion import EQUILIBRIUM
 from nnac.simulation import Plant, SimulationLog, check_loop, simulate
 from nnac.tasks import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
@@ -171,12 +170,12 @@ def _warn_about_limits(robot: Robot) -> None:
 
 def _warn_about_the_start(robot: Robot, start: StartPosture, kind: str) -> None:
     """Warn where strategy 1 will let the self-motion fall, or friction takes most of a motor."""
-    if kind == "cartesian" and start.null_space_gravity > EQUILIBRIUM:
+    if kind == "cartesian" and not start.at_rest:
         warnings.warn(
-            f"gravity pulls the arm's self-motion at the start (N Nᵀg is "
-            f"{100 * start.null_space_gravity:.0f} % of an effort limit): strategy 1 leaves the "
-            "self-motion uncontrolled, so the arm will fall along it; strategy 2 "
-            "(--strategy augmented) holds it",
+            f"the arm's self-motion is not at rest at the start (gravity along it, N Nᵀg, is "
+            f"{100 * start.null_space_gravity:.0f} % of an effort limit, or it rests unstably): "
+            "strategy 1 leaves the self-motion uncontrolled, so the arm will fall along it; "
+            "strategy 2 (--strategy augmented) holds it",
             NnacWarning,
             stacklevel=3,
         )

@@ -17,7 +17,7 @@ EQUILIBRIUM = 0.02
 #: Curvature (relative to the largest) within which a self-motion direction counts as neutral.
 NEUTRAL = 1e-6
 #: Largest joint step of one settling step [rad].
-STEP = 0.02
+STEP = 0.05
 
 
 def null_basis(jacobian: np.ndarray) -> np.ndarray:
@@ -70,6 +70,16 @@ def _stable(robot, q: np.ndarray) -> tuple[bool, np.ndarray]:
     curvature, directions = np.linalg.eigh(self_motion_hessian(robot, q))
     stable = curvature[0] >= -NEUTRAL * max(float(np.abs(curvature).max()), 1.0)
     return bool(stable), null_basis(robot.jacobian(q)) @ directions[:, 0]
+
+
+def at_rest(robot, q: np.ndarray) -> bool:
+    """Whether gravity leaves the self-motion at rest at q, stably: its null-space share at most
+    :data:`EQUILIBRIUM` and no falling direction (True where the arm has no self-motion)."""
+    if robot.n <= robot.m:
+        return True
+    basis, gravity = null_basis(robot.jacobian(q)), robot.gravity(q)
+    share = null_space_gravity_share(robot, basis, gravity)
+    return share == 0.0 or (share <= EQUILIBRIUM and _stable(robot, q)[0])
 
 
 def settle(

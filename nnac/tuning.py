@@ -27,7 +27,8 @@ from a datasheet: the controller itself never sees M, C or g.
   share ρ of the smallest K_v at the start, and κ so that the Ĥ* output layer leaks at the paper's
   rate per unit ‖s‖.
 * **The digital loop.** The fastest damping rate λ of the whole loop (:mod:`nnac.stability`) is then
-  computed; above λ·dt = :data:`LOOP_MARGIN` every bandwidth is lowered in proportion.
+  computed; above λ·dt = :data:`LOOP_MARGIN` the bandwidth of the stiffest rows (the h rows, or the
+  tool rows) is lowered in proportion, until it is under the margin.
 """
 
 from __future__ import annotations
@@ -58,8 +59,10 @@ ROBUST_SHARE = 0.1
 LEAK = 0.05
 #: The paper's θ_max (the assumed bound on the ideal weights), kept.
 THETA_MAX = 10.0
-#: Largest λ·dt the tuned loop may have at the start (the digital limit is 2).
+#: Largest λ·dt the tuned loop may have at the start (the digital limit is 2), and how many times
+#: the bandwidths are lowered toward it at most.
 LOOP_MARGIN = 0.5
+CUTS = 8
 
 
 @dataclass(frozen=True)
@@ -130,21 +133,22 @@ class _Arm:
     h_rows: np.ndarray | None  # the scaled h rows' inertia [kg]
 
 
-def _design(arm: _Arm, cut: float, shape: NetworkShape, h_scale: float | None) -> Tuning:
-    """Every gain for the bandwidths :data:`BANDWIDTH` (friction-raised per row) times ``cut``."""
+def _design(arm: _Arm, cut: float, h_cut: float, shape: NetworkShape, h_scale) -> Tuning:
+    """Every gain for the bandwidths :data:`BANDWIDTH` (friction-raised per row) times ``cut``,
+    the h rows' further times ``h_cut``."""
     friction = np.sqrt(arm.friction / (arm.rows * FRICTION_ERROR))  # [rad/s]
     omega_rows = cut * np.maximum(BANDWIDTH, friction)
-    return _gains(arm, cut * BANDWIDTH, omega_rows, DAMPING_RATIO, shape, h_scale)
+    omega_h = h_cut * H_BANDWIDTH_SHARE * cut * BANDWIDTH
+    return _gains(arm, cut * BANDWIDTH, omega_rows, omega_h, DAMPING_RATIO, shape, h_scale)
 
 
-def _gains(arm: _Arm, omega, omega_rows, zeta, shape, h_scale) -> Tuning:
+def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tuning:
     lam = omega / (2 * zeta)
     lam_rows = omega_rows / (2 * zeta)
     kv = 2 * zeta * omega_rows * arm.rows
     h_kv = h_lam = None
     all_kv = kv
     if arm.h_rows is not None:
-        omega_h = H_BANDWIDTH_SHARE * omega
         h_kv = tuple(float(k) for k in 2 * zeta * omega_h * arm.h_rows)
         h_lam = omega_h / (2 * zeta)
         all_kv = np.concatenate([kv, h_kv])
@@ -246,18 +250,28 @@ def tune(
         h_rows=h_rows,
     )
 
-    def rate(tuning: Tuning) -> float:
+    def stiffness(tuning: Tuning):
         gains = tuning.gains
         damping = np.concatenate([gains.kv, tuning.h_kv or ()]) + gains.k_theta * (
             arm.theta0 + gains.theta_max
         )
-        return loop_stiffness(robot, stacked, damping, q0, period).product
+        return loop_stiffness(robot, stacked, damping, q0, period)
 
-    tuning = _design(arm, 1.0, shape, h_scale)
-    product = rate(tuning)
-    if product > LOOP_MARGIN:  # every damping term is proportional to the bandwidths
-        tuning = _design(arm, LOOP_MARGIN / product, shape, h_scale)
+    cut = h_cut = 1.0
+    tuning = _design(arm, cut, h_cut, shape, h_scale)
+    loop = stiffness(tuning)
+    for _ in range(CUTS):  # lower the bandwidth of the stiffest rows, h rows first
+        if loop.product <= LOOP_MARGIN:
+            break
+        if int(np.argmax(loop.row_rates)) >= robot.m:
+            h_cut *= LOOP_MARGIN / loop.product
+        else:
+            cut *= LOOP_MARGIN / loop.product
+        tuning = _design(arm, cut, h_cut, shape, h_scale)
+        loop = stiffness(tuning)
+    if cut < 1.0:
         tuning.report["bandwidth_asked_rad_s"] = BANDWIDTH
-        product = rate(tuning)
-    tuning.report["loop_rate_dt"] = product
+    if h_cut < 1.0:
+        tuning.report["h_bandwidth_rad_s"] = h_cut * H_BANDWIDTH_SHARE * cut * BANDWIDTH
+    tuning.report["loop_rate_dt"] = loop.product
     return tuning

@@ -1,0 +1,150 @@
+"""Arms nobody tuned: every arm of nnac.collection and random arms, both strategies, nothing but the URDF.
+
+    python benchmarks/zero_tuning.py [--random 30] [--duration 20] [--out docs/zero_tuning.md]
+
+Each arm runs as ``nnac run --urdf FILE --tool FRAME --axes AXES --strategy both`` would run it: the
+start posture, the path, the integrator and the gains are nnac's own choice. For each run: the RMS tool
+error over the last 5 s, the share of steps whose torque the effort limits clipped, the mean of the
+strategy-2 criterion Ω along the run (the rest posture at the start, evaluated on strategy 1's joints
+too), and the chosen bandwidth, K_v and Γ_H. A run passes when it completes with an RMS error of at
+most 10 mm (5 mm for an arm whose reach is under 0.5 m), fewer than 1 % of its steps clipped, and, for
+strategy 2, a mean Ω below strategy 1's. Runs nnac refuses before simulating are listed with the
+reason. Writes the markdown table and prints each row as it comes.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from nnac.collection import example_robot_data_arms, random_arms
+from nnac.exceptions import NnacError, SimulationDivergedError
+from nnac.presets import scenario_for
+from nnac.scenario_file import apply_overrides
+
+STRATEGIES = ("cartesian", "augmented")
+
+
+def run_arm(entry, duration: float) -> list[dict]:
+    """Both strategies (strategy 1 alone without redundancy) of one arm; one dict per run."""
+    base = apply_overrides(
+        scenario_for(str(entry.urdf)), {"robot": {"tool": entry.tool, "axes": entry.axes}}
+    )
+    base = replace(base, duration=duration)
+    rows = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            robot = base.robot()
+        except NnacError as error:
+            return [{"arm": entry.name, "strategy": "—", "refused": str(error)}]
+        kinds = STRATEGIES if robot.n > robot.m else STRATEGIES[:1]
+        criterion = None
+        for kind in kinds:
+            row = {"arm": entry.name, "strategy": kind, "n": robot.n}
+            try:
+                prepared = base.with_strategy(kind).prepare()
+            except NnacError as error:
+                rows.append({**row, "refused": str(error)})
+                continue
+            if kind == "augmented":
+                criterion = prepared.task.criterion
+            start = time.perf_counter()
+            try:
+                log, status = prepared.run(), "complete"
+            except SimulationDivergedError as error:
+                log, status = error.log, "diverged"
+            gains = prepared.controller.gains
+            rows.append({
+                **row, "status": status, "log": log, "reach": prepared.start.reach,
+                "radius": getattr(prepared.trajectory, "radius", float("nan")),
+                "rms_mm": log.rms_error(5.0) * 1e3, "clipped": 100 * log.saturated.mean(),
+                "omega": prepared.tuning.report["bandwidth_rad_s"],
+                "kv": (min(gains.kv), max(gains.kv)),
+                "gamma_h": gains.gamma_h_output * gains.row_factors(prepared.task.dimension),
+                "wall": time.perf_counter() - start,
+            })  # fmt: skip
+    for row in rows:
+        log = row.pop("log", None)
+        if log is not None and criterion is not None:
+            row["omega_mean"] = float(np.mean([criterion.value(q) for q in log.q]))
+    return rows
+
+
+def verdict(row: dict, rows: list[dict]) -> str:
+    """'pass', or what failed."""
+    if "refused" in row:
+        return "refused"
+    tolerance = 5.0 if row["reach"] < 0.5 else 10.0
+    problems = []
+    if row["status"] != "complete":
+        problems.append(row["status"])
+    if row["rms_mm"] > tolerance:
+        problems.append(f"RMS > {tolerance:g} mm")
+    if row["clipped"] >= 1.0:
+        problems.append("≥ 1 % clipped")
+    if row["strategy"] == "augmented":
+        first = next((r for r in rows if r["strategy"] == "cartesian" and "omega_mean" in r), None)
+        if first is not None and not row["omega_mean"] < first["omega_mean"]:
+            problems.append("Ω not below strategy 1's")
+    return ", ".join(problems) or "pass"
+
+
+def markdown(row: dict, rows: list[dict]) -> str:
+    if "refused" in row:
+        return f"| {row['arm']} | {row['strategy']} | refused: {row['refused'][:160]} ||||||||"
+    omega = f"{row['omega_mean']:.3g}" if "omega_mean" in row else "—"
+    gamma = row["gamma_h"]
+    return (
+        f"| {row['arm']} | {row['strategy']} | {row['n']} | {row['reach']:.2f} | "
+        f"{row['radius']:.3f} | {row['rms_mm']:.2f} | {row['clipped']:.1f} | {omega} | "
+        f"{row['omega']:.3g} | {row['kv'][0]:.3g}–{row['kv'][1]:.3g} | "
+        f"{gamma.min():.3g}–{gamma.max():.3g} | {verdict(row, rows)} |"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--random", type=int, default=30, help="random arms (seeds 0…)")
+    parser.add_argument("--duration", type=float, default=20.0)
+    parser.add_argument("--jobs", type=int, default=2)
+    parser.add_argument("--out", type=Path, default=Path("docs/zero_tuning.md"))
+    args = parser.parse_args()
+    folder = Path(tempfile.mkdtemp(prefix="nnac-random-arms-"))
+    arms = example_robot_data_arms() + random_arms(folder, args.random)
+    lines = [
+        "| arm | strategy | n | reach [m] | radius [m] | RMS, last 5 s [mm] | clipped [%] | "
+        "mean Ω | ω [rad/s] | K_v [N·s/m] | Γ_H | result |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    counts = {"pass": 0, "refused": 0, "total": 0}
+    with ProcessPoolExecutor(args.jobs) as pool:
+        for rows in pool.map(run_arm, arms, [args.duration] * len(arms)):
+            for row in rows:
+                lines.append(markdown(row, rows))
+                result = verdict(row, rows)
+                counts["total"] += 1
+                counts["pass"] += result == "pass"
+                counts["refused"] += result == "refused"
+                print(lines[-1], flush=True)
+    summary = (
+        f"{counts['pass']} of {counts['total']} runs pass, {counts['refused']} refused before "
+        f"simulating ({len(arms)} arms: {len(arms) - args.random} of example-robot-data, "
+        f"{args.random} random; {args.duration:g} s each)"
+    )
+    lines += ["", summary]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text("\n".join(lines) + "\n")
+    print(summary)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
