@@ -18,18 +18,17 @@ from dataclasses import replace
 import numpy as np
 
 from nnac.scenario import default_scenario
-from nnac.simulation import Plant
 
 
 def bare_loop(scenario, duration: float) -> float:
     """Wall time [s] of a kinematics + Cartesian PD + plant loop over ``duration`` simulated seconds."""
-    task = scenario.task()
-    robot, period = task.robot, scenario.period
-    plant = Plant(robot, scenario.integrator, scenario.substeps)
+    prepared = scenario.prepare()
+    task, robot, period = prepared.task, prepared.robot, scenario.period
+    plant = prepared.plant()
     steps = round(duration / period)
     xd, xd_dot, _ = task.desired(np.arange(steps + 1) * period)
     kp, kd = 200.0, 20.0
-    q, qd = scenario.initial_configuration(robot), np.zeros(robot.n)
+    q, qd = prepared.q0, np.zeros(robot.n)
     log_q = np.empty((steps + 1, robot.n))
     start = time.perf_counter()
     for k in range(steps):

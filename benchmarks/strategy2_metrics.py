@@ -3,7 +3,8 @@
     python benchmarks/strategy2_metrics.py
 
 The default scenario under both strategies (RMS tool error over the last 5 s, h at 20 s, the time
-mean of Ω = ½qᵀq), then the Panda preset (rest-posture criterion at the start posture) under both.
+mean of Ω = ½qᵀq), then the Panda preset under both, Ω its strategy-2 criterion (the rest posture at
+the start, each joint weighed by √(M_jj/max M)), evaluated along both runs.
 """
 
 from __future__ import annotations
@@ -29,10 +30,13 @@ def main() -> None:
     describe("strategy 2", two, two.omega)
     print(f"  mean Ω lower by {(1 - two.omega.mean() / one.omega.mean()) * 100:.1f} %")
     panda = scenario_for("panda")
-    print("panda, preset scenario (Ω = ½‖q − q_start‖², h rows K_v = 2, Λ = 5):")
+    criterion = panda.with_strategy("augmented").prepare().task.criterion
+    print(
+        "panda, preset scenario (Ω = ½ Σ w_j (q_j − q_start,j)², w_j = √(M_jj/max M)), gains auto:"
+    )
     for label, kind in (("strategy 1", "cartesian"), ("strategy 2", "augmented")):
         log = panda.with_strategy(kind).run()
-        describe(label, log, 0.5 * np.sum((log.q - log.q[0]) ** 2, axis=1))
+        describe(label, log, np.array([criterion.value(q) for q in log.q]))
         print(f"  {'':<22} max |q| {np.abs(log.q).max():.2f} rad")
 
 
