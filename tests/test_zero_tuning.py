@@ -22,7 +22,6 @@ from nnac.exceptions import NnacWarning
 from nnac.presets import scenario_for
 from nnac.scenario_file import apply_overrides
 from nnac.simulation import SimulationLog
-from nnac.tuning import LOOP_MARGIN
 
 ARMS = {entry.name: entry for entry in example_robot_data_arms()}
 
@@ -84,7 +83,7 @@ def independent_loop_rate(robot: Robot, task_jacobian: np.ndarray, damping: np.n
 
 @pytest.mark.parametrize(
     ("name", "strategy"),
-    [(name, strategy) for name in ("ur3", "so101", "kinova", "talos_left_arm", "xarm7")
+    [(name, strategy) for name in ("ur3", "so101", "kinova", "talos_left_arm", "xarm7", "hextilt_arm")
      for strategy in ("cartesian", "augmented")] + [("finger_edu", "cartesian")],
 )  # fmt: skip
 def test_derived_gains_keep_the_digital_loop_inside_the_margin(name, strategy):
@@ -98,7 +97,7 @@ def test_derived_gains_keep_the_digital_loop_inside_the_margin(name, strategy):
     task.reset(prepared.q0)
     _, jacobian = task.measure(prepared.q0)
     rate = independent_loop_rate(robot, jacobian, controller.feedback_damping(), prepared.q0)
-    assert rate * scenario.period <= LOOP_MARGIN * (1 + 1e-6)
+    assert rate * scenario.period <= 0.5 * (1 + 1e-6)  # the documented margin, well inside 2
     assert prepared.tuning.report["loop_rate_dt"] == pytest.approx(rate * scenario.period, rel=1e-6)
 
 
@@ -243,7 +242,7 @@ def test_a_q0_outside_the_urdf_limits_is_refused_with_the_joint_named(tmp_path, 
 
 
 def test_the_default_circle_is_sized_to_the_arm_and_a_given_radius_wins():
-    from nnac.placement import MAX_RADIUS, RADIUS_SHARE, check_path
+    from nnac.placement import check_path
 
     for name in ("so101", "ur10"):
         entry = ARMS[name]
@@ -252,7 +251,8 @@ def test_the_default_circle_is_sized_to_the_arm_and_a_given_radius_wins():
         )
         prepared = scenario.prepare()
         circle = prepared.trajectory
-        assert circle.radius == pytest.approx(min(MAX_RADIUS, RADIUS_SHARE * prepared.start.reach))
+        # the documented size: a tenth of the reach, at most 0.1 m
+        assert circle.radius == pytest.approx(min(0.1, 0.1 * prepared.start.reach))
         # it starts at the tool, in the plane of two task axes
         np.testing.assert_allclose(circle.at(0.0).position, prepared.robot.position(prepared.q0))
         assert sorted(np.abs(circle.u).tolist() + np.abs(circle.v).tolist()).count(1.0) == 2
