@@ -17,7 +17,8 @@ from nnac.exceptions import (
     UnknownRobotError,
     UrdfError,
 )
-from nnac.robot import CartesianModel, OperationalSpaceModel, Robot
+from nnac.robot import Robot
+from nnac.task_models import CartesianModel, OperationalSpaceModel
 
 __version__ = "0.1.0"
 

@@ -14,7 +14,6 @@
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,74 +22,17 @@ import pinocchio as pin
 from nnac import catalog
 from nnac.exceptions import (
     ConfigurationError,
-    FrameNotFoundError,
     JointNotFoundError,
     ShapeError,
     TaskAxesError,
     UrdfError,
 )
-from nnac.urdf import UrdfDescription, absolute_mesh_paths, read_urdf, visual_meshes
+from nnac.meshes import visual_meshes
+from nnac.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
+from nnac.urdf import UrdfDescription, read_urdf
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def _neutral_value(joint) -> float:
-    """Where an off-chain joint is locked: 0, or the nearer limit where 0 is outside its range."""
-    return float(np.clip(0.0, joint.lower, joint.upper))
-
-
-def _frame_id(model: pin.Model, name: str) -> int:
-    """The id of frame ``name``, preferring the link where a link and a joint share the name."""
-    for kind in (pin.FrameType.BODY, pin.FrameType.FIXED_JOINT, pin.FrameType.JOINT):
-        if model.existFrame(name, kind):
-            return model.getFrameId(name, kind)
-    if model.existFrame(name):
-        return model.getFrameId(name)
-    raise FrameNotFoundError(name, [f.name for f in model.frames])
-
-
-def _locking(full: pin.Model, locked: Mapping[str, float]) -> tuple[list[int], np.ndarray]:
-    """The joint ids to lock and the reference configuration holding them at their values."""
-    reference = pin.neutral(full)
-    ids = []
-    for joint, value in locked.items():
-        joint_id = full.getJointId(joint)
-        reference[full.idx_qs[joint_id]] = value
-        ids.append(joint_id)
-    return sorted(ids), reference
-
-
-@dataclass(frozen=True)
-class CartesianModel:
-    """The arm's dynamics in task coordinates, paper eq. 4: M* ẍ + C* ẋ + H* = τ*, τ = Jᵀ τ*.
-
-    Defined where the task Jacobian is square and regular.
-
-    Attributes:
-        inertia: M* = J⁻ᵀ M J⁻¹, shape (m, m), symmetric positive definite.
-        coriolis: C* = J⁻ᵀ (C − M J⁻¹ J̇) J⁻¹, shape (m, m); Ṁ* − 2C* is skew.
-        bias: H* = J⁻ᵀ H with H = g + friction, shape (m,).
-    """
-
-    inertia: np.ndarray
-    coriolis: np.ndarray
-    bias: np.ndarray
-
-
-@dataclass(frozen=True)
-class OperationalSpaceModel:
-    """Khatib's operational-space model of a (possibly redundant) arm: Λ ẍ + μ + p = F.
-
-    Attributes:
-        inertia: Λ = (J M⁻¹ Jᵀ)⁻¹, shape (m, m).
-        coriolis: μ = J̄ᵀ C q̇ − Λ J̇ q̇, shape (m,), with J̄ = M⁻¹ Jᵀ Λ.
-        bias: p = J̄ᵀ H with H = g + friction, shape (m,).
-    """
-
-    inertia: np.ndarray
-    coriolis: np.ndarray
-    bias: np.ndarray
 
 
 class Robot:
@@ -161,13 +103,13 @@ class Robot:
             if joint not in movable:
                 raise JointNotFoundError(joint, movable, reason="cannot lock fixed joint")
         self.auto_locked = {
-            j: _neutral_value(description.joints[j])
+            j: neutral_value(description.joints[j])
             for j in movable
             if j not in chain and j not in locked
         }
         locked.update(self.auto_locked)
 
-        self.model, self.data = self._build_model(description, locked)
+        self.model, self.data = build_model(description, locked)
         self.n = self.model.nv
         if self.model.nq != self.model.nv:
             raise UrdfError(
@@ -181,7 +123,7 @@ class Robot:
                 description.path,
                 self.tool_frame,
             )
-        self.tool_frame_id = _frame_id(self.model, self.tool_frame)
+        self.tool_frame_id = frame_id(self.model, self.tool_frame)
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
 
         self.axes = self._check_axes(axes)
@@ -271,17 +213,6 @@ class Robot:
             catalog.resolve(text)  # raises UnknownRobotError listing the names
         return cls(path, tool_frame=tool_frame, axes=axes or "xyz", locked_joints=locked_joints)
 
-    @staticmethod
-    def _build_model(description: UrdfDescription, locked: dict[str, float]):
-        try:
-            full = pin.buildModelFromXML(description.xml)
-        except Exception as error:  # Pinocchio raises bare ValueError/RuntimeError
-            raise UrdfError(
-                f"Pinocchio cannot build the model: {error}", description.path
-            ) from None
-        model = pin.buildReducedModel(full, *_locking(full, locked)) if locked else full
-        return model, model.createData()
-
     def _check_axes(self, axes: str) -> str:
         if not isinstance(axes, str) or not axes:
             raise TaskAxesError(str(axes), "give at least one axis")
@@ -312,17 +243,7 @@ class Robot:
         Raises:
             UrdfError: for a mesh that cannot be found, or geometry Pinocchio cannot read.
         """
-        xml = absolute_mesh_paths(self.description, self.package_dirs)
-        try:
-            full = pin.buildModelFromXML(xml)
-            geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.VISUAL)
-        except Exception as error:  # Pinocchio raises bare ValueError/RuntimeError
-            raise UrdfError(
-                f"Pinocchio cannot read the visual geometry: {error}", self.description.path
-            ) from None
-        if self.locked_joints:
-            _, geometry = pin.buildReducedModel(full, geometry, *_locking(full, self.locked_joints))
-        return geometry
+        return build_visual_geometry(self.description, self.package_dirs, self.locked_joints)
 
     def frame_names(self) -> list[str]:
         """Names of every frame of the (reduced) Pinocchio model."""
@@ -453,47 +374,23 @@ class Robot:
         """True where the URDF gives non-zero damping or Coulomb friction."""
         return bool(np.any(self.damping) or np.any(self.coulomb_friction))
 
-    def cartesian_model(self, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
+    def cartesian_model(self, q: np.ndarray, qd: np.ndarray):
         """The paper's Cartesian model M*, C*, H* (eq. 4); needs a square, regular J.
 
-        Raises:
-            ConfigurationError: if J is not square or is singular at q.
+        See :func:`nnac.task_models.cartesian_model`.
         """
-        jacobian = self.jacobian(q)
-        if jacobian.shape[0] != jacobian.shape[1]:
-            raise ConfigurationError(
-                "cartesian_model",
-                f"needs a square Jacobian, this task's is {jacobian.shape}; use "
-                "operational_space_model for a redundant arm",
-            )
-        if np.linalg.cond(jacobian) > 1e12:
-            raise ConfigurationError("cartesian_model", f"J is singular at q = {q}")
-        j_inv = np.linalg.inv(jacobian)
-        mass = self.mass_matrix(q)
-        coriolis = self.coriolis_matrix(q, qd)
-        j_dot = self.jacobian_time_derivative(q, qd)
-        inertia = j_inv.T @ mass @ j_inv
-        return CartesianModel(
-            inertia=0.5 * (inertia + inertia.T),
-            coriolis=j_inv.T @ (coriolis - mass @ j_inv @ j_dot) @ j_inv,
-            bias=j_inv.T @ self.bias_torque(q, qd),
-        )
+        from nnac.task_models import cartesian_model
 
-    def operational_space_model(self, q: np.ndarray, qd: np.ndarray) -> OperationalSpaceModel:
-        """Khatib's operational-space model Λ, μ, p of the task (any J of full row rank)."""
-        jacobian = self.jacobian(q)
-        mass = self.mass_matrix(q)
-        m_inv_jt = np.linalg.solve(mass, jacobian.T)
-        inertia = np.linalg.inv(jacobian @ m_inv_jt)
-        inertia = 0.5 * (inertia + inertia.T)
-        j_bar_t = inertia @ m_inv_jt.T  # J̄ᵀ = Λ J M⁻¹
-        coriolis_torque = self.coriolis_matrix(q, qd) @ qd
-        j_dot_qd = self.jacobian_time_derivative(q, qd) @ qd
-        return OperationalSpaceModel(
-            inertia=inertia,
-            coriolis=j_bar_t @ coriolis_torque - inertia @ j_dot_qd,
-            bias=j_bar_t @ self.bias_torque(q, qd),
-        )
+        return cartesian_model(self, q, qd)
+
+    def operational_space_model(self, q: np.ndarray, qd: np.ndarray):
+        """Khatib's operational-space model Λ, μ, p of the task (any J of full row rank).
+
+        See :func:`nnac.task_models.operational_space_model`.
+        """
+        from nnac.task_models import operational_space_model
+
+        return operational_space_model(self, q, qd)
 
     def __repr__(self) -> str:
         return (

@@ -155,7 +155,7 @@ def test_mesh_paths_resolve_relative_to_the_urdf(tmp_path):
 
 
 def test_package_uris_resolve_through_package_dirs_and_ancestors(tmp_path):
-    from nnac.urdf import resolve_mesh_uri
+    from nnac.meshes import resolve_mesh_uri
 
     package = tmp_path / "my_arm_description"
     (package / "meshes").mkdir(parents=True)
