@@ -37,8 +37,10 @@ SEED = 0
 #: Best samples refined by the local search, and best samples also let fall to rest unrefined.
 REFINED = 6
 SETTLED = 64
-#: σ_min(J) (relative to the reach) below which no posture of the arm can track the task rows.
+#: σ_min(J) (relative to the reach) below which no posture of the arm can track the task rows,
+#: and below which the chosen one may not be (where gravity forces it there, the arm is too weak).
 DEGENERATE = 1e-4
+DEXTERITY_FLOOR = 0.05
 #: While settling: the share of each range kept free, and the share of the candidate's σ_min(J)
 #: that must remain.
 SETTLE_MARGIN = 0.02
@@ -170,11 +172,30 @@ def choose_start_posture(robot) -> StartPosture:
             f"{robot.axes!r} in any posture tried (largest smallest singular value of J found: "
             f"{sigma:.2g} m/rad); {_axes_hint(robot, best)}",
         )
+    if sigma < DEXTERITY_FLOOR * radius:
+        _refuse_too_weak(robot, samples, sigma, radius)
     if robot.n > robot.m:
         starts = [q for q, _ in refined] + [samples[i] for i in order[:SETTLED]]
         rested = _best_at_rest(robot, starts, radius)
         best = best if rested is None else rested
     return describe_posture(robot, best)
+
+
+def _refuse_too_weak(robot, samples: list[np.ndarray], sigma: float, radius: float) -> None:
+    """Where the arm holds itself only in postures where it cannot move its tool, say which joint
+    is too weak (an arm that is merely ill-conditioned everywhere goes on with its best posture)."""
+    dexterous = max(samples, key=lambda q: np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1])
+    share = np.abs(robot.gravity(dexterous)) / robot.effort_limits
+    joint = int(np.argmax(share))
+    if share[joint] <= GRAVITY_SHARE:
+        return
+    raise ConfigurationError(
+        "effort",
+        f"{robot.name} holds itself against gravity only in postures where its tool can hardly "
+        f"move (σ_min(J) = {sigma:.2g} m/rad at best there): where it can, joint "
+        f"{robot.joint_names[joint]!r} needs {100 * share[joint]:.0f} % of its effort limit "
+        f"({robot.effort_limits[joint]:.3g}); give a stronger joint in the URDF, or a start (--q0)",
+    )
 
 
 def _best_at_rest(robot, starts: list[np.ndarray], radius: float) -> np.ndarray | None:

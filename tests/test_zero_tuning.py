@@ -360,3 +360,18 @@ def test_a_frame_named_like_a_joint_is_the_link():
     robot = load(ARMS["so100"])  # 'gripper' is a link and a joint
     frame = robot.model.frames[robot.tool_frame_id]
     assert frame.name == "gripper" and frame.type == __import__("pinocchio").FrameType.BODY
+
+
+def test_an_arm_that_holds_itself_only_where_it_cannot_move_is_refused(tmp_path, capsys):
+    weak = re.sub(
+        r'effort="([\d.]+)"',
+        lambda m: f'effort="{float(m.group(1)) * 0.02:.4f}"',
+        random_arm_urdf(3, joints=4),
+    )
+    path = tmp_path / "weak.urdf"
+    path.write_text(weak)
+    assert main(["run", "--urdf", str(path), "--tool", "tool", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    found = re.search(r"joint '(\w+)' needs (\d+) % of its effort limit", err)
+    assert "holds itself against gravity only in postures where its tool can hardly move" in err
+    assert found is not None and int(found.group(2)) > 100
