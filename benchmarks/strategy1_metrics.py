@@ -44,7 +44,7 @@ def main() -> None:
     print(f"control period 0.5 ms: {finer.rms_error() * 1e3:.3f} mm "
           f"({(finer.rms_error() / twenty.rms_error() - 1) * 100:+.2f} %)")  # fmt: skip
     try:
-        printed = replace(base, gains=NeuralGains(first_layer_sign="paper")).run()
+        printed = replace(base, gains=NeuralGains(regressor_sign="paper")).run()
         print(f"printed sign σ + σ'a: {printed.rms_error() * 1e3:.2f} mm, "
               f"‖θ̂‖ final {printed.theta_norm[-1]:.2f}")  # fmt: skip
     except SimulationDivergedError as error:

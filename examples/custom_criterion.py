@@ -13,12 +13,16 @@ from pathlib import Path
 
 import numpy as np
 
-from nnac import Robot, plots
-from nnac.augmented import AugmentedTask
-from nnac.controllers import NeuralAdaptiveController
+from nnac import (
+    AugmentedTask,
+    CartesianTask,
+    NeuralAdaptiveController,
+    NeuralGains,
+    Robot,
+    plots,
+    simulate,
+)
 from nnac.criteria import RedundancyCriterion
-from nnac.simulation import simulate
-from nnac.tasks import CartesianTask
 from nnac.trajectories import Circle
 
 
@@ -46,8 +50,9 @@ def main() -> None:
     robot = Robot.load("planar3r")
     q0 = robot.start_posture
     circle = Circle.starting_at(robot.position(q0), radius=0.2, period=5.0)
-    task = AugmentedTask(CartesianTask(robot, circle), ElbowAt(1.2), kv=10.0, lam=5.0)
-    log = simulate(task, NeuralAdaptiveController(), q0, duration=args.duration)
+    task = AugmentedTask(CartesianTask(robot, circle), ElbowAt(1.2))
+    controller = NeuralAdaptiveController(NeuralGains(h_kv=10.0, h_lam=5.0))  # the h row's gains
+    log = simulate(task, controller, q0, duration=args.duration)
     print(f"RMS tool error over the last 5 s: {log.rms_error() * 1e3:.2f} mm")
     print(f"joint 2: {log.q[0, 1]:.3f} rad at the start, {log.q[-1, 1]:.3f} rad at the end")
     print(f"h at the end: {log.h[-1, 0]:.2e}")

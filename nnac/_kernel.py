@@ -3,11 +3,11 @@
 At the paper's sizes (m = 2, n = 3, p = 5) every numpy call costs more than its arithmetic, so the
 readable reference in :mod:`nnac.networks` spends most of a control period in call overhead. This
 kernel computes exactly the same equations with plain loops; a test holds it to the reference to 1e-12.
-It reads and updates the flat weight vector θ̂ laid out as in :class:`nnac.networks.NetworkWeights`.
 
-Parameter vector layout (``params``): Λ (m), K_v (m), K_θ, θ_max, κ, Γ (6, in
-:meth:`NeuralGains.gamma_names` order), sign (−1 derived, +1 paper), dt, the per-row factors on
-the output layers' Γ (m).
+Nothing about the layout is decided here: where each weight array lives in θ̂ comes from
+:attr:`nnac.networks.NetworkWeights.offsets`, and every gain arrives as its own argument (the three
+networks in :data:`nnac.networks.NETWORKS` order: M̂*, Ĉ*, Ĥ*). It first checks that every input is
+finite and returns the index of the first that is not (0 when all are), before touching θ̂.
 Diagnostics written to ``diag``: e (m), s (m), u (m), ‖θ̂‖_F before the update.
 """
 
@@ -73,16 +73,35 @@ def _row_network(theta, hidden_at, output_at, xi, d, p, row, m, r, has_r, s_i, s
 
 
 @njit(cache=True)
-def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
-                params, tau, diag):  # fmt: skip
-    """One control period: signals, u, τ = Jᵀu into ``tau``; θ̂ advanced by dt in place."""
-    lam = params[0:m]
-    kv = params[m : 2 * m]
-    k_theta, theta_max, kappa = params[2 * m], params[2 * m + 1], params[2 * m + 2]
-    g = params[2 * m + 3 : 2 * m + 9]
-    sign, dt = params[2 * m + 9], params[2 * m + 10]
-    rows = params[2 * m + 11 : 3 * m + 11]
+def _first_non_finite(inputs):
+    """1 + the index of the first input array with a non-finite entry, or 0."""
+    for index, values in enumerate(inputs):
+        for value in values.ravel():
+            if not math.isfinite(value):
+                return index + 1
+    return 0
 
+
+@njit(cache=True)
+def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
+                lam, kv, gamma_hidden, gamma_output, k_theta, theta_max, kappa, sign, dt,
+                tau, diag):  # fmt: skip
+    """One control period: signals, u, τ = Jᵀu into ``tau``; θ̂ advanced by dt in place.
+
+    Args:
+        offsets: Start of each weight array in θ̂, (6,): hidden then output layer of each network.
+        hidden: Hidden sizes (p_M, p_C, p_H).
+        lam, kv: Λ and K_v per task row, (m,).  gamma_hidden: Γ of the hidden layers, (3,).
+        gamma_output: Γ of the output layers per row, (3, m).  sign: −1 derived, +1 paper.
+        dt: The Euler step of the weights [s] (0 freezes them).
+
+    Returns:
+        0, or 1 + the position of the first non-finite input among (q, qd, x, jacobian, xd,
+        xd_dot, xd_ddot); then nothing is written.
+    """
+    bad = _first_non_finite((q, qd, x, jacobian.ravel(), xd, xd_dot, xd_ddot))
+    if bad:
+        return bad
     s = np.empty(m)
     xr_dot = np.empty(m)
     xr_ddot = np.empty(m)
@@ -105,25 +124,21 @@ def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_d
     for k in range(n):
         z_dot[k] = q[k]
         z_dot[n + k] = qd[k]
-    p_max = max(p_m, max(p_c, p_h))
+    p_max = max(hidden[0], max(hidden[1], hidden[2]))
     activation = np.empty(p_max)
     wr = np.empty(p_max)
-
-    at_mh = 0
-    at_mo = at_mh + m * n * p_m
-    at_ch = at_mo + m * p_m * m
-    at_co = at_ch + m * 2 * n * p_c
-    at_hh = at_co + m * p_c * m
-    at_ho = at_hh + m * 2 * n * p_h
     robust = k_theta * (theta_norm + theta_max)
     u = np.empty(m)
     for i in range(m):
-        value = _row_network(theta, at_mh, at_mo, q, n, p_m, i, m, xr_ddot, True, s[i], s_norm,
-                             g[0], rows[i] * g[1], kappa, sign, dt, activation, wr)  # fmt: skip
-        value += _row_network(theta, at_ch, at_co, z_dot, 2 * n, p_c, i, m, xr_dot, True, s[i],
-                              s_norm, g[2], rows[i] * g[3], kappa, sign, dt, activation, wr)  # fmt: skip
-        value += _row_network(theta, at_hh, at_ho, z_dot, 2 * n, p_h, i, m, xr_dot, False, s[i],
-                              s_norm, g[4], rows[i] * g[5], kappa, sign, dt, activation, wr)  # fmt: skip
+        value = _row_network(theta, offsets[0], offsets[1], q, n, hidden[0], i, m, xr_ddot, True,
+                             s[i], s_norm, gamma_hidden[0], gamma_output[0, i], kappa, sign, dt,
+                             activation, wr)  # fmt: skip
+        value += _row_network(theta, offsets[2], offsets[3], z_dot, 2 * n, hidden[1], i, m, xr_dot,
+                              True, s[i], s_norm, gamma_hidden[1], gamma_output[1, i], kappa, sign,
+                              dt, activation, wr)  # fmt: skip
+        value += _row_network(theta, offsets[4], offsets[5], z_dot, 2 * n, hidden[2], i, m, xr_dot,
+                              False, s[i], s_norm, gamma_hidden[2], gamma_output[2, i], kappa, sign,
+                              dt, activation, wr)  # fmt: skip
         u[i] = value - kv[i] * s[i] - robust * s[i]
         diag[2 * m + i] = u[i]
     for k in range(n):
@@ -131,3 +146,4 @@ def neural_step(theta, n, m, p_m, p_c, p_h, q, qd, x, jacobian, xd, xd_dot, xd_d
         for i in range(m):
             total += jacobian[i, k] * u[i]
         tau[k] = total
+    return 0

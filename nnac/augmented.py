@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnac.checks import positive
 from nnac.criteria import RedundancyCriterion
 from nnac.exceptions import ConfigurationError
 from nnac.tasks import CartesianTask, Task
@@ -37,11 +38,14 @@ class NullSpace:
         singular_values: Of J, shape (m,), descending.
     """
 
-    def __init__(self, jacobian: np.ndarray, previous: np.ndarray | None = None, where: str = ""):
-        """Raises ConfigurationError if J is singular (``where`` says where, for the message)."""
+    def __init__(
+        self, jacobian: np.ndarray, previous: np.ndarray | None = None, q: np.ndarray | None = None
+    ):
+        """Raises ConfigurationError if J is singular (at ``q`` [rad], named in the message)."""
         m = jacobian.shape[0]
         u, singular, vt = np.linalg.svd(jacobian)
         if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+            where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
             raise ConfigurationError(
                 "AugmentedTask",
                 f"J became singular{where} (singular values {np.round(singular, 6).tolist()}): "
@@ -94,27 +98,24 @@ def h_jacobian(
 class AugmentedTask(Task):
     """X = (x, h), J_e = [J; J_h], X_d = (x_d, 0): the paper's strategy 2.
 
+    The h rows are rows m..n−1 of the task (its ``tool_dimension`` is m); their gains are the
+    controller's (:attr:`nnac.controllers.NeuralGains.h_kv` and ``h_lam``). The task is
+    :class:`~nnac.tasks.Logged`: it logs h and Ω(q).
+
     Args:
         cartesian: The tool task (its robot, axes and trajectory).
         criterion: Ω, the function the redundant joints minimise.
-        kv: K_v of the h rows [N·s/m], one for all or one per h row. Paper: 10.
-        lam: Λ of the h rows [1/s]. Paper: 5.
         scale: The factor c on the controlled rows, X = (x, c·h): the units of h are the criterion's,
             and c makes them commensurate with the tool rows (:mod:`nnac.tuning` derives it). The
             log keeps h = Nᵀ∇Ω itself. Paper: 1.
 
     Raises:
-        ConfigurationError: a task that is not redundant, non-positive h gains, or (at the start of a
-            run) a criterion of the wrong size or with a non-finite gradient, or a singular J.
+        ConfigurationError: a task that is not redundant, a non-positive scale, or (at the start of
+            a run) a criterion of the wrong size or with a non-finite gradient, or a singular J.
     """
 
     def __init__(
-        self,
-        cartesian: CartesianTask,
-        criterion: RedundancyCriterion,
-        kv: float = 10.0,
-        lam: float = 5.0,
-        scale: float = 1.0,
+        self, cartesian: CartesianTask, criterion: RedundancyCriterion, scale: float = 1.0
     ):
         robot = cartesian.robot
         self.redundancy = robot.n - cartesian.dimension
@@ -124,20 +125,10 @@ class AugmentedTask(Task):
                 f"the task {robot.axes!r} has {cartesian.dimension} rows and the arm {robot.n} "
                 "joints: there is no redundancy to resolve",
             )
-        for name, value in (("kv", kv), ("lam", lam), ("scale", scale)):
-            array = np.asarray(value, dtype=float)
-            if array.size == 0 or not (np.all(np.isfinite(array)) and np.all(array > 0)):
-                raise ConfigurationError(f"AugmentedTask.{name}", f"must be > 0, got {value}")
-        if np.ndim(kv) and np.size(kv) != self.redundancy:
-            raise ConfigurationError(
-                "AugmentedTask.kv", f"has {np.size(kv)} rows but there are {self.redundancy} h rows"
-            )
+        self.scale = positive(scale, "AugmentedTask.scale", "")
         self.cartesian = cartesian
         self.robot = robot
-        self.trajectory = cartesian.trajectory
         self.criterion = criterion
-        self.kv_h = float(kv) if np.ndim(kv) == 0 else tuple(float(k) for k in kv)
-        self.lam_h, self.scale = float(lam), float(scale)
         self.dimension = robot.n
         self.tool_dimension = cartesian.dimension
         self._previous: np.ndarray | None = None
@@ -161,19 +152,42 @@ class AugmentedTask(Task):
             )
         self._previous = None
 
+    @property
+    def trajectory(self):
+        """The tool's desired trajectory (the Cartesian task's)."""
+        return self.cartesian.trajectory
+
+    def replace_trajectory(self, trajectory) -> None:
+        """Follow ``trajectory`` with the tool from now on (h_d stays 0).
+
+        Raises:
+            ConfigurationError: for a trajectory of another dimension than the tool's.
+        """
+        self.cartesian.replace_trajectory(trajectory)
+
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """X = (x, h) and J_e = [J; J_h]; advances the aligned null-space basis by one step."""
+        x_e, j_e, basis, h = self._evaluate(q)
+        self._previous = basis
+        self._log[:-1] = h
+        self._log[-1] = self.criterion.value(q)
+        return x_e, j_e
+
+    def peek(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X and J_e at q with the basis aligned to the last measured one, which is kept."""
+        x_e, j_e, _, _ = self._evaluate(q)
+        return x_e, j_e
+
+    def _evaluate(self, q: np.ndarray):
         x, jacobian = self.robot.kinematics(q)
-        null_space = NullSpace(jacobian, self._previous, where=f" at q = {np.round(q, 4).tolist()}")
-        self._previous = null_space.basis
+        null_space = NullSpace(jacobian, self._previous, q)
         gradient = self.criterion.gradient(q)
         h = null_space.basis.T @ gradient
         j_h = h_jacobian(
             self.criterion, null_space, self.robot.jacobian_derivatives(q), q, gradient
         )
-        self._log[:-1] = h
-        self._log[-1] = self.criterion.value(q)
-        return np.concatenate([x, self.scale * h]), np.vstack([jacobian, self.scale * j_h])
+        x_e = np.concatenate([x, self.scale * h])
+        return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
 
     def desired(self, times: np.ndarray) -> DesiredSamples:
         """(x_d, 0), (ẋ_d, 0), (ẍ_d, 0): h_d = ḣ_d = ḧ_d = 0 (eq. 29)."""
@@ -184,13 +198,6 @@ class AugmentedTask(Task):
             np.hstack([velocity, zeros]),
             np.hstack([acceleration, zeros]),
         )
-
-    def row_gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """NaN (the controller's gains) on the x rows, (kv_h, lam_h) on the h rows."""
-        m = self.cartesian.dimension
-        kv = np.concatenate([np.full(m, np.nan), np.broadcast_to(self.kv_h, (self.redundancy,))])
-        lam = np.concatenate([np.full(m, np.nan), np.full(self.redundancy, self.lam_h)])
-        return kv, lam
 
     def log_fields(self) -> dict[str, int | None]:
         """h (n − m) and the criterion's value Ω(q) (a scalar)."""
@@ -206,7 +213,5 @@ class AugmentedTask(Task):
             "axes": self.robot.axes,
             "trajectory": self.trajectory.to_dict(),
             "criterion": self.criterion.to_dict(),
-            "kv_h": self.kv_h,
-            "lam_h": self.lam_h,
             "scale": self.scale,
         }

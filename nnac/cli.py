@@ -106,7 +106,7 @@ def _run_parser(commands) -> None:
     ctl.add_argument("--hidden", type=int, help="hidden neurons per network (paper: 5)")
     ctl.add_argument("--seed", type=int, help="seed of the first layers (default 0)")
     ctl.add_argument("--no-adaptation", action="store_true", help="Γ = 0: networks stay at zero")
-    ctl.add_argument("--first-layer-sign", choices=["derived", "paper"],
+    ctl.add_argument("--regressor-sign", choices=["derived", "paper"],
                      help="sign in eq. 11's regressor (default: derived)")  # fmt: skip
     ctl.add_argument("--backend", choices=["compiled", "numpy"])
     view = run.add_argument_group("viewer")
@@ -195,7 +195,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     controller = _given((("gains", args.gains), ("kv", args.kv), ("lam", args.lam),
                          ("gamma", args.gamma), ("kappa", args.kappa), ("k_theta", args.k_theta),
                          ("theta_max", args.theta_max), ("hidden", args.hidden),
-                         ("seed", args.seed), ("first_layer_sign", args.first_layer_sign),
+                         ("seed", args.seed), ("regressor_sign", args.regressor_sign),
                          ("backend", args.backend)))  # fmt: skip
     if args.no_adaptation:
         controller["adaptation"] = False

@@ -10,11 +10,11 @@ from pathlib import Path
 
 import numpy as np
 
-from nnac.exceptions import ConfigurationError, SimulationDivergedError
+from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
+from nnac.log import SimulationLog, write_results
 from nnac.presets import scenario_for
 from nnac.scenario import Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario
-from nnac.simulation import SimulationLog
 
 
 def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -24,29 +24,10 @@ def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
     return Path("results") / f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}"
 
 
-def write_results(log: SimulationLog, robot, folder: Path, figures: bool) -> list[Path]:
-    """Write the log, its summary and (optionally) the figures into ``folder``; return the files."""
-    from nnac import plots
-
-    npz, summary = log.save(folder / "log")
-    written = [npz, summary]
-    if figures and log.t.size > 1:
-        written += [
-            plots.plot_tool_path(log, folder / "tool_path.png"),
-            plots.plot_configurations(log, robot, folder / "configurations.png"),
-            plots.plot_tracking_error(log, folder / "tracking_error.png"),
-        ]
-        if log.h is not None:
-            written.append(plots.plot_h(log, folder / "h.png"))
-    return written
-
-
-def _simulate(prepared, quiet: bool, observer=None, viewer_errors="continue"):
+def _simulate(prepared, quiet: bool, observer=None):
     """Run a prepared scenario; a divergence is reported and its partial log returned (status 2)."""
-    from nnac.simulation import ViewerStoppedError
-
     try:
-        return prepared.run(progress=not quiet, observer=observer, observer_errors=viewer_errors), 0
+        return prepared.run(progress=not quiet, observer=observer), 0
     except (SimulationDivergedError, ViewerStoppedError) as error:
         print(f"nnac: error: {error}", file=sys.stderr)
         return error.log, 2
@@ -127,9 +108,9 @@ def _run_one(prepared, args, folder: Path, figures: bool):
     try:
         observer = None
         if viewer is not None and args.viewer:
-            observer = viewer.observer(args.speed)
+            observer = viewer.observer(args.speed, errors=args.viewer_errors)
             viewer.show_desired_path(prepared.trajectory, prepared.q0, prepared.scenario.duration)
-        log, code = _simulate(prepared, args.quiet, observer, args.viewer_errors)
+        log, code = _simulate(prepared, args.quiet, observer)
         written = write_results(log, prepared.robot, folder, figures)
         if viewer is not None:
             written += _finish_viewer(viewer, log, args)

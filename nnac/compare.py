@@ -14,14 +14,18 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from nnac.controllers import Controller
 from nnac.controllers.osc import OperationalSpaceController
 from nnac.controllers.pd import CartesianPD
 from nnac.controllers.pd_gravity import PDGravity
 from nnac.controllers.slotine_li import SlotineLi
+from nnac.log import SimulationLog
+from nnac.plant import Plant
 from nnac.scenario import Scenario
-from nnac.simulation import Plant, SimulationLog, simulate
+from nnac.sensors import Sensor, VelocityNoise
+from nnac.simulation import simulate
 
 #: Velocity noise of the disturbance scenario [rad/s], and the payload [kg] and its time [s].
 NOISE_STD = 0.01
@@ -72,15 +76,17 @@ def run_entry(
     controller: Controller = prepared.controller if entry.make is None else entry.make(robot)
     plant = Plant(
         robot,
-        prepared.integrator,
-        scenario.substeps,
+        scenario.period,
+        integrator=prepared.integrator,
+        substeps=scenario.substeps,
         payload_mass=PAYLOAD_MASS if disturbance else 0.0,
         payload_time=PAYLOAD_TIME,
     )
     start = time.perf_counter()
     log = simulate(
         prepared.task, controller, prepared.q0, duration=scenario.duration,
-        period=scenario.period, plant=plant, velocity_noise=NOISE_STD if disturbance else 0.0,
+        period=scenario.period, plant=plant,
+        sensor=VelocityNoise(NOISE_STD) if disturbance else Sensor(),
         snapshot_every=snapshot_every, metadata={"controller_name": entry.name},
     )  # fmt: skip
     return log, controller, prepared.task, time.perf_counter() - start
@@ -89,7 +95,8 @@ def run_entry(
 def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:
     """The table's columns for one run."""
     error = np.linalg.norm(log.e, axis=1)
-    omega = np.array([criterion.value(q) for q in log.q])
+    log.attach_criterion(criterion)
+    omega = log.omega
     return {
         "rms_error_last_5s_mm": log.rms_error(5.0) * 1e3,
         "peak_error_mm": float(error.max()) * 1e3,
@@ -126,11 +133,6 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     Returns:
         One dict of metrics per controller (with its ``name``), in table order.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     criterion = scenario.criterion(scenario.robot())
@@ -148,7 +150,8 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
         writer = csv.DictWriter(handle, fieldnames=["name", *COLUMNS])
         writer.writeheader()
         writer.writerows(rows)
-    figure, ax = plt.subplots(figsize=(8, 4))
+    figure = Figure(figsize=(8, 4))
+    ax = figure.subplots()
     for name, log in logs.items():
         ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-7), lw=0.8, label=name)
     if disturbance:
@@ -161,20 +164,15 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     ax.set_title(f"Tracking error, {scenario.robot_name}, {title}")
     figure.tight_layout()
     figure.savefig(folder / "figure.png", dpi=120)
-    plt.close(figure)
     return rows
 
 
 def learned_model_figure(scenario: Scenario, path: Path) -> dict[str, float]:
     """Plot ‖M̂* − M*‖/‖M*‖ and ‖Ĥ* − H*‖/‖H*‖ for both strategies; return their last-5 s means."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from nnac.diagnostics import learned_model_errors
 
-    figure, axes = plt.subplots(1, 2, figsize=(9, 3.5))
+    figure = Figure(figsize=(9, 3.5))
+    axes = figure.subplots(1, 2)
     summary = {}
     for entry, style in zip(entries()[:2], ("--", "-")):
         log, controller, task, _ = run_entry(entry, replace(scenario), False, snapshot_every=0.1)
@@ -199,5 +197,4 @@ def learned_model_figure(scenario: Scenario, path: Path) -> dict[str, float]:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=120)
-    plt.close(figure)
     return summary

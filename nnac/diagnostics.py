@@ -14,7 +14,7 @@ import numpy as np
 from nnac import networks
 from nnac.controllers import NetworkShape
 from nnac.exceptions import ConfigurationError
-from nnac.simulation import SimulationLog
+from nnac.log import SimulationLog
 from nnac.tasks import Task
 
 

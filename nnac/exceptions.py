@@ -124,8 +124,40 @@ class ShapeError(ConfigurationError):
         super().__init__(parameter, f"expected shape {self.expected}, got {self.actual}")
 
 
+class SignalError(NnacError):
+    """A signal given to a controller or a loop (q, q̇, x, J, a desired value) is unusable.
+
+    Attributes:
+        signal: Its name (``"q"``, ``"jacobian"``, …).
+        expected: The shape that was expected, or None where the shape was right.
+        actual: The shape that was given (None for something that is not an array).
+        reason: What is wrong, in words.
+    """
+
+    def __init__(self, signal: str, reason: str, expected=None, actual=None):
+        self.signal, self.reason = signal, reason
+        self.expected = None if expected is None else tuple(expected)
+        self.actual = None if actual is None else tuple(actual)
+        super().__init__(f"signal {signal}: {reason}")
+
+
 class TrajectoryError(NnacError):
     """A desired trajectory cannot be followed (for example its start is out of reach)."""
+
+
+class ControlLoopError(NnacError):
+    """The control loop cannot give a safe torque: the task or the controller produced a non-finite
+    value, or refused mid-run. On a real arm: stop sending torques.
+
+    Attributes:
+        time: Loop time at which it happened [s].
+        cause: What happened, and the likely cause.
+    """
+
+    def __init__(self, time: float, cause: str):
+        self.time = time
+        self.cause = cause
+        super().__init__(f"control loop failed at t = {time:.4f} s: {cause}")
 
 
 class SimulationDivergedError(NnacError):
@@ -134,7 +166,7 @@ class SimulationDivergedError(NnacError):
     Attributes:
         time: Simulated time at which the run stopped [s].
         cause: A short description of the likely cause.
-        log: The log up to the last finite step (a :class:`nnac.simulation.SimulationLog`), or None.
+        log: The log up to the last finite step (a :class:`nnac.log.SimulationLog`), or None.
     """
 
     def __init__(self, time: float, cause: str, log: object | None = None):
@@ -144,5 +176,24 @@ class SimulationDivergedError(NnacError):
         super().__init__(f"simulation diverged at t = {time:.4f} s: {cause}")
 
 
+class ViewerStoppedError(NnacError):
+    """A run stopped because its observer (a live viewer) failed and was asked to stop the run.
+
+    Attributes:
+        log: The run up to the stop (a :class:`nnac.log.SimulationLog`).
+        cause: The observer's error.
+    """
+
+    def __init__(self, log, cause: Exception):
+        self.log, self.cause = log, cause
+        super().__init__(
+            f"the run stopped at t = {log.t[-1]:.3f} s because the viewer failed: {cause}"
+        )
+
+
 class NnacWarning(UserWarning):
     """A run that will go ahead, but probably not as the user hopes (gains near the loop's limit)."""
+
+
+class ViewerError(NnacError):
+    """The Meshcat viewer cannot start, or cannot show what it was given."""

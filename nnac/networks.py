@@ -18,23 +18,30 @@ signal r that multiplies the output (ẍ_r for M̂*, ẋ_r for Ĉ*, 1 for Ĥ*), 
     V̇ = −κ Γ_hid ‖s‖ V − Γ_hid ξ ((W r) ⊙ σ' sᵢ)ᵀ
 
 The sign in (σ − σ'⊙a) is the one the Lyapunov derivation gives (see README, "The sign in eq. 11");
-the paper prints σ + σ'⊙a, available as ``first_layer_sign="paper"``.
+the paper prints σ + σ'⊙a, available as ``regressor_sign="paper"``.
+
+:class:`NetworkWeights` is the one place that says where each weight array lives in θ̂ (its
+:attr:`~NetworkWeights.offsets` are what the compiled kernel reads).
 """
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 
-from nnac.controllers.gains import NetworkShape, NeuralGains
+if TYPE_CHECKING:  # annotations only: the gains module needs nothing from here
+    from nnac.controllers.gains import NetworkShape, NeuralGains
 
-#: Names of the six weight arrays, in their order inside θ̂.
-WEIGHT_NAMES = ("m_hidden", "m_output", "c_hidden", "c_output", "h_hidden", "h_output")
+#: The three networks (M̂*, Ĉ*, Ĥ*) in their order inside θ̂; each has a hidden and an output layer.
+NETWORKS = ("m", "c", "h")
 
 
 def weight_shapes(n: int, m: int, shape: NetworkShape) -> dict[str, tuple[int, ...]]:
-    """Shapes of the six weight arrays for n joints and m task rows."""
+    """Shapes of the six weight arrays for n joints and m task rows, in their order inside θ̂.
+
+    For network k of :data:`NETWORKS` the hidden layer is entry 2k and the output layer 2k + 1.
+    """
     p_m, p_c, p_h = shape.hidden_sizes()
     return {
         "m_hidden": (m, n, p_m),
@@ -53,18 +60,18 @@ class NetworkWeights:
         theta: The flat weight vector, shape (N,).
         m_hidden, m_output, c_hidden, c_output, h_hidden, h_output: Views of ``theta`` with the
             shapes of :func:`weight_shapes` (A2, A1, B2, B1, G2, G1 in the paper's notation).
+        offsets: Where each of the six arrays starts in ``theta``, in :func:`weight_shapes` order,
+            shape (6,), int64 (the compiled kernel's layout).
     """
 
     def __init__(self, n: int, m: int, shape: NetworkShape, theta: np.ndarray | None = None):
         self.n, self.m, self.shape = n, m, shape
         shapes = weight_shapes(n, m, shape)
-        size = sum(int(np.prod(s)) for s in shapes.values())
-        self.theta = np.zeros(size) if theta is None else theta
-        offset = 0
-        for name, array_shape in shapes.items():
-            count = int(np.prod(array_shape))
-            setattr(self, name, self.theta[offset : offset + count].reshape(array_shape))
-            offset += count
+        counts = [int(np.prod(s)) for s in shapes.values()]
+        self.offsets = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+        self.theta = np.zeros(sum(counts)) if theta is None else theta
+        for (name, array_shape), start, count in zip(shapes.items(), self.offsets, counts):
+            setattr(self, name, self.theta[start : start + count].reshape(array_shape))
 
     @classmethod
     def initial(cls, n: int, m: int, shape: NetworkShape) -> NetworkWeights:
@@ -75,10 +82,6 @@ class NetworkWeights:
             array = getattr(weights, name)
             array[...] = generator.uniform(-shape.init_range, shape.init_range, array.shape)
         return weights
-
-    def copy(self) -> NetworkWeights:
-        """An independent copy."""
-        return NetworkWeights(self.n, self.m, self.shape, self.theta.copy())
 
     def norm(self) -> float:
         """‖θ̂‖_F, the Frobenius norm of all weights together."""
@@ -194,7 +197,7 @@ def weight_rates(
     gains: NeuralGains,
 ) -> NetworkWeights:
     """dθ̂/dt of eq. 11 (with e-modification), as a :class:`NetworkWeights` of rates."""
-    sign = 1.0 if gains.first_layer_sign == "paper" else -1.0
+    sign = gains.regressor_sign_value
     rows = gains.row_factors(weights.m)
     z_dot = np.concatenate([q, qd])
     a_m, a_c, a_h = outputs.pre_activations

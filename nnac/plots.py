@@ -1,6 +1,7 @@
 """The paper's figures from a log: tool path (fig. 1), the arm's configurations (fig. 2), the error.
 
-Figures are written as PNG files with matplotlib's non-interactive backend, so they need no display.
+Figures are drawn on :class:`matplotlib.figure.Figure` objects and written as PNG files: no pyplot,
+no display, and the user's matplotlib backend is left as it was.
 """
 
 from __future__ import annotations
@@ -8,14 +9,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 import pinocchio as pin
+from matplotlib.figure import Figure
 
+from nnac.exceptions import ConfigurationError, NnacError
+from nnac.log import SimulationLog
 from nnac.robot import Robot
-from nnac.simulation import SimulationLog
 
 _ROWS = {"x": 0, "y": 1, "z": 2}
 
@@ -34,7 +34,7 @@ def plot_tool_path(log: SimulationLog, path: str | Path, title: str | None = Non
     axes = log.metadata.get("axes", "xz")
     first, second = _plane_axes(axes)
     i, j = axes.index(first), axes.index(second)
-    figure, ax = plt.subplots(figsize=(5.5, 5))
+    figure, ax = _figure(5.5, 5)
     ax.plot(log.xd[:, i], log.xd[:, j], "k--", lw=1.2, label="desired")
     ax.plot(log.x[:, i], log.x[:, j], color="tab:blue", lw=1.0, label="tool")
     ax.plot(log.x[0, i], log.x[0, j], "o", color="tab:green", label="start")
@@ -64,8 +64,8 @@ def plot_configurations(
     a, b = _ROWS[first], _ROWS[second]
     stride = max(1, round(every / max(log.t[1] - log.t[0], 1e-12))) if log.t.size > 1 else 1
     rows = np.arange(0, log.t.size, stride)
-    colours = plt.cm.viridis(np.linspace(0, 1, rows.size))
-    figure, ax = plt.subplots(figsize=(5.5, 5))
+    colours = matplotlib.colormaps["viridis"](np.linspace(0, 1, rows.size))
+    figure, ax = _figure(5.5, 5)
     for colour, k in zip(colours, rows):
         points = joint_points(robot, log.q[k])
         ax.plot(points[:, a], points[:, b], "-o", color=colour, lw=0.8, ms=2, alpha=0.8)
@@ -84,7 +84,7 @@ def plot_configurations(
 
 def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
     """‖x − x_d‖ against time, on a log scale [m]. Returns the file."""
-    figure, ax = plt.subplots(figsize=(7, 3.5))
+    figure, ax = _figure(7, 3.5)
     error = np.linalg.norm(log.e, axis=1)
     ax.semilogy(log.t, np.maximum(error, 1e-9), lw=0.8)
     ax.set_xlabel("t [s]")
@@ -94,23 +94,31 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
     return _save(figure, path)
 
 
-def _save(figure, path: str | Path) -> Path:
+def _figure(width: float, height: float):
+    figure = Figure(figsize=(width, height))
+    return figure, figure.subplots()
+
+
+def _save(figure: Figure, path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
     figure.savefig(path, dpi=120)
-    plt.close(figure)
     return path
 
 
 def plot_h(
     log: SimulationLog, path: str | Path, until: float = 20.0, title: str | None = None
 ) -> Path:
-    """The augmented variable h(t) = Nᵀ∇Ω over the first ``until`` seconds (the paper's fig. 5)."""
+    """The augmented variable h(t) = Nᵀ∇Ω over the first ``until`` seconds (the paper's fig. 5).
+
+    Raises:
+        ConfigurationError: for a log without h (not a strategy-2 run).
+    """
     if log.h is None:
-        raise ValueError("the log has no h: it is not a strategy-2 run")
+        raise ConfigurationError("log", "has no h: it is not a strategy-2 run")
     mask = log.t <= until + 1e-12
-    figure, ax = plt.subplots(figsize=(7, 3.5))
+    figure, ax = _figure(7, 3.5)
     for i in range(log.h.shape[1]):
         ax.plot(
             log.t[mask], log.h[mask, i], lw=1.0, label=f"h{i + 1}" if log.h.shape[1] > 1 else "h"
@@ -132,14 +140,21 @@ def plot_omega_comparison(
 ) -> Path:
     """Ω(q) of both strategies on one plot, solid with and dashed without (the paper's fig. 6).
 
-    Ω is the augmented run's criterion, evaluated on both runs' joint positions where the
-    augmented log carries it, else ½qᵀq.
+    Ω is the augmented run's criterion on both curves: the strategy-1 log's own Ω where it is of
+    the same criterion, else that criterion evaluated along its joint positions.
+
+    Raises:
+        ConfigurationError: if the augmented log has no criterion, or it cannot be rebuilt for the
+            other run (a user's own criterion: attach it to that log first,
+            :meth:`~nnac.log.SimulationLog.attach_criterion`).
     """
-    figure, ax = plt.subplots(figsize=(7, 3.5))
-    ax.plot(with_optimisation.t, with_optimisation.task_values.get("criterion", with_optimisation.omega),
-            "-", lw=1.2, label="with optimisation (strategy 2)")  # fmt: skip
-    ax.plot(without_optimisation.t, _criterion_of(with_optimisation, without_optimisation), "--",
-            lw=1.2, label="without (strategy 1)")  # fmt: skip
+    if with_optimisation.omega is None:
+        raise ConfigurationError("log", "the strategy-2 log has no criterion Ω")
+    other = _criterion_of(with_optimisation, without_optimisation)
+    figure, ax = _figure(7, 3.5)
+    ax.plot(with_optimisation.t, with_optimisation.omega, "-", lw=1.2,
+            label="with optimisation (strategy 2)")  # fmt: skip
+    ax.plot(without_optimisation.t, other, "--", lw=1.2, label="without (strategy 1)")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("Ω(q)")
     ax.legend(loc="best")
@@ -149,11 +164,16 @@ def plot_omega_comparison(
 
 
 def _criterion_of(reference: SimulationLog, log: SimulationLog) -> np.ndarray:
-    """The reference run's criterion evaluated along ``log`` (½qᵀq where it cannot be rebuilt)."""
+    """The reference run's criterion along ``log``: its own Ω if of the same criterion."""
     from nnac.criteria import from_dict
 
-    try:
-        criterion = from_dict(reference.metadata.get("task", {}).get("criterion", {}))
-    except ValueError:
+    wanted = reference.criterion_description
+    if log.omega is not None and log.criterion_description == wanted:
         return log.omega
+    try:
+        criterion = from_dict(wanted or {})
+    except NnacError as error:
+        raise ConfigurationError(
+            "log", f"cannot evaluate Ω along the strategy-1 run: {error}"
+        ) from None
     return np.array([criterion.value(q) for q in log.q])

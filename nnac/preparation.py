@@ -7,7 +7,7 @@ the plant. Before anything is simulated it refuses what cannot work, with the jo
 * gravity at the start, or along the path, beyond :data:`GRAVITY_LIMIT` of a joint's effort limit
   (the arm cannot hold itself with a margin for control);
 * a path the arm cannot follow (:func:`nnac.placement.check_path`);
-* gains the digital loop cannot hold (:func:`nnac.simulation.check_loop`).
+* gains the digital loop cannot hold (:func:`nnac.loop.check_loop`).
 
 It warns where the URDF gives no effort limit (torques are then not clipped) or no position range,
 and where a given path passes near a singularity or past a joint limit. ``nnac run --strategy both``
@@ -23,11 +23,20 @@ import numpy as np
 
 from nnac.augmented import SINGULAR_TOLERANCE, AugmentedTask
 from nnac.controllers import NeuralAdaptiveController
-from nnac.exceptions import ConfigurationError, NnacWarning
+from nnac.exceptions import (
+    ConfigurationError,
+    NnacWarning,
+    SimulationDivergedError,
+    ViewerStoppedError,
+)
+from nnac.log import SimulationLog
+from nnac.loop import ClosedLoop, check_loop
+from nnac.observer import Observer
 from nnac.placement import PathCheck, check_path
+from nnac.plant import Plant
 from nnac.posture import StartPosture, describe_posture
 from nnac.robot import Robot
-from nnac.simulation import Plant, SimulationLog, check_loop, simulate
+from nnac.simulation import simulate
 from nnac.tasks import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
 from nnac.tuning import Tuning, tune
@@ -65,9 +74,19 @@ class PreparedRun:
     tuning: Tuning | None = None
     notes: list[str] = field(default_factory=list)
 
-    def plant(self, saturate: bool = True) -> Plant:
+    def plant(self) -> Plant:
         """The simulated arm for this run."""
-        return Plant(self.robot, self.integrator, self.scenario.substeps, saturate)
+        scenario = self.scenario
+        return Plant(
+            self.robot, scenario.period, integrator=self.integrator, substeps=scenario.substeps
+        )
+
+    def loop(self, *, limit_effort: bool = True) -> ClosedLoop:
+        """The prepared task and controller as a :class:`~nnac.loop.ClosedLoop` at the scenario's
+        period, for a loop the user drives (call ``reset(self.q0)`` first)."""
+        return ClosedLoop(
+            self.task, self.controller, self.scenario.period, limit_effort=limit_effort
+        )
 
     def metadata(self) -> dict:
         """What the log keeps of the preparation: the scenario, the start, the path, the tuning."""
@@ -89,36 +108,35 @@ class PreparedRun:
         if self.tuning is not None:
             info["tuning"] = {**self.tuning.report, "gains": self.controller.gains.to_dict()}
             if self.tuning.h_scale is not None:
-                info["tuning"].update(
-                    h_kv=self.task.kv_h, h_lam=self.task.lam_h, h_scale=self.task.scale
-                )
+                info["tuning"]["h_scale"] = self.task.scale
         return info
 
     def run(
         self,
         progress: bool = False,
-        saturate: bool = True,
-        observer=None,
-        observer_errors: str = "continue",
+        limit_effort: bool = True,
+        observer: Observer | None = None,
     ) -> SimulationLog:
         """Simulate the prepared run (see :func:`nnac.simulation.simulate`).
 
+        The log's Ω is the scenario's criterion, for strategy 1 too (evaluated along the run).
+
         Raises:
-            SimulationDivergedError: with the log up to the last finite step.
+            SimulationDivergedError, ViewerStoppedError: with the log up to the stop.
         """
         scenario = self.scenario
-        return simulate(
-            self.task,
-            self.controller,
-            self.q0,
-            duration=scenario.duration,
-            period=scenario.period,
-            plant=self.plant(saturate),
-            progress=progress,
-            metadata=self.metadata(),
-            observer=observer,
-            observer_errors=observer_errors,
-        )
+        criterion = scenario.criterion(self.robot, self.q0)
+        try:
+            log = simulate(
+                self.task, self.controller, self.q0, duration=scenario.duration,
+                period=scenario.period, plant=self.plant(), observer=observer,
+                limit_effort=limit_effort, progress=progress, metadata=self.metadata(),
+            )  # fmt: skip
+        except (SimulationDivergedError, ViewerStoppedError) as error:
+            error.log.attach_criterion(criterion)
+            raise
+        log.attach_criterion(criterion)
+        return log
 
 
 def check_gravity(robot: Robot, share: np.ndarray, where: str) -> None:
@@ -145,7 +163,7 @@ def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: in
     if name != "auto":
         return name
     try:
-        Plant(robot, "rk4", substeps).prepare(q0, period)
+        Plant(robot, period, integrator="rk4", substeps=substeps).check_integrator(q0)
     except ConfigurationError:
         return "implicit"
     return "rk4"
@@ -254,14 +272,17 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     cartesian = CartesianTask(robot, trajectory)
     task, tuning = _task_and_tuning(scenario, robot, q0, cartesian, kind)
     gains = scenario.gains if tuning is None else replace(tuning.gains, **scenario.gain_overrides)
+    spec = scenario.strategy  # the h rows' gains, where the scenario gives them
+    gains = replace(gains, **{f"h_{key}": spec[key] for key in ("kv", "lam") if key in spec})
     if not scenario.adaptation:
         gains = gains.with_gamma(0.0)
     controller = NeuralAdaptiveController(gains, scenario.shape, scenario.backend)
     prepared = PreparedRun(
         scenario, robot, q0, start, trajectory, path, task, controller, integrator, tuning
     )
-    prepared.plant().prepare(q0, scenario.period)
-    controller.reset(robot.n, task.dimension, scenario.period, task.row_gains())
+    prepared.plant().check_integrator(q0)
+    controller.reset(task, scenario.period)
+    task.reset(q0)
     check_loop(task, controller, q0, scenario.period)
     prepared.notes = _notes(prepared)
     return prepared
@@ -269,32 +290,20 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
 
 def _task_and_tuning(scenario, robot, q0, cartesian, kind):
     """The task of the strategy and, with derived gains, the tuning (the h rows need both)."""
-    spec = scenario.strategy
     augmented = None
     if kind == "augmented":
         criterion = scenario.criterion(robot, q0)
-        augmented = AugmentedTask(cartesian, criterion, kv=1.0, lam=1.0)  # unit scale, for J_h
+        augmented = AugmentedTask(cartesian, criterion)  # unit scale, for J_h
         augmented.reset(q0)
     if scenario.gain_mode != "auto":
-        if augmented is None:
-            return cartesian, None
-        return AugmentedTask(
-            cartesian, augmented.criterion, kv=spec.get("kv", 10.0), lam=spec.get("lam", 5.0)
-        ), None
+        return (cartesian if augmented is None else augmented), None
     desired = cartesian.desired(
         np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period
     )
     tuning = tune(robot, q0, desired, scenario.period, scenario.shape, augmented)
     if augmented is None:
         return cartesian, tuning
-    task = AugmentedTask(
-        cartesian,
-        augmented.criterion,
-        kv=spec.get("kv", tuning.h_kv),
-        lam=spec.get("lam", tuning.h_lam),
-        scale=tuning.h_scale,
-    )
-    return task, tuning
+    return AugmentedTask(cartesian, augmented.criterion, scale=tuning.h_scale), tuning
 
 
 def _notes(prepared: PreparedRun) -> list[str]:
@@ -323,8 +332,10 @@ def _notes(prepared: PreparedRun) -> list[str]:
             f"{gains.gamma_h_hidden:.3g}, K_θ = {gains.k_theta:.3g}, κ = {gains.kappa:.3g}"
         )
         if isinstance(prepared.task, AugmentedTask):
-            task = prepared.task
-            text += f"; h rows K_v = {_rounded(task.kv_h)}, Λ = {task.lam_h:.3g}, scale {task.scale:.3g}"
+            text += (
+                f"; h rows K_v = {_rounded(gains.h_kv)}, Λ = {_rounded(gains.h_lam)}, scale "
+                f"{prepared.task.scale:.3g}"
+            )
         notes.append(text + f"; λ·dt = {report['loop_rate_dt']:.2g}")
     return notes
 

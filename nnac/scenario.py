@@ -43,8 +43,9 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
     weights = 1.0              # rest_posture: diagonal of W (default with auto gains:
                                # √(M_jj/max M_kk) at the start, else 1)
-    kv = 10.0                  # K_v of the h rows (paper: 10; auto gains derive it)
-    lam = 5.0                  # Λ of the h rows (paper: 5; auto gains derive it)
+    kv = 10.0                  # K_v of the h rows, one or one per h row (paper: 10; auto
+                               # gains derive it): the controller's h_kv
+    lam = 5.0                  # Λ of the h rows (paper: 5; auto gains derive it): h_lam
 
     [controller]
     gains = "paper"            # or "auto": derived from the URDF (nnac.tuning); the default
@@ -56,7 +57,7 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     theta_max = 10.0
     gamma = 5.0                # every Γ; or gamma_m_hidden, gamma_m_output, ... one by one
     adaptation = true          # false: Γ = 0, the networks stay at zero output
-    first_layer_sign = "derived"   # or "paper"
+    regressor_sign = "derived"     # or "paper": the sign in eq. 11's σ ∓ σ'⊙a
     hidden = 5                 # or hidden_m, hidden_c, hidden_h
     seed = 0
     backend = "compiled"       # or "numpy"
@@ -257,19 +258,18 @@ class Scenario:
         """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``)."""
         return replace(self, strategy={**self.strategy, **options, "kind": kind})
 
-    def run(
-        self,
-        progress: bool = False,
-        saturate: bool = True,
-        observer=None,
-        observer_errors: str = "continue",
-    ):
-        """Prepare and simulate this scenario; returns the :class:`nnac.simulation.SimulationLog`.
+    def run(self, progress: bool = False, limit_effort: bool = True, observer=None):
+        """Prepare and simulate this scenario; returns the :class:`nnac.log.SimulationLog`.
+
+        Args:
+            progress: A progress bar on stderr for a long run.
+            limit_effort: Clip τ to the URDF's effort limits.
+            observer: A :class:`nnac.observer.Observer` (a live viewer), or None.
 
         Raises:
-            SimulationDivergedError: with the log up to the last finite step.
+            SimulationDivergedError, ViewerStoppedError: with the log up to the stop.
         """
-        return self.prepare().run(progress, saturate, observer, observer_errors)
+        return self.prepare().run(progress, limit_effort, observer)
 
     def to_dict(self) -> dict:
         """A JSON-serialisable description for the run's metadata."""

@@ -22,7 +22,8 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover
     import tomli as tomllib
 
-_GAIN_KEYS = {f.name for f in fields(NeuralGains)}
+#: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve.
+_GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)}
 _TABLES = {"robot", "trajectory", "strategy", "simulation", "controller"}
 
@@ -58,6 +59,10 @@ def _robot_changes(robot: dict) -> dict:
 
 def _controller_changes(scenario: Scenario, controller: dict) -> dict:
     controller = dict(controller)
+    if "first_layer_sign" in controller:
+        raise ConfigurationError(
+            "controller.first_layer_sign", "is now called regressor_sign (same values)"
+        )
     _check_keys(
         controller,
         _GAIN_KEYS | _SHAPE_KEYS | {"gamma", "hidden", "adaptation", "backend", "gains"},

@@ -2,12 +2,14 @@
 
 A task turns q into the task coordinates x and the task Jacobian J (what a real controller measures or
 computes from the arm's kinematics), and carries the desired trajectory. The controller takes whatever
-task it is given and never asks which strategy runs.
+task it is given and never asks which strategy runs. A task whose per-step quantities are logged (h
+and Ω for strategy 2) is also :class:`Logged`.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
@@ -16,11 +18,9 @@ from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.robot import Robot
 from nnac.trajectories import DesiredSamples, Trajectory
 
-_NOTHING = np.zeros(0)
-
 
 class Task(ABC):
-    """What the controller controls: q ↦ (X, J_X), with X's desired trajectory and per-row gains.
+    """What the controller controls: q ↦ (X, J_X), with X's desired trajectory.
 
     Attributes:
         robot: The arm.
@@ -37,32 +37,54 @@ class Task(ABC):
 
     @abstractmethod
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """X(q), shape (m,), and its Jacobian ∂X/∂q, shape (m, n). Called once per control step."""
+        """X(q), shape (m,), and its Jacobian ∂X/∂q, shape (m, n).
+
+        Called exactly once per control step: a task with memory (the aligned null space of
+        strategy 2) advances it here.
+        """
+
+    def peek(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What :meth:`measure` would return at q, without advancing the task's memory.
+
+        The default suits a task without memory; a task with memory overrides it.
+        """
+        return self.measure(q)
 
     @abstractmethod
     def desired(self, times: np.ndarray) -> DesiredSamples:
-        """X_d, Ẋ_d, Ẍ_d sampled at ``times`` [s], each (N, m)."""
+        """X_d, Ẋ_d, Ẍ_d sampled at ``times`` [s], each (N, m).
 
-    def row_gains(self) -> tuple[np.ndarray, np.ndarray]:
-        """Per-row K_v and Λ this task imposes, (m,) each; NaN rows take the controller's gains."""
-        nan = np.full(self.dimension, np.nan)
-        return nan, nan.copy()
-
-    def log_fields(self) -> dict[str, int | None]:
-        """Names and sizes of what :attr:`log_vector` holds after each :meth:`measure`.
-
-        A size of None marks a scalar (logged as (N,)); an int k, a vector (logged as (N, k)).
+        Raises:
+            TrajectoryError: if a desired point cannot be reached.
         """
-        return {}
 
-    @property
-    def log_vector(self) -> np.ndarray:
-        """Per-step quantities for the log (e.g. h and Ω), packed as :meth:`log_fields` says."""
-        return _NOTHING
+    def replace_trajectory(self, trajectory: Trajectory) -> None:
+        """Follow ``trajectory`` from now on (its time 0 is when the caller says).
+
+        Raises:
+            ConfigurationError: if the task has no trajectory to replace, or for one of another
+                dimension.
+        """
+        raise ConfigurationError(type(self).__name__, "has no trajectory to replace")
 
     def to_dict(self) -> dict:
         """A JSON-serialisable description for the run's metadata."""
         return {"kind": type(self).__name__}
+
+
+@runtime_checkable
+class Logged(Protocol):
+    """A task with per-step quantities for the log (strategy 2: h and Ω)."""
+
+    def log_fields(self) -> dict[str, int | None]:
+        """Names and sizes of what :attr:`log_vector` holds after each :meth:`Task.measure`.
+
+        A size of None marks a scalar (logged as (N,)); an int k, a vector (logged as (N, k)).
+        """
+
+    @property
+    def log_vector(self) -> np.ndarray:
+        """The last measure's quantities, packed as :meth:`log_fields` says (flat)."""
 
 
 class CartesianTask(Task):
@@ -77,14 +99,23 @@ class CartesianTask(Task):
     """
 
     def __init__(self, robot: Robot, trajectory: Trajectory):
-        if trajectory.dimension != robot.m:
+        self.robot = robot
+        self.dimension = self.tool_dimension = robot.m
+        self.replace_trajectory(trajectory)
+
+    def replace_trajectory(self, trajectory: Trajectory) -> None:
+        """Follow ``trajectory`` (of the task's dimension m) from now on.
+
+        Raises:
+            ConfigurationError: for a trajectory of another dimension.
+        """
+        if trajectory.dimension != self.robot.m:
             raise ConfigurationError(
                 "trajectory",
-                f"has {trajectory.dimension} coordinates but the task {robot.axes!r} has {robot.m}",
+                f"has {trajectory.dimension} coordinates but the task {self.robot.axes!r} has "
+                f"{self.robot.m}",
             )
-        self.robot = robot
         self.trajectory = trajectory
-        self.dimension = self.tool_dimension = robot.m
 
     def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n)."""

@@ -71,8 +71,8 @@ class Tuning:
 
     Attributes:
         gains: The controller's gains: ``kv`` (and, with friction, ``lam``) per tool row,
-            ``gamma_rows`` per task row (tool rows, then h rows).
-        h_kv, h_lam: K_v [N·s/m] per h row and Λ [1/s] of the h rows (strategy 2), or None.
+            ``gamma_rows`` per task row (tool rows, then h rows), and for strategy 2 ``h_kv`` per
+            h row and ``h_lam``.
         h_scale: The factor on h = Nᵀ∇Ω that gives its rows the tool rows' mean inertia, or None.
         report: The figures, JSON-serialisable: ω, ζ, the tool rows' inertia Λ_x,ii [kg] and
             Coulomb friction [N], the gravity force |p| [N], the sag acceleration |Λ_x⁻¹p| [m/s²],
@@ -81,8 +81,6 @@ class Tuning:
     """
 
     gains: NeuralGains
-    h_kv: tuple[float, ...] | None = None
-    h_lam: float | None = None
     h_scale: float | None = None
     report: dict = field(default_factory=dict)
 
@@ -146,11 +144,11 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
     lam = omega / (2 * zeta)
     lam_rows = omega_rows / (2 * zeta)
     kv = 2 * zeta * omega_rows * arm.rows
-    h_kv = h_lam = None
+    h_gains = {}
     all_kv = kv
     if arm.h_rows is not None:
         h_kv = tuple(float(k) for k in 2 * zeta * omega_h * arm.h_rows)
-        h_lam = omega_h / (2 * zeta)
+        h_gains = {"h_kv": h_kv, "h_lam": omega_h / (2 * zeta)}
         all_kv = np.concatenate([kv, h_kv])
     k_min = float(all_kv.min())
     # ẋ_r = ẋ_d − Λe and ẍ_r = ẍ_d − Λė for an error of ERROR_SHARE of the path (or the sag)
@@ -175,6 +173,7 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
         gamma_h_hidden=gamma_hidden,
         gamma_h_output=LEARNING_RATE * k_min,
         gamma_rows=tuple(float(k / k_min) for k in all_kv),
+        **h_gains,
     )
     report = {
         "bandwidth_rad_s": omega,
@@ -187,7 +186,7 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
         "reference_acceleration_m_s2": acceleration,
         "force_scale_N": force,
     }
-    return Tuning(gains, h_kv, h_lam, h_scale, report)
+    return Tuning(gains, h_scale, report)
 
 
 def tune(
@@ -228,8 +227,7 @@ def tune(
     stacked, h_scale, h_rows = jacobian, None, None
     if augmented_task is not None:
         augmented_task.reset(q0)
-        _, unit = augmented_task.measure(q0)
-        augmented_task.reset(q0)
+        _, unit = augmented_task.peek(q0)
         h_inertia = np.diag(task_inertia(robot, unit[robot.m :], q0))  # of h itself, unscaled
         h_scale = math.sqrt(float(h_inertia.mean()) / float(rows.mean()))
         h_rows = h_inertia / h_scale**2
@@ -252,9 +250,8 @@ def tune(
 
     def stiffness(tuning: Tuning):
         gains = tuning.gains
-        damping = np.concatenate([gains.kv, tuning.h_kv or ()]) + gains.k_theta * (
-            arm.theta0 + gains.theta_max
-        )
+        kv, _ = gains.rows(robot.m, stacked.shape[0] - robot.m)
+        damping = kv + gains.k_theta * (arm.theta0 + gains.theta_max)
         return loop_stiffness(robot, stacked, damping, q0, period)
 
     cut = h_cut = 1.0

@@ -18,20 +18,17 @@ from __future__ import annotations
 import contextlib
 import io
 import math
-import os
-import select
-import subprocess
-import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 
-from nnac.exceptions import NnacError
+from nnac.exceptions import ViewerError
+from nnac.log import AtomicFile, SimulationLog
+from nnac.meshcat_process import MeshcatServer, server_errors
+from nnac.observer import Observer
 from nnac.robot import Robot
-from nnac.simulation import SimulationLog
 
 #: Frames per second of simulated time sent to the viewer (live) or to an exported animation.
 FRAME_RATE = 30.0
@@ -42,80 +39,6 @@ TRACE_EVERY = 3
 #: Seconds a Meshcat request may take before the server counts as gone.
 REQUEST_TIMEOUT = 5.0
 _ROOT = "nnac"
-
-
-class ViewerError(NnacError):
-    """The Meshcat viewer cannot start, or cannot show what it was given."""
-
-
-class MeshcatServer:
-    """A Meshcat server in a child process, on ``port`` (or the first free port from 7000).
-
-    Raises:
-        ViewerError: if meshcat is missing or the port cannot be used (the message says which).
-    """
-
-    def __init__(self, port: int | None = None, timeout: float = 30.0):
-        command = [sys.executable, "-u", "-m", "nnac._meshcat_server"]
-        if port is not None:
-            command += ["--port", str(int(port))]
-        # the server logs every browser connection on stderr: a file, so that no pipe ever fills
-        self._stderr = tempfile.TemporaryFile()  # noqa: SIM115 (closed in close())
-        # unbuffered, so that select() sees every line that has not been read yet
-        self.process = subprocess.Popen(
-            command, stdout=subprocess.PIPE, stderr=self._stderr, start_new_session=True, bufsize=0
-        )
-        self.zmq_url = self.web_url = None
-        deadline = time.monotonic() + timeout
-        while self.web_url is None:
-            remaining = deadline - time.monotonic()
-            ready, _, _ = select.select([self.process.stdout], [], [], max(remaining, 0.0))
-            if not ready:
-                self.close()
-                raise ViewerError(f"the Meshcat server did not start within {timeout:g} s")
-            line = self.process.stdout.readline().decode("utf-8", "replace").strip()
-            if line.startswith("zmq_url="):
-                self.zmq_url = line[len("zmq_url=") :]
-            elif line.startswith("web_url="):
-                self.web_url = line[len("web_url=") :]
-            elif line.startswith("error="):
-                self.close()
-                raise ViewerError(f"the Meshcat server cannot start: {line[len('error=') :]}")
-            elif not line and self.process.poll() is not None:
-                self._stderr.seek(0)
-                error = self._stderr.read().decode("utf-8", "replace").strip()
-                self.close()
-                raise ViewerError(f"the Meshcat server exited at start: {error[-500:]}")
-
-    @property
-    def port(self) -> int:
-        """The web port the server listens on."""
-        return int(self.web_url.rsplit(":", 1)[1].split("/")[0])
-
-    def close(self) -> None:
-        """Stop the server process (safe to call twice)."""
-        if self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=5)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait()
-        self.process.stdout.close()
-        self._stderr.close()
-
-
-@contextlib.contextmanager
-def _server_errors():
-    """Turn the zmq errors of a gone or stuck Meshcat server into :class:`ViewerError`."""
-    try:
-        yield
-    except (ViewerError, OSError):
-        raise
-    except Exception as error:
-        if type(error).__module__.startswith("zmq"):
-            raise ViewerError(f"the Meshcat server does not answer: {error}") from None
-        raise
 
 
 def _scaled(transform: np.ndarray, scale: np.ndarray) -> np.ndarray:
@@ -297,15 +220,13 @@ class Viewer:
 
     # ------------------------------------------------------------------ time
 
-    def observer(self, speed: float = 1.0):
-        """A callback for :func:`nnac.simulation.simulate` that shows the run as it is simulated.
+    def observer(self, speed: float = 1.0, errors: str = "continue") -> Observer:
+        """An :class:`~nnac.observer.Observer` for :func:`nnac.simulation.simulate` that shows the
+        run as it is simulated, :data:`FRAME_RATE` times per simulated second.
 
         Args:
             speed: Simulated seconds per wall second (1 = real time); ``math.inf`` never waits.
-
-        Returns:
-            ``callback(t, q, task_values)``, to be called about :data:`FRAME_RATE` times per simulated
-            second.
+            errors: If showing fails: ``"continue"`` (run on without the viewer) or ``"stop"``.
         """
         if not (speed > 0):
             raise ViewerError(f"speed must be > 0, got {speed}")
@@ -315,7 +236,7 @@ class Viewer:
             self.show(q, task_values.get("h"), task_values.get("criterion"))
             self._pace(t, speed)
 
-        return callback
+        return Observer(callback, FRAME_RATE, errors)
 
     def _pace(self, t: float, speed: float) -> None:
         now = time.perf_counter()
@@ -358,7 +279,7 @@ class Viewer:
         """
         if not (speed > 0):
             raise ViewerError(f"speed must be > 0, got {speed}")
-        with _server_errors():
+        with server_errors():
             self._play(log, speed)
 
     def _play(self, log: SimulationLog, speed: float) -> None:
@@ -378,7 +299,7 @@ class Viewer:
         Raises:
             ViewerError: if the log is of another robot, or the server is gone.
         """
-        with _server_errors():
+        with server_errors():
             return self._export_html(log, path)
 
     def _export_html(self, log: SimulationLog, path: str | Path) -> Path:
@@ -398,11 +319,8 @@ class Viewer:
         html = self.meshcat.static_html()
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
+        with AtomicFile(path, "w", encoding="utf-8") as handle:
             handle.write(html)
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
         return path
 
     def close(self) -> None:

@@ -4,6 +4,7 @@ and the compiled kernel held to the numpy reference."""
 from __future__ import annotations
 
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -48,7 +49,7 @@ def _lyapunov_s_terms(sign: str, rng) -> tuple[float, float]:
     z_dot = np.concatenate([q, qd])
     s, xr_dot, xr_ddot = rng.normal(size=M), rng.normal(size=M), rng.normal(size=M)
     signals = networks.TrackingSignals(np.zeros(M), np.zeros(M), s, xr_dot, xr_ddot)
-    gains = NeuralGains(kappa=0.0, first_layer_sign=sign).with_gamma(GAMMA)
+    gains = NeuralGains(kappa=0.0, regressor_sign=sign).with_gamma(GAMMA)
 
     true_out = networks.evaluate(ideal, q, qd)
     est_out = networks.evaluate(estimate, q, qd)
@@ -92,7 +93,7 @@ def test_with_zero_ideal_weights_the_decomposition_is_exact(rng):
     out = networks.evaluate(estimate, q, qd)
     predicted = s @ (out.inertia @ xr_ddot + out.coriolis @ xr_dot + out.bias)
     for sign, cancels in (("derived", True), ("paper", False)):
-        gains = NeuralGains(kappa=0.0, first_layer_sign=sign).with_gamma(GAMMA)
+        gains = NeuralGains(kappa=0.0, regressor_sign=sign).with_gamma(GAMMA)
         rates = networks.weight_rates(estimate, q, qd, out, signals, gains)
         residual = predicted + (estimate.theta @ rates.theta) / GAMMA
         assert (abs(residual) < 1e-12 * abs(predicted)) == cancels
@@ -141,40 +142,6 @@ def test_rows_are_independent_networks(rng):
     assert not np.allclose(before.inertia[1], after.inertia[1])
 
 
-@pytest.mark.parametrize("sign", ["derived", "paper"])
-def test_compiled_kernel_matches_numpy_reference(sign, rng):
-    gains = NeuralGains(first_layer_sign=sign, kv=(20.0, 15.0), lam=(10.0, 8.0))
-    controllers = [
-        NeuralAdaptiveController(gains, SHAPE, backend) for backend in ("compiled", "numpy")
-    ]
-    for controller in controllers:
-        controller.reset(N, M, 1e-3)
-    start = _random_weights(rng, scale=0.5).theta
-    for controller in controllers:
-        controller.weights.theta[:] = start
-    for _ in range(100):
-        q, qd = rng.normal(size=N), rng.normal(size=N)
-        signals = TaskSignals(
-            q, qd, rng.normal(size=M), rng.normal(size=(M, N)),
-            rng.normal(size=M), rng.normal(size=M), rng.normal(size=M),
-        )  # fmt: skip
-        before = controllers[0].weights.theta.copy()
-        tau_compiled, tau_numpy = (c.compute(signals) for c in controllers)
-        np.testing.assert_allclose(
-            tau_compiled, tau_numpy, rtol=0, atol=1e-12 * max(1, abs(tau_numpy).max())
-        )
-        np.testing.assert_allclose(
-            controllers[0].diagnostic_vector,
-            controllers[1].diagnostic_vector,
-            rtol=1e-12,
-            atol=1e-12,
-        )
-        update_c = controllers[0].weights.theta - before
-        update_n = controllers[1].weights.theta - before
-        np.testing.assert_allclose(update_c, update_n, rtol=0, atol=1e-12)
-        controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
-
-
 def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
     weights = _random_weights(rng)
     q, qd = rng.normal(size=N), rng.normal(size=N)
@@ -195,23 +162,36 @@ def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
         np.testing.assert_array_equal(getattr(scaled, name), getattr(plain, name))
 
 
-def test_compiled_kernel_matches_numpy_reference_with_distinct_gains_per_layer_and_row(rng):
+def _task(n: int, m: int, tool: int):
+    """What a controller's reset reads of a task: n joints, m rows of which ``tool`` are the tool's."""
+    return SimpleNamespace(robot=SimpleNamespace(n=n), dimension=m, tool_dimension=tool)
+
+
+@pytest.mark.parametrize("sign", ["derived", "paper"])
+@pytest.mark.parametrize(("n", "m", "tool"), [(3, 2, 2), (3, 3, 2), (7, 3, 3), (7, 7, 3)])
+def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, rng):
+    # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
+    # changes the result: distinct Γ per layer, κ ≠ 0.01, per-row K_v, Λ and Γ factors, distinct
+    # h-row gains, distinct hidden sizes.
+    h = m - tool
     gains = NeuralGains(
-        kv=(20.0, 15.0), lam=(10.0, 8.0), kappa=0.03, k_theta=0.2, theta_max=7.0,
+        kv=tuple(20.0 - 1.5 * i for i in range(tool)), lam=tuple(10.0 - 0.7 * i for i in range(tool)),
+        h_kv=tuple(6.0 + 1.3 * i for i in range(h)) or 10.0, h_lam=4.2,
+        kappa=0.03, k_theta=0.2, theta_max=7.0, regressor_sign=sign,
         gamma_m_hidden=0.3, gamma_m_output=1.1, gamma_c_hidden=0.7, gamma_c_output=2.3,
-        gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=(0.5, 3.0),
+        gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=tuple(0.5 + 0.4 * i for i in range(m)),
     )  # fmt: skip
     controllers = [
         NeuralAdaptiveController(gains, SHAPE, backend) for backend in ("compiled", "numpy")
     ]
+    start = rng.normal(size=networks.NetworkWeights(n, m, SHAPE).theta.size) * 0.5
     for controller in controllers:
-        controller.reset(N, M, 1e-3)
-        controller.weights.theta[:] = _random_weights(np.random.default_rng(3), 0.5).theta
+        controller.reset(_task(n, m, tool), 1e-3)
+        controller.weights.theta[:] = start
     for _ in range(50):
-        q, qd = rng.normal(size=N), rng.normal(size=N)
         signals = TaskSignals(
-            q, qd, rng.normal(size=M), rng.normal(size=(M, N)),
-            rng.normal(size=M), rng.normal(size=M), rng.normal(size=M),
+            rng.normal(size=n), rng.normal(size=n), rng.normal(size=m), rng.normal(size=(m, n)),
+            rng.normal(size=m), rng.normal(size=m), rng.normal(size=m),
         )  # fmt: skip
         before = controllers[0].weights.theta.copy()
         tau_compiled, tau_numpy = (c.compute(signals) for c in controllers)
@@ -219,7 +199,31 @@ def test_compiled_kernel_matches_numpy_reference_with_distinct_gains_per_layer_a
             tau_compiled, tau_numpy, rtol=0, atol=1e-12 * max(1, abs(tau_numpy).max())
         )
         np.testing.assert_allclose(
+            controllers[0].diagnostic_vector, controllers[1].diagnostic_vector,
+            rtol=1e-12, atol=1e-12,
+        )  # fmt: skip
+        np.testing.assert_allclose(
             controllers[0].weights.theta - before, controllers[1].weights.theta - before,
             rtol=0, atol=1e-12,
         )  # fmt: skip
-        controllers[1].weights.theta[:] = controllers[0].weights.theta
+        controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
+
+
+def test_the_h_rows_take_the_h_gains_and_the_tool_rows_their_own():
+    # With the weights at zero (output layers zero) u = −(K_v + K_θ(‖θ̂‖ + θ_max)) s, s = ė + Λe,
+    # row by row: computed here from the signals, for both backends.
+    gains = NeuralGains(kv=(20.0, 15.0), lam=(10.0, 8.0), h_kv=3.0, h_lam=7.0).with_gamma(0.0)
+    n, m, tool = 3, 3, 2
+    signals = TaskSignals(
+        np.zeros(n), np.array([0.1, -0.2, 0.3]), np.array([0.01, 0.02, 0.03]), np.eye(m, n),
+        np.zeros(m), np.zeros(m), np.zeros(m),
+    )  # fmt: skip
+    for backend in ("compiled", "numpy"):
+        controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
+        controller.reset(_task(n, m, tool), 1e-3)
+        controller.compute(signals)
+        e, s, u = np.split(controller.diagnostic_vector[: 3 * m], 3)
+        e_dot = signals.jacobian @ signals.qd
+        np.testing.assert_allclose(s, e_dot + np.array([10.0, 8.0, 7.0]) * e, rtol=1e-14)
+        robust = gains.k_theta * gains.theta_max  # ‖θ̂‖ = 0
+        np.testing.assert_allclose(u, -(np.array([20.0, 15.0, 3.0]) + robust) * s, rtol=1e-14)

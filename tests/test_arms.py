@@ -275,12 +275,12 @@ def test_implicit_plant_matches_rk4_where_both_are_stable():
 
 def test_semi_implicit_euler_has_its_own_stability_limit():
     # Euler's friction mode is q̇ ← (1 − λh) q̇: unstable past λh = 2, where RK4 still holds (2.78)
-    from nnac.simulation import Plant
+    from nnac.plant import Plant
 
     robot = scenario_for("xarm7").robot()
     q0 = robot.start_posture
-    rate = Plant(robot).friction_rate(q0)
+    rate = Plant(robot, 1e-3).friction_rate(q0)
     period = 2.2 / rate  # λh = 2.2
-    Plant(robot, "rk4").prepare(q0, period)
+    Plant(robot, period, integrator="rk4").check_integrator(q0)
     with pytest.raises(ConfigurationError, match=r"euler at h = .* has λ·h = 2\.2 > 1\.8"):
-        Plant(robot, "euler").prepare(q0, period)
+        Plant(robot, period, integrator="euler").check_integrator(q0)

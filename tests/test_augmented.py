@@ -115,15 +115,6 @@ def test_h_is_continuous_on_every_logged_step(logs):
     assert jumps.max() < 0.05 * np.abs(augmented.h).max()
 
 
-def test_h_gains_apply_to_the_h_rows_only():
-    robot = load_robot("planar3r")
-    task = AugmentedTask(
-        CartesianTask(robot, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0
-    )
-    kv, lam = task.row_gains()
-    assert np.isnan(kv[:2]).all() and kv[2] == 3.0 and lam[2] == 4.0
-
-
 def test_singular_start_is_refused():
     scenario = replace(default_scenario().with_strategy("augmented"), q0=np.zeros(3), duration=0.1,
                        trajectory={"kind": "circle", "radius": 0.1, "period": 5.0, "centre": [0.9, 0.0]})  # fmt: skip
@@ -222,14 +213,13 @@ def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):
 def test_per_row_gains_of_an_augmented_task_list_its_tool_rows(planar3r):
     from nnac.controllers import NeuralAdaptiveController, NeuralGains
 
-    task = AugmentedTask(
-        CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement(), kv=3.0, lam=4.0
-    )
-    controller = NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0), lam=(10.0, 8.0)))
-    controller.reset(3, 3, 1e-3, task.row_gains())
+    task = AugmentedTask(CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement())
+    gains = NeuralGains(kv=(20.0, 15.0), lam=(10.0, 8.0), h_kv=3.0, h_lam=4.0)
+    controller = NeuralAdaptiveController(gains)
+    controller.reset(task, 1e-3)
     np.testing.assert_array_equal(controller.kv, [20.0, 15.0, 3.0])
     np.testing.assert_array_equal(controller.lam, [10.0, 8.0, 4.0])
-    with pytest.raises(ConfigurationError, match=r"kv: has 3 rows but the task has 2"):
-        NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0, 1.0))).reset(
-            3, 3, 1e-3, task.row_gains()
-        )
+    with pytest.raises(ConfigurationError, match=r"kv: has 3 rows but there are 2 tool rows"):
+        NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0, 1.0))).reset(task, 1e-3)
+    with pytest.raises(ConfigurationError, match=r"h_kv: has 2 rows but there are 1 h rows"):
+        NeuralAdaptiveController(NeuralGains(h_kv=(3.0, 1.0))).reset(task, 1e-3)

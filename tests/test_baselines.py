@@ -12,8 +12,10 @@ from conftest import load_robot
 from nnac.cli import main
 from nnac.controllers import CartesianPD, OperationalSpaceController, PDGravity, SlotineLi
 from nnac.controllers.slotine_li import mixed_regressor, true_parameters
+from nnac.plant import Plant
 from nnac.scenario import default_scenario
-from nnac.simulation import Plant, simulate
+from nnac.sensors import VelocityNoise
+from nnac.simulation import simulate
 from nnac.tasks import CartesianTask
 from nnac.trajectories import MinimumJerkLine
 
@@ -80,11 +82,10 @@ def test_slotine_li_parameters_move_toward_the_truth_on_the_circle():
 
 
 def test_payload_changes_the_plant_at_its_time(planar3r):
-    plant = Plant(planar3r, payload_mass=1.0, payload_time=0.5)
+    plant = Plant(planar3r, 1e-3, payload_mass=1.0, payload_time=0.5)
     q, qd, tau = planar3r.start_posture, np.zeros(3), planar3r.gravity(planar3r.start_posture)
-    plant.prepare(q, 1e-3)
-    before = plant.step(q, qd, tau, 1e-3, time=0.0)[1]
-    after = plant.step(q, qd, tau, 1e-3, time=0.6)[1]
+    before = plant.step(q, qd, tau, time=0.0)[1]
+    after = plant.step(q, qd, tau, time=0.6)[1]
     np.testing.assert_allclose(before, 0.0, atol=1e-12)  # τ = g holds the arm without the payload
     # with it, the arm starts to fall as a 1 kg point at the tool says: (M + JᵀJ) q̈ = Jᵀ(0, −g)
     jacobian = planar3r.jacobian(q)
@@ -101,7 +102,7 @@ def test_velocity_noise_reaches_the_controller_only(planar3r):
             seen.append(signals.qd.copy())
             return super().compute(signals)
 
-    log = run(Recorder(), duration=0.2, velocity_noise=0.01, noise_seed=3)
+    log = run(Recorder(), duration=0.2, sensor=VelocityNoise(0.01, seed=3))
     measured = np.array(seen)
     noise = measured[: log.qd.shape[0]] - log.qd
     assert 0.007 < noise.std() < 0.013

@@ -25,6 +25,18 @@ def run(scenario):
     return scenario.run()
 
 
+def independent_rate(robot, q0, shape, kv: float) -> float:
+    """λ_max(M⁻¹ Jᵀ D J) [1/s] with D = K_v + K_θ(‖θ̂₀‖ + θ_max) (the paper's K_θ, θ_max), through
+    the symmetric form L⁻¹ Jᵀ D J L⁻ᵀ (M = L Lᵀ), not the code's eigen-solve."""
+    from nnac.networks import NetworkWeights
+
+    lower = np.linalg.cholesky(robot.mass_matrix(q0))
+    jacobian = robot.jacobian(q0)
+    theta0 = NetworkWeights.initial(robot.n, robot.m, shape).norm()
+    joint = (kv + 0.1 * (theta0 + 10.0)) * jacobian.T @ jacobian
+    return float(np.linalg.eigvalsh(np.linalg.solve(lower, np.linalg.solve(lower, joint).T)).max())
+
+
 @pytest.fixture(scope="module")
 def default_log():
     return run(default_scenario())
@@ -104,10 +116,17 @@ def test_divergence_stops_with_the_time_and_keeps_the_log():
     scenario = replace(default_scenario(), duration=2.0, gains=NeuralGains().with_gamma(1e4))
     with pytest.raises(
         SimulationDivergedError,
-        match=r"simulation diverged at t = \d+\.\d{4} s: .*‖θ̂‖ = .*λ·dt = 0\.069.*lower K_v, Λ or Γ",
+        match=r"simulation diverged at t = \d+\.\d{4} s: .*‖θ̂‖ = .*λ·dt = .*lower K_v, Λ or Γ",
     ) as info:
-        scenario.run(saturate=False)
+        scenario.run(limit_effort=False)
     error = info.value
+    # the start's λ·dt, against λ_max(M⁻¹JᵀDJ) computed here from the paper's gains
+    robot = scenario.robot()
+    q0 = robot.start_posture
+    stated = float(re.search(r"λ·dt = ([\d.e+-]+)", str(error)).group(1))
+    assert stated == pytest.approx(
+        independent_rate(robot, q0, scenario.shape, 20.0) * scenario.period, rel=5e-3
+    )
     assert 0 < error.time < 2.0
     assert error.log is not None and error.log.status == "diverged"
     assert error.log.t[-1] <= error.time + 1e-12
@@ -123,14 +142,7 @@ def test_gains_the_loop_cannot_hold_are_refused_before_the_run():
     # the figure, against an independent symmetric computation of λ_max(M⁻¹JᵀDJ)
     robot = scenario.robot()
     q0 = scenario.initial_configuration(robot)
-    lower = np.linalg.cholesky(robot.mass_matrix(q0))
-    jacobian = robot.jacobian(q0)
-    from nnac.networks import NetworkWeights
-
-    theta0 = NetworkWeights.initial(robot.n, robot.m, scenario.shape).norm()
-    damping = 5e4 + 0.1 * (theta0 + 10.0)  # K_v + K_θ(‖θ̂₀‖ + θ_max), the paper's K_θ and θ_max
-    joint = damping * jacobian.T @ jacobian
-    rate = np.linalg.eigvalsh(np.linalg.solve(lower, np.linalg.solve(lower, joint).T)).max()
+    rate = independent_rate(robot, q0, scenario.shape, 5e4)
     stated = float(re.search(r"λ = ([\d.e+]+) 1/s", message).group(1))
     assert stated == pytest.approx(rate, rel=5e-3)
     assert "the tool rows are the stiffest: lower K_v (--kv)" in message
@@ -189,8 +201,8 @@ def test_ctrl_c_keeps_what_was_simulated():
         ({"kappa": -0.1}, r"kappa: must be >= 0, got -0.1"),
         ({"gamma_m_output": float("nan")}, r"gamma_m_output: must be >= 0, got nan"),
         (
-            {"first_layer_sign": "plus"},
-            r"first_layer_sign: unknown value 'plus'; valid: derived, paper",
+            {"regressor_sign": "plus"},
+            r"regressor_sign: unknown value 'plus'; valid: derived, paper",
         ),
     ],
 )
@@ -201,7 +213,7 @@ def test_bad_gains(changes, message):
 
 def test_per_row_gains_must_match_the_task():
     scenario = replace(default_scenario(), duration=0.1, gains=NeuralGains(kv=(20.0, 20.0, 10.0)))
-    with pytest.raises(ConfigurationError, match=r"kv: has 3 rows but the task has 2"):
+    with pytest.raises(ConfigurationError, match=r"kv: has 3 rows but there are 2 tool rows"):
         run(scenario)
 
 

@@ -142,5 +142,5 @@ def test_shipped_criteria_rebuild_from_their_description(criterion, rng):
     rebuilt = from_dict(criterion.to_dict())
     q = rng.uniform(-1.5, 1.5, 7)
     assert rebuilt.value(q) == pytest.approx(criterion.value(q), rel=1e-12)
-    with pytest.raises(ValueError, match=r"cannot rebuild criterion 'ElbowUp'"):
+    with pytest.raises(ConfigurationError, match=r"cannot rebuild criterion 'ElbowUp'"):
         from_dict(ElbowUp().to_dict())

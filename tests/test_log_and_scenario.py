@@ -187,9 +187,11 @@ def test_scenario_file_selects_strategy_2(tmp_path):
     path = tmp_path / "s2.toml"
     path.write_text('[strategy]\nkind = "augmented"\ncriterion = "joint_limits"\nkv = 8.0\n')
     scenario = load_scenario(path)
-    task = scenario.task()
-    assert task.kv_h == 8.0 and task.lam_h == 5.0
-    assert type(task.criterion).__name__ == "JointLimits"
+    prepared = scenario.prepare()
+    assert prepared.task.dimension == 3 and prepared.task.tool_dimension == 2
+    assert prepared.controller.gains.h_kv == 8.0 and prepared.controller.gains.h_lam == 5.0
+    np.testing.assert_array_equal(prepared.controller.kv, [20.0, 20.0, 8.0])
+    assert type(prepared.task.criterion).__name__ == "JointLimits"
 
 
 def test_unknown_strategy_and_criterion(tmp_path):
@@ -223,7 +225,7 @@ def test_unknown_strategy_and_criterion(tmp_path):
             r"controller.adaptation: must be true or false, got 'false'",
         ),
         ('robot = "panda"', r"\[robot\]: must be a table of keys, got 'panda'"),
-        ('[trajectory]\nradius = "x"', r"scenario: an entry has the wrong type or value"),
+        ('[trajectory]\nradius = "x"', r"circle radius: must be a number > 0, got 'x'"),
     ],
 )
 def test_scenario_values_of_the_wrong_type(tmp_path, text, message):

@@ -12,11 +12,12 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
-from nnac.exceptions import NnacWarning
+from nnac.exceptions import NnacWarning, ViewerStoppedError
+from nnac.log import SimulationLog
+from nnac.observer import Observer
 from nnac.presets import scenario_for
 from nnac.scenario import default_scenario
 from nnac.screenshot import chromium, free_port, read_png, screenshot
-from nnac.simulation import SimulationLog, ViewerStoppedError
 
 pytestmark = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
@@ -153,12 +154,12 @@ def test_a_failing_viewer_never_loses_the_run():
     with pytest.warns(
         NnacWarning, match=r"the viewer failed and is left out: the viewer went away"
     ):
-        log = scenario.run(observer=broken)
+        log = scenario.run(observer=Observer(broken))
     assert log.status == "complete" and log.t[-1] == pytest.approx(0.5)
     with pytest.raises(
         ViewerStoppedError, match=r"the run stopped at t = 0\.000 s because the viewer failed"
     ) as info:
-        scenario.run(observer=broken, observer_errors="stop")
+        scenario.run(observer=Observer(broken, errors="stop"))
     assert isinstance(info.value.log, SimulationLog) and info.value.log.status == "interrupted"
 
 

@@ -5,7 +5,14 @@ The paper's :class:`NeuralAdaptiveController`, and the baselines a user would pi
 (Khatib, exact model) and :class:`SlotineLi` (adaptive, exact structure, wrong parameters).
 """
 
-from nnac.controllers.base import Controller, TaskSignals
+from nnac.controllers.base import (
+    Adaptive,
+    Controller,
+    Diagnosed,
+    JointDamped,
+    TaskDamped,
+    TaskSignals,
+)
 from nnac.controllers.gains import NetworkShape, NeuralGains
 from nnac.controllers.neural_adaptive import NeuralAdaptiveController
 from nnac.controllers.osc import OperationalSpaceController
@@ -14,13 +21,17 @@ from nnac.controllers.pd_gravity import PDGravity
 from nnac.controllers.slotine_li import SlotineLi
 
 __all__ = [
+    "Adaptive",
     "CartesianPD",
     "Controller",
+    "Diagnosed",
+    "JointDamped",
     "NetworkShape",
     "NeuralAdaptiveController",
     "NeuralGains",
     "OperationalSpaceController",
     "PDGravity",
     "SlotineLi",
+    "TaskDamped",
     "TaskSignals",
 ]

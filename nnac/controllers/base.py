@@ -1,11 +1,27 @@
-"""The controller interface: what a real controller sees, and the torque it returns."""
+"""The controller interface: what a real controller sees, and the torque it returns.
+
+A controller is :meth:`Controller.reset` (once per run, with the task and the control period) and
+:meth:`Controller.compute` (once per period). What else a controller can do is optional and said by
+small protocols, each checked with ``isinstance``:
+
+* :class:`Diagnosed`: per-step quantities for the log (e, s, u, …);
+* :class:`TaskDamped` / :class:`JointDamped`: the velocity feedback gain, so that the loop can check
+  before a run that the digital loop holds it;
+* :class:`Adaptive`: an internal state that learns (network weights, a parameter estimate), which can
+  be read, restored and frozen.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+
+from nnac.exceptions import SignalError
+
+if TYPE_CHECKING:
+    from nnac.tasks import Task
 
 
 class TaskSignals(NamedTuple):
@@ -32,66 +48,129 @@ class TaskSignals(NamedTuple):
     xd_ddot: np.ndarray
 
 
+def signal_shapes(n: int, m: int) -> tuple[tuple[int, ...], ...]:
+    """The shape of each :class:`TaskSignals` field for n joints and m task rows."""
+    return ((n,), (n,), (m,), (m, n), (m,), (m,), (m,))
+
+
+_FLOAT = np.dtype(np.float64)
+
+
+def checked_signals(
+    signals: TaskSignals, shapes: tuple[tuple[int, ...], ...], finite: bool = True
+) -> TaskSignals:
+    """``signals`` as C-contiguous float64 arrays of the expected shapes, or a :class:`SignalError`.
+
+    Args:
+        shapes: From :func:`signal_shapes`.
+        finite: Also refuse a NaN or an infinity (a compiled kernel that checks it itself passes
+            False).
+
+    Raises:
+        SignalError: naming the first signal of the wrong shape, of a non-numeric type, or with a
+            non-finite entry.
+    """
+    for value, shape in zip(signals, shapes):
+        if not (
+            type(value) is np.ndarray
+            and value.dtype is _FLOAT  # an equal dtype that is another object takes the slow path
+            and value.flags.c_contiguous
+            and value.shape == shape
+        ):
+            signals = TaskSignals(
+                *(_converted(n, v, s) for n, v, s in zip(TaskSignals._fields, signals, shapes))
+            )
+            break
+    if finite:
+        for name, value in zip(TaskSignals._fields, signals):
+            if not np.isfinite(value).all():
+                raise SignalError(name, f"has a non-finite entry: {np.round(value, 6).tolist()}")
+    return signals
+
+
+def _converted(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        array = np.ascontiguousarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise SignalError(name, f"is not an array of numbers: {value!r}"[:200]) from None
+    if array.shape != shape:
+        raise SignalError(
+            name, f"expected shape {shape}, got {array.shape}", expected=shape, actual=array.shape
+        )
+    return array
+
+
 class Controller(ABC):
     """A task-space controller: :class:`TaskSignals` in, joint torque τ [N·m] out.
 
-    Subclasses implement :meth:`compute` and :meth:`reset`; they may keep internal state (adaptive
+    Subclasses implement :meth:`reset` and :meth:`compute`; they may keep internal state (adaptive
     weights), advanced once per call at the control period given to :meth:`reset`.
     """
 
     @abstractmethod
-    def reset(
-        self,
-        n: int,
-        m: int,
-        period: float,
-        row_gains: tuple[np.ndarray, np.ndarray] | None = None,
-    ) -> None:
-        """Prepare for a run with n joints, m task rows and control period ``period`` [s].
-
-        Args:
-            row_gains: Per-row (K_v, Λ) that the task imposes, (m,) each; NaN rows keep the
-                controller's own gains (the augmented task sets its h rows this way).
-        """
+    def reset(self, task: Task, period: float) -> None:
+        """Prepare for a run of ``task`` (n joints, m rows) at the control period ``period`` [s]."""
 
     @abstractmethod
     def compute(self, signals: TaskSignals) -> np.ndarray:
-        """Joint torque τ [N·m], shape (n,), held over the next control period."""
+        """Joint torque τ [N·m], shape (n,), held over the next control period.
 
-    def diagnostic_fields(self) -> dict[str, int | None]:
-        """Names and sizes of the quantities :attr:`diagnostic_vector` holds, in order.
-
-        A size of None marks a scalar, logged as an (N,) array; an int k, an (N, k) array.
+        Raises:
+            SignalError: for a signal of the wrong shape or a non-finite one.
         """
-        return {}
-
-    @property
-    def diagnostic_vector(self) -> np.ndarray:
-        """The last :meth:`compute`'s diagnostics (e, s, …) packed as :meth:`diagnostic_fields` says.
-
-        The simulation copies it into the log once per step, so it must be a flat float array.
-        """
-        return np.zeros(0)
-
-    def feedback_damping(self) -> np.ndarray | None:
-        """The task-space velocity feedback gain per row after :meth:`reset` [N·s/m], (m,), or None.
-
-        The simulation uses it to check, before a run, that the digital loop can hold it.
-        """
-        return None
-
-    def state(self) -> np.ndarray:
-        """A copy of the controller's internal state for diagnostics (weights, estimates), or empty."""
-        return np.zeros(0)
-
-    def joint_damping(self, q: np.ndarray, jacobian: np.ndarray) -> np.ndarray | None:
-        """The joint-space velocity feedback gain after :meth:`reset`, (n, n) [N·m·s/rad], or None.
-
-        For a controller that damps in joint space; by default None (the check uses
-        :meth:`feedback_damping` instead).
-        """
-        return None
 
     def to_dict(self) -> dict:
         """A JSON-serialisable description for the run summary."""
         return {"kind": type(self).__name__}
+
+
+@runtime_checkable
+class Diagnosed(Protocol):
+    """A controller whose per-step quantities (e, s, u, …) are logged."""
+
+    def diagnostic_fields(self) -> dict[str, int | None]:
+        """Names and sizes of what :attr:`diagnostic_vector` holds, in order.
+
+        A size of None marks a scalar, logged as an (N,) array; an int k, an (N, k) array.
+        """
+
+    @property
+    def diagnostic_vector(self) -> np.ndarray:
+        """The last :meth:`compute`'s diagnostics packed as :meth:`diagnostic_fields` says (flat)."""
+
+
+@runtime_checkable
+class TaskDamped(Protocol):
+    """A controller whose velocity feedback acts on the task rows."""
+
+    def feedback_damping(self) -> np.ndarray:
+        """The task-space velocity feedback gain per row after reset [N·s/m], (m,)."""
+
+
+@runtime_checkable
+class JointDamped(Protocol):
+    """A controller whose velocity feedback acts in joint space."""
+
+    def joint_damping(self, q: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+        """What multiplies q̇ in τ at (q, J) after reset [N·m·s/rad], (n, n)."""
+
+
+@runtime_checkable
+class Adaptive(Protocol):
+    """A controller that learns: its state can be read, restored, and frozen.
+
+    Attributes:
+        adapting: False freezes the state (the controller then acts with what it has learnt).
+    """
+
+    adapting: bool
+
+    def state(self) -> np.ndarray:
+        """A copy of the learnt state (network weights, a parameter estimate), flat."""
+
+    def load_state(self, state: np.ndarray) -> None:
+        """Continue from ``state`` (as :meth:`state` returned it) after reset.
+
+        Raises:
+            ConfigurationError: for a state of another size or with a non-finite entry.
+        """

@@ -7,9 +7,11 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
+from nnac.checks import non_negative
 from nnac.exceptions import ConfigurationError
 
-FIRST_LAYER_SIGNS = ("derived", "paper")
+#: The sign in the hidden→output law's regressor σ ∓ σ'⊙a: derived (−) or as printed (+).
+REGRESSOR_SIGNS = {"derived": -1.0, "paper": 1.0}
 
 
 def _row_gain(value, name: str, unit: str) -> float | tuple[float, ...]:
@@ -21,11 +23,14 @@ def _row_gain(value, name: str, unit: str) -> float | tuple[float, ...]:
     return float(array[0]) if np.ndim(value) == 0 else tuple(float(v) for v in array)
 
 
-def _non_negative(value, name: str) -> float:
-    number = float(value)
-    if not (np.isfinite(number) and number >= 0):
-        raise ConfigurationError(name, f"must be >= 0, got {value!r}")
-    return number
+def _broadcast(value, name: str, rows: int, what: str) -> np.ndarray:
+    """One gain or one per row, as an array of ``rows`` values."""
+    array = np.atleast_1d(np.asarray(value, dtype=float))
+    if array.size == 1:
+        return np.full(rows, array[0])
+    if array.size != rows:
+        raise ConfigurationError(name, f"has {array.size} rows but there are {rows} {what}")
+    return array
 
 
 @dataclass(frozen=True)
@@ -43,12 +48,17 @@ class NeuralGains:
             layers. Paper: 5 ("η").
         gamma_c_hidden, gamma_c_output: Γ_C of the Ĉ* network's layers. Paper: 5.
         gamma_h_hidden, gamma_h_output: Γ_H of the Ĥ* network's layers. Paper: 5.
-        first_layer_sign: The sign in the hidden→output law's regressor (σ ∓ σ'⊙a): ``"derived"``
+        regressor_sign: The sign in the hidden→output law's regressor (σ ∓ σ'⊙a): ``"derived"``
             (σ − σ'⊙a, which the Lyapunov derivation gives; default) or ``"paper"`` (σ + σ'⊙a, as
             printed in eq. 11).
-        gamma_rows: A factor on each task row's output-layer Γ, one for all or one per row [-]:
-            the adaptation gain as a diagonal matrix over the rows, under which the Lyapunov
-            argument holds row by row. Paper: 1 (every row alike).
+        gamma_rows: A factor on each task row's output-layer Γ, one for all or one per row of the
+            whole task (tool rows, then h rows) [-]: the adaptation gain as a diagonal matrix over
+            the rows, under which the Lyapunov argument holds row by row. Paper: 1.
+        h_kv: K_v of the rows a task adds after the tool's (strategy 2's h rows), one for all or
+            one per h row [N·s/m]. Paper: 10.
+        h_lam: Λ of those rows [1/s]. Paper: 5.
+
+    A per-row ``kv`` or ``lam`` lists the tool rows only; the h rows take ``h_kv`` and ``h_lam``.
 
     Raises:
         ConfigurationError: a non-positive K_v or Λ, a negative κ, K_θ, θ_max or Γ, an unknown sign.
@@ -65,14 +75,16 @@ class NeuralGains:
     gamma_c_output: float = 5.0
     gamma_h_hidden: float = 5.0
     gamma_h_output: float = 5.0
-    first_layer_sign: str = "derived"
+    regressor_sign: str = "derived"
     gamma_rows: float | tuple[float, ...] = 1.0
+    h_kv: float | tuple[float, ...] = 10.0
+    h_lam: float | tuple[float, ...] = 5.0
 
     def __post_init__(self):
-        object.__setattr__(self, "kv", _row_gain(self.kv, "kv", "N·s/m"))
-        object.__setattr__(self, "lam", _row_gain(self.lam, "lam", "1/s"))
+        for name, unit in (("kv", "N·s/m"), ("lam", "1/s"), ("h_kv", "N·s/m"), ("h_lam", "1/s")):
+            object.__setattr__(self, name, _row_gain(getattr(self, name), name, unit))
         for name in ("kappa", "k_theta", "theta_max", *self.gamma_names()):
-            object.__setattr__(self, name, _non_negative(getattr(self, name), name))
+            object.__setattr__(self, name, non_negative(getattr(self, name), name))
         factors = np.atleast_1d(np.asarray(self.gamma_rows, dtype=float))
         if factors.ndim != 1 or not (np.all(np.isfinite(factors)) and np.all(factors >= 0)):
             raise ConfigurationError(
@@ -83,15 +95,20 @@ class NeuralGains:
             "gamma_rows",
             float(factors[0]) if np.ndim(self.gamma_rows) == 0 else tuple(factors.tolist()),
         )
-        if self.first_layer_sign not in FIRST_LAYER_SIGNS:
+        if self.regressor_sign not in REGRESSOR_SIGNS:
             raise ConfigurationError(
-                "first_layer_sign",
-                f"unknown value {self.first_layer_sign!r}; valid: {', '.join(FIRST_LAYER_SIGNS)}",
+                "regressor_sign",
+                f"unknown value {self.regressor_sign!r}; valid: {', '.join(REGRESSOR_SIGNS)}",
             )
+
+    @property
+    def regressor_sign_value(self) -> float:
+        """The sign as a number: −1 for σ − σ'⊙a (derived), +1 for σ + σ'⊙a (paper)."""
+        return REGRESSOR_SIGNS[self.regressor_sign]
 
     @staticmethod
     def gamma_names() -> tuple[str, ...]:
-        """The six adaptation-gain field names, in the kernel's order."""
+        """The six adaptation-gain field names: hidden then output layer of M̂*, Ĉ*, Ĥ*."""
         return (
             "gamma_m_hidden",
             "gamma_m_output",
@@ -102,30 +119,36 @@ class NeuralGains:
         )
 
     def gammas(self) -> np.ndarray:
-        """The six adaptation gains as an array, shape (6,)."""
+        """The six adaptation gains as an array, shape (6,), in :meth:`gamma_names` order."""
         return np.array([getattr(self, name) for name in self.gamma_names()])
+
+    def hidden_gammas(self) -> np.ndarray:
+        """Γ of the hidden layers of M̂*, Ĉ*, Ĥ*, shape (3,)."""
+        return self.gammas()[0::2]
+
+    def output_gammas(self, dimension: int) -> np.ndarray:
+        """Γ of the output layers of M̂*, Ĉ*, Ĥ* on each task row, shape (3, dimension)."""
+        return self.gammas()[1::2, None] * self.row_factors(dimension)[None, :]
 
     def with_gamma(self, gamma: float) -> NeuralGains:
         """The same gains with every Γ set to ``gamma`` (0 freezes the weights: adaptation off)."""
         return replace(self, **{name: gamma for name in self.gamma_names()})
 
-    def rows(self, dimension: int) -> tuple[np.ndarray, np.ndarray]:
-        """K_v and Λ broadcast to ``dimension`` task rows, shape (dimension,) each.
+    def rows(self, tool_rows: int, h_rows: int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """K_v and Λ on each row of a task with ``tool_rows`` tool rows then ``h_rows`` h rows.
+
+        Returns:
+            K_v [N·s/m] and Λ [1/s], shape (tool_rows + h_rows,) each.
 
         Raises:
-            ConfigurationError: if a per-row gain has another length.
+            ConfigurationError: if a per-row gain has another length than its rows.
         """
-        out = []
-        for name in ("kv", "lam"):
-            value = np.atleast_1d(np.asarray(getattr(self, name), dtype=float))
-            if value.size == 1:
-                value = np.full(dimension, value[0])
-            elif value.size != dimension:
-                raise ConfigurationError(
-                    name, f"has {value.size} rows but the task has {dimension}"
-                )
-            out.append(value)
-        return out[0], out[1]
+        kv = _broadcast(self.kv, "kv", tool_rows, "tool rows")
+        lam = _broadcast(self.lam, "lam", tool_rows, "tool rows")
+        if h_rows:
+            kv = np.concatenate([kv, _broadcast(self.h_kv, "h_kv", h_rows, "h rows")])
+            lam = np.concatenate([lam, _broadcast(self.h_lam, "h_lam", h_rows, "h rows")])
+        return kv, lam
 
     def row_factors(self, dimension: int) -> np.ndarray:
         """:attr:`gamma_rows` broadcast to ``dimension`` task rows, shape (dimension,).
@@ -133,14 +156,7 @@ class NeuralGains:
         Raises:
             ConfigurationError: if a per-row factor has another length.
         """
-        factors = np.atleast_1d(np.asarray(self.gamma_rows, dtype=float))
-        if factors.size == 1:
-            return np.full(dimension, factors[0])
-        if factors.size != dimension:
-            raise ConfigurationError(
-                "gamma_rows", f"has {factors.size} rows but the task has {dimension}"
-            )
-        return factors
+        return _broadcast(self.gamma_rows, "gamma_rows", dimension, "rows in the task")
 
     def to_dict(self) -> dict:
         """The gains as a JSON-serialisable dict."""

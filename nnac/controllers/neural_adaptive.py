@@ -2,12 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from nnac import networks
-from nnac.controllers.base import Controller, TaskSignals
+from nnac.checks import positive
+from nnac.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 from nnac.controllers.gains import NetworkShape, NeuralGains
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, SignalError
+
+if TYPE_CHECKING:
+    from nnac.tasks import Task
 
 BACKENDS = ("compiled", "numpy")
 
@@ -18,7 +24,9 @@ class NeuralAdaptiveController(Controller):
     Three row-stacked one-hidden-layer networks learn M*, C* and H* on line with the Lyapunov-derived
     law of eq. 11 (with e-modification), integrated by an explicit Euler step at the control period.
     Nothing is inverted and no dynamic model is used: the controller sees only q, q̇, x, J and the
-    desired trajectory.
+    desired trajectory. It is :class:`~nnac.controllers.base.Diagnosed`,
+    :class:`~nnac.controllers.base.TaskDamped` and :class:`~nnac.controllers.base.Adaptive`
+    (``adapting = False`` freezes the weights).
 
     Args:
         gains: All gains; the paper's by default.
@@ -41,27 +49,26 @@ class NeuralAdaptiveController(Controller):
             )
         self.backend = backend
         self.weights: networks.NetworkWeights | None = None
+        self.adapting = True
 
-    def reset(self, n, m, period, row_gains=None) -> None:
-        """Fresh weights (seeded) and per-row gains for n joints and m task rows."""
-        if not (np.isfinite(period) and period > 0):
-            raise ConfigurationError("period", f"must be > 0 s, got {period}")
-        self.n, self.m, self.period = n, m, float(period)
-        self.kv, self.lam = _row_gains(self.gains, m, row_gains)
+    def reset(self, task: Task, period: float) -> None:
+        """Fresh weights (seeded) and per-row gains for the task's n joints and m rows.
+
+        Rows after the task's tool rows (strategy 2's h rows) take the gains' ``h_kv`` and ``h_lam``.
+
+        Raises:
+            ConfigurationError: a non-positive period, or per-row gains of the wrong length.
+        """
+        period = positive(period, "period", "s")
+        n, m = task.robot.n, task.dimension
+        self.n, self.m, self.period = n, m, period
+        self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
-        sign = 1.0 if self.gains.first_layer_sign == "paper" else -1.0
-        g = self.gains
-        self._params = np.concatenate(
-            [
-                self.lam,
-                self.kv,
-                [g.k_theta, g.theta_max, g.kappa],
-                g.gammas(),
-                [sign, period],
-                g.row_factors(m),
-            ]
-        )
-        self._sizes = (n, m, *self.shape.hidden_sizes())
+        self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
+        self._gamma_hidden = self.gains.hidden_gammas()
+        self._gamma_output = np.ascontiguousarray(self.gains.output_gammas(m))
+        self._sign = self.gains.regressor_sign_value
+        self._shapes = signal_shapes(n, m)
         self._tau = np.zeros(n)
         self._diag = np.zeros(3 * m + 1)
         if self.backend == "compiled":
@@ -70,15 +77,29 @@ class NeuralAdaptiveController(Controller):
             self._kernel = neural_step
 
     def compute(self, signals: TaskSignals) -> np.ndarray:
-        """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period."""
+        """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period unless frozen.
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+            SignalError: for a signal of the wrong shape or with a non-finite entry (then the
+                weights are left as they were).
+        """
         if self.weights is None:
-            raise ConfigurationError("controller", "call reset(n, m, period) before compute")
+            raise ConfigurationError("controller", "call reset(task, period) before compute")
         if self.backend == "numpy":
-            return self._compute_reference(signals)
-        self._kernel(
-            self.weights.theta, *self._sizes, signals.q, signals.qd, signals.x, signals.jacobian,
-            signals.xd, signals.xd_dot, signals.xd_ddot, self._params, self._tau, self._diag,
+            return self._compute_reference(checked_signals(signals, self._shapes))
+        signals = checked_signals(signals, self._shapes, finite=False)  # the kernel checks that
+        g = self.gains
+        bad = self._kernel(
+            self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
+            self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
+            g.kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
         )  # fmt: skip
+        if bad:
+            name = TaskSignals._fields[bad - 1]
+            raise SignalError(
+                name, f"has a non-finite entry: {np.round(signals[bad - 1], 6).tolist()}"
+            )
         return self._tau.copy()
 
     def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
@@ -89,26 +110,43 @@ class NeuralAdaptiveController(Controller):
         theta_norm = self.weights.norm()
         outputs = networks.evaluate(self.weights, signals.q, signals.qd)
         u = networks.control_force(outputs, tracking, self.kv, self.gains, theta_norm)
-        rates = networks.weight_rates(
-            self.weights, signals.q, signals.qd, outputs, tracking, self.gains
-        )
-        self.weights.theta += self.period * rates.theta
+        if self.adapting:
+            rates = networks.weight_rates(
+                self.weights, signals.q, signals.qd, outputs, tracking, self.gains
+            )
+            self.weights.theta += self.period * rates.theta
         m = self.m
         self._diag[:m], self._diag[m : 2 * m], self._diag[2 * m : 3 * m] = tracking.e, tracking.s, u
         self._diag[3 * m] = theta_norm
         return signals.jacobian.T @ u
 
     def state(self) -> np.ndarray:
-        """A copy of θ̂, the flat weight vector."""
+        """A copy of θ̂, the flat weight vector, shape (N,)."""
         return self.weights.theta.copy()
+
+    def load_state(self, state: np.ndarray) -> None:
+        """Continue from the weights θ̂ ``state`` (from :meth:`state`) after :meth:`reset`.
+
+        Raises:
+            ConfigurationError: before reset, or for weights of another size or not finite.
+        """
+        if self.weights is None:
+            raise ConfigurationError("controller", "call reset(task, period) before load_state")
+        state = np.asarray(state, dtype=float)
+        if state.shape != self.weights.theta.shape:
+            raise ConfigurationError(
+                "weights",
+                f"{state.size} weights, but this controller on {self.n} joints and {self.m} task "
+                f"rows with hidden sizes {tuple(self.shape.hidden_sizes())} has "
+                f"{self.weights.theta.size}",
+            )
+        if not np.all(np.isfinite(state)):
+            raise ConfigurationError("weights", "have a non-finite entry")
+        self.weights.theta[:] = state
 
     def feedback_damping(self) -> np.ndarray:
         """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s."""
         return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
-
-    def estimates(self, q: np.ndarray, qd: np.ndarray) -> networks.NetworkOutputs:
-        """The networks' current M̂*, Ĉ*, Ĥ* at (q, q̇), for diagnostics."""
-        return networks.evaluate(self.weights, q, qd)
 
     def diagnostic_fields(self) -> dict[str, int | None]:
         """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar)."""
@@ -125,20 +163,3 @@ class NeuralAdaptiveController(Controller):
             "shape": self.shape.to_dict(),
             "backend": self.backend,
         }
-
-
-def _row_gains(gains: NeuralGains, m: int, row_gains) -> tuple[np.ndarray, np.ndarray]:
-    """K_v and Λ on each of the m rows: the task's where it sets them, the gains' on the others.
-
-    A per-row ``kv`` or ``lam`` lists the rows the task leaves to the controller (NaN rows of
-    ``row_gains``), in order: the tool rows of an augmented task.
-    """
-    if row_gains is None:
-        return gains.rows(m)
-    task_kv, task_lam = (np.asarray(g, dtype=float) for g in row_gains)
-    free = np.isnan(task_kv) | np.isnan(task_lam)
-    own_kv, own_lam = gains.rows(int(free.sum()))
-    kv, lam = task_kv.copy(), task_lam.copy()
-    kv[np.isnan(task_kv)] = own_kv[np.isnan(task_kv)[free]]
-    lam[np.isnan(task_lam)] = own_lam[np.isnan(task_lam)[free]]
-    return kv, lam

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from nnac.controllers._common import positive_gain, task_errors
-from nnac.controllers.base import Controller, TaskSignals
+from nnac.checks import positive
+from nnac.controllers._common import task_errors
+from nnac.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 
 
 class CartesianPD(Controller):
@@ -18,14 +19,18 @@ class CartesianPD(Controller):
     """
 
     def __init__(self, kp: float = 200.0, kd: float = 20.0):
-        self.kp = positive_gain(kp, "kp", "N/m")
-        self.kd = positive_gain(kd, "kd", "N·s/m")
+        self.kp = positive(kp, "kp", "N/m")
+        self.kd = positive(kd, "kd", "N·s/m")
 
-    def reset(self, n, m, period, row_gains=None) -> None:
-        self._diag = np.zeros(2 * m)
-        self.m = m
+    def reset(self, task, period: float) -> None:
+        """The same K_p, K_d on every row of ``task``; the period is not used (no state)."""
+        self.m = task.dimension
+        self._shapes = signal_shapes(task.robot.n, self.m)
+        self._diag = np.zeros(2 * self.m)
 
     def compute(self, signals: TaskSignals) -> np.ndarray:
+        """τ = Jᵀ(−K_p e − K_d ė) [N·m], (n,)."""
+        signals = checked_signals(signals, self._shapes)
         e, e_dot = task_errors(signals)
         self._diag[: self.m], self._diag[self.m :] = e, e_dot
         return signals.jacobian.T @ (-self.kp * e - self.kd * e_dot)
@@ -38,6 +43,7 @@ class CartesianPD(Controller):
         return self._diag
 
     def feedback_damping(self) -> np.ndarray:
+        """K_d on every row [N·s/m], (m,)."""
         return np.full(self.m, self.kd)
 
     def to_dict(self) -> dict:

@@ -16,22 +16,27 @@ from nnac.criteria.base import RedundancyCriterion
 from nnac.criteria.joint_displacement import JointDisplacement
 from nnac.criteria.joint_limits import JointLimits
 from nnac.criteria.rest_posture import RestPosture
+from nnac.exceptions import ConfigurationError
 
 
 def from_dict(spec: dict) -> RedundancyCriterion:
     """Rebuild a shipped criterion from its ``to_dict()`` (as logs store it).
 
     Raises:
-        ValueError: for a kind that is not shipped (a user's own criterion is not rebuilt).
+        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt)
+            or a description that lacks its parameters.
     """
     kind = spec.get("kind")
-    if kind == "joint_displacement":
-        return JointDisplacement()
-    if kind == "rest_posture":
-        return RestPosture(spec["rest"], spec["weights"])
-    if kind == "joint_limits":
-        return JointLimits(spec["lower"], spec["upper"])
-    raise ValueError(f"cannot rebuild criterion {kind!r} from a description")
+    try:
+        if kind == "joint_displacement":
+            return JointDisplacement()
+        if kind == "rest_posture":
+            return RestPosture(spec["rest"], spec["weights"])
+        if kind == "joint_limits":
+            return JointLimits(spec["lower"], spec["upper"])
+    except KeyError as missing:
+        raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
+    raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
 
 
 __all__ = ["JointDisplacement", "JointLimits", "RedundancyCriterion", "RestPosture", "from_dict"]

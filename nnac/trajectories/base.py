@@ -57,11 +57,3 @@ def as_vector(value, name: str, dimension: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ConfigurationError(name, f"has a non-finite entry: {array}")
     return array
-
-
-def positive(value: float, name: str, unit: str) -> float:
-    """``value`` as a float after checking that it is finite and > 0."""
-    number = float(value)
-    if not (np.isfinite(number) and number > 0):
-        raise ConfigurationError(name, f"must be > 0 {unit}, got {value}")
-    return number

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnac.checks import positive
 from nnac.exceptions import ConfigurationError
-from nnac.trajectories.base import DesiredSamples, Trajectory, as_vector, positive
+from nnac.trajectories.base import DesiredSamples, Trajectory, as_vector
 
 
 class Circle(Trajectory):
