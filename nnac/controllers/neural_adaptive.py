@@ -75,6 +75,19 @@ class NeuralAdaptiveController(Controller):
             from nnac._kernel import neural_step
 
             self._kernel = neural_step
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Call the kernel once on scratch copies, so that loading it (numba's cache, ~0.2 s) happens
+        here and not in the first step of a real-time loop."""
+        g, n, m = self.gains, self.n, self.m
+        zeros_n, zeros_m = np.zeros(n), np.zeros(m)
+        self._kernel(
+            self.weights.theta.copy(), self.weights.offsets, self._hidden, n, m, zeros_n, zeros_n,
+            zeros_m, np.zeros((m, n)), zeros_m, zeros_m, zeros_m, self.lam, self.kv,
+            self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, g.kappa, self._sign,
+            0.0, np.zeros(n), np.zeros(3 * m + 1),
+        )  # fmt: skip
 
     def compute(self, signals: TaskSignals) -> np.ndarray:
         """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period unless frozen.
