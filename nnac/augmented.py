@@ -61,9 +61,8 @@ class NullSpace:
                 left, _, right_t = np.linalg.svd(overlap)
                 basis = basis @ (left @ right_t)
         elif basis.shape[1] == 1 and np.linalg.det(np.vstack([jacobian, basis.T])) < 0:
-            basis = (
-                -basis
-            )  # a fixed orientation for the first basis of a one-dimensional null space
+            # a fixed orientation for the first basis of a one-dimensional null space
+            basis = -basis
         self.basis = basis
         self.singular_values = singular
         self.pseudo_inverse = (vt[:m].T / singular) @ u.T

@@ -245,10 +245,6 @@ class Robot:
         """
         return build_visual_geometry(self.description, self.package_dirs, self.locked_joints)
 
-    def frame_names(self) -> list[str]:
-        """Names of every frame of the (reduced) Pinocchio model."""
-        return [frame.name for frame in self.model.frames]
-
     # ------------------------------------------------------------------ input checks
 
     def check_within_limits(self, q: np.ndarray, name: str = "q0") -> np.ndarray:

@@ -75,7 +75,7 @@ async def _capture(ws_url: str, url: str, min_meshes: int, timeout: float, settl
             message = json.loads(await connection.read_message())
             if message.get("id") == request:
                 if "error" in message:
-                    raise RuntimeError(f"{method}: {message['error']}")
+                    raise ScreenshotError(f"{method}: {message['error']}")
                 return message.get("result", {})
 
     await call("Page.enable")

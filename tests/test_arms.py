@@ -259,9 +259,22 @@ def test_xarm7_friction_is_refused_by_an_explicit_integrator():
     scenario = replace(scenario_for("xarm7"), duration=0.05, integrator="rk4")
     with pytest.raises(
         ConfigurationError,
-        match=r"the URDF's joint friction makes xarm7's plant stiff: its fastest rate is 8\.\d+e\+04 1/s.*use integrator = 'implicit', or substeps >= \d+",
-    ):
+        match=r"the URDF's joint friction makes xarm7's plant stiff: its fastest rate is .* 1/s"
+        r".*use integrator = 'implicit', or substeps >= \d+",
+    ) as refusal:
         scenario.run()
+    message = str(refusal.value)
+    # the rate, from the URDF's damping d and Coulomb friction f (slope d + f/ε at q̇ = 0) against
+    # the mass matrix at the start, through the symmetric form L⁻¹DL⁻ᵀ
+    robot = scenario.robot()
+    q0 = scenario.initial_configuration(robot)
+    slope = np.diag(robot.damping + robot.coulomb_friction / robot.coulomb_smoothing)
+    lower = np.linalg.cholesky(robot.mass_matrix(q0))
+    rate = np.linalg.eigvalsh(np.linalg.solve(lower, np.linalg.solve(lower, slope).T)).max()
+    stated = float(re.search(r"its fastest rate is ([\d.e+]+) 1/s", message).group(1))
+    assert stated == pytest.approx(rate, rel=5e-3)
+    substeps = int(re.search(r"substeps >= (\d+)", message).group(1))
+    assert (substeps - 1) * 2.5 < rate * scenario.period <= substeps * 2.5  # RK4's limit, 2.5
 
 
 def test_implicit_plant_matches_rk4_where_both_are_stable():

@@ -70,6 +70,30 @@ def test_h_jacobian_matches_central_differences_with_aligned_bases(name, criteri
         assert np.linalg.norm(exact - numeric) <= 1e-6 * np.linalg.norm(numeric)
 
 
+def test_h_moves_by_j_h_dq_along_a_smooth_panda_path(rng):
+    """Four null-space directions (7 joints, 3 rows): only the Procrustes alignment keeps the SVD's
+    arbitrary rotation of N out of h from one step to the next."""
+    robot = load_robot("panda")
+    q0 = robot.start_posture
+    circle = Circle.starting_at(robot.position(q0), 0.1, 5.0)
+    task = AugmentedTask(CartesianTask(robot, circle), RestPosture(np.zeros(robot.n)))
+    frequencies, phases = rng.uniform(0.5, 2.0, robot.n), rng.uniform(0.0, 6.0, robot.n)
+    times = np.arange(0.0, 1.0, 1e-3)[:, None]
+    path = q0 + 0.3 * (np.sin(frequencies * times + phases) - np.sin(phases))
+    task.reset(path[0])
+    h, j_h = [], []
+    for q in path:
+        x_e, j_e = task.measure(q)
+        h.append(x_e[3:])
+        j_h.append(j_e[3:])
+    h, j_h = np.array(h), np.array(j_h)
+    step = np.diff(h, axis=0)
+    # the trapezoid rule on dh = J_h dq: second order in the step, here ~1e-10
+    predicted = 0.5 * np.einsum("kij,kj->ki", j_h[:-1] + j_h[1:], np.diff(path, axis=0))
+    assert np.abs(step - predicted).max() < 1e-7
+    assert np.linalg.norm(step, axis=1).max() < 0.01
+
+
 def test_ignoring_dn_dq_would_be_wrong(rng):
     # The test above can fail: Nᵀ∇²Ω alone (∂N/∂q taken as zero) is far from the differences.
     robot = load_robot("planar3r")

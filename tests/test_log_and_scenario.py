@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import re
+import subprocess
+import sys
 from dataclasses import replace
 
 import numpy as np
@@ -10,6 +13,7 @@ import pytest
 
 from nnac import ConfigurationError, NnacError
 from nnac.cli import main
+from nnac.criteria import RedundancyCriterion
 from nnac.scenario import default_scenario
 from nnac.scenario_file import load_scenario
 from nnac.simulation import SimulationLog
@@ -55,6 +59,76 @@ def test_loading_a_missing_log(tmp_path):
 def test_omega_is_half_q_squared(short_log):
     np.testing.assert_allclose(short_log.omega, 0.5 * np.sum(short_log.q**2, axis=1))
     assert short_log.omega[0] == pytest.approx(0.5 * (0.3**2 + 0.9**2 + 0.9**2))
+
+
+@pytest.mark.parametrize("kind", ["cartesian", "augmented"])
+def test_omega_is_the_runs_own_criterion_under_either_strategy(kind, tmp_path):
+    rest, weights = np.array([0.0, 1.0, 0.5]), np.array([1.0, 0.5, 0.2])
+    scenario = replace(default_scenario(), duration=0.3).with_strategy(
+        kind, criterion="rest_posture", rest=rest.tolist(), weights=weights.tolist()
+    )
+    log = scenario.run()
+    expected = 0.5 * np.sum(weights * (log.q - rest) ** 2, axis=1)
+    np.testing.assert_allclose(log.omega, expected, rtol=1e-12)
+    summary = log.summary()
+    assert summary["omega_mean"] == pytest.approx(expected.mean(), rel=1e-12)
+    assert summary["omega_final"] == pytest.approx(expected[-1], rel=1e-12)
+    half = 0.5 * np.sum(log.q**2, axis=1)
+    assert summary["half_q_squared_mean"] == pytest.approx(half.mean(), rel=1e-12)
+    assert abs(summary["omega_mean"] - summary["half_q_squared_mean"]) > 0.1
+    loaded = SimulationLog.load(log.save(tmp_path / "run")[0])
+    np.testing.assert_array_equal(loaded.omega, log.omega)
+    assert loaded.criterion_description["kind"] == "rest_posture"
+
+
+class _ElbowAt(RedundancyCriterion):
+    """Ω = ½ (q₂ − 1.2)², a user's criterion that nnac cannot rebuild from a description."""
+
+    def value(self, q):
+        return 0.5 * (q[1] - 1.2) ** 2
+
+    def gradient(self, q):
+        gradient = np.zeros_like(q)
+        gradient[1] = q[1] - 1.2
+        return gradient
+
+
+def test_the_omega_figure_draws_a_users_criterion_on_both_runs(tmp_path, monkeypatch):
+    from nnac import plots
+    from nnac.augmented import AugmentedTask
+    from nnac.controllers import NeuralAdaptiveController
+    from nnac.simulation import simulate
+    from nnac.tasks import CartesianTask
+    from nnac.trajectories import Circle
+
+    robot = default_scenario().robot()
+    q0 = robot.start_posture
+    circle = Circle.starting_at(robot.position(q0), 0.2, 5.0)
+    criterion = _ElbowAt()
+    two = simulate(AugmentedTask(CartesianTask(robot, circle), criterion),
+                   NeuralAdaptiveController(), q0, duration=0.5)  # fmt: skip
+    one = simulate(CartesianTask(robot, circle), NeuralAdaptiveController(), q0, duration=0.5)
+    with pytest.raises(ConfigurationError, match="cannot evaluate Ω along the strategy-1 run"):
+        plots.plot_omega_comparison(two, one, tmp_path / "omega.png")
+    one.attach_criterion(criterion)
+    drawn = []
+    figure_of = plots._figure
+    monkeypatch.setattr(plots, "_figure", lambda *a: drawn.append(figure_of(*a)) or drawn[-1])
+    plots.plot_omega_comparison(two, one, tmp_path / "omega.png")
+    with_, without = drawn[0][1].get_lines()
+    np.testing.assert_allclose(with_.get_ydata(), 0.5 * (two.q[:, 1] - 1.2) ** 2, rtol=1e-12)
+    np.testing.assert_allclose(without.get_ydata(), 0.5 * (one.q[:, 1] - 1.2) ** 2, rtol=1e-12)
+    assert (tmp_path / "omega.png").stat().st_size > 0
+
+
+def test_importing_the_figures_leaves_the_users_matplotlib_backend_alone():
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import nnac.plots, nnac.compare, nnac.commands; "
+        "print(matplotlib.get_backend())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "svg"
 
 
 def test_scenario_file_overrides_the_defaults(tmp_path):
@@ -169,6 +243,32 @@ def test_the_example_scripts_run(tmp_path, script, expected):
     assert result.returncode == 0, result.stderr
     assert expected in result.stdout
     assert any(tmp_path.glob("*.png"))
+
+
+def test_the_hardware_loop_example_drives_the_closed_loop_in_real_time():
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "hardware_loop.py"
+    result = subprocess.run([sys.executable, str(path), "--duration", "1"], capture_output=True,
+                            text=True, timeout=300)  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    found = re.search(
+        r"planar3r at 1000 Hz for 1 s \(1000 steps\): control latency p50 (\d+) us, p99 (\d+) us, "
+        r"max \d+ us; deadline misses (\d+) \([\d.]+ %\); tracking error over the last second: "
+        r"RMS ([\d.]+) mm",
+        result.stdout,
+    )
+    assert found, result.stdout
+    p50, p99, misses, rms = (float(v) for v in found.groups())
+    assert 0 < p50 <= p99 and 0 <= misses <= 1000
+    # the same loop and plant as simulate: the same tracking, whatever the wall clock did
+    log = replace(default_scenario(), duration=1.0).run()
+    window = log.t < 1.0 - 1e-9
+    simulated = np.sqrt(np.mean(np.sum(log.e[window] ** 2, axis=1))) * 1e3
+    assert rms == pytest.approx(simulated, abs=0.006)
+    bad = subprocess.run([sys.executable, str(path), "--robot", "no_such_arm"],
+                         capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert bad.returncode == 1 and bad.stderr.count("\n") == 1 and "no_such_arm" in bad.stderr
 
 
 def test_cli_compares_both_strategies(tmp_path):

@@ -51,6 +51,9 @@ def test_the_viewer_draws_the_arm_and_follows_the_simulation(name, tmp_path):
         log = scenario.run(observer=viewer.observer(math.inf))
         moved = float(np.abs(log.q[-1] - log.q[0]).max())
         assert moved > 0.05
+        # only the arm: the tool's trace alone would change the picture
+        for name in ("trace", "desired", "indicators"):
+            viewer.meshcat[f"nnac/{name}"].set_property("visible", False)
         after = read_png(screenshot(viewer.url, tmp_path / "after.png", min_meshes=meshes))
     difference = changed(after, before)
     rows, cols = np.nonzero(arm)
