@@ -5,6 +5,11 @@ The bare loop is what any simulated controller pays: the tool's kinematics, a Ca
 ``nnac.simulation.simulate`` with the neural adaptive controller, logging included. Both are timed in
 this process, alternately, several times; the script prints medians and their ratio.
 
+It also times what the input checks cost (strategy 1, one state, calls in a row): the compiled
+kernel called bare, ``controller.compute`` (the signals' shape, dtype and finiteness checked, then
+the same kernel) and ``ClosedLoop.step`` (the state checked, the task measured, the desired point
+read, the controller, the effort clip).
+
     python benchmarks/bench_step.py [--repeats 7] [--duration 20]
 """
 
@@ -47,6 +52,39 @@ def closed_loop(scenario, duration: float) -> float:
     return time.perf_counter() - start
 
 
+def call_costs(scenario, calls: int) -> dict[str, float]:
+    """Wall time [s] of ``calls`` calls each of the bare kernel, ``compute`` and ``ClosedLoop.step``."""
+    from nnac.controllers.base import TaskSignals
+
+    prepared = scenario.prepare()
+    controller, q = prepared.controller, prepared.q0
+    loop = prepared.loop()
+    loop.reset(q)
+    qd = np.zeros(prepared.robot.n)
+    x, jacobian = prepared.task.measure(q)
+    desired = [a[0] for a in prepared.task.desired(np.zeros(1))]
+    signals = TaskSignals(q, qd, x, jacobian, *desired)
+    g, c = controller.gains, controller
+    arguments = (c.weights.theta, c.weights.offsets, c._hidden, c.n, c.m, *signals, c.lam, c.kv,
+                 c._gamma_hidden, c._gamma_output, g.k_theta, g.theta_max, g.kappa, c._sign,
+                 c.period, c._tau, c._diag)  # fmt: skip
+    kernel = controller._kernel
+    times = {}
+    start = time.perf_counter()
+    for _ in range(calls):
+        kernel(*arguments)
+    times["kernel"] = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(calls):
+        controller.compute(signals)
+    times["compute"] = time.perf_counter() - start
+    start = time.perf_counter()
+    for _ in range(calls):
+        loop.step(q, qd)
+    times["step"] = time.perf_counter() - start
+    return times
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
@@ -56,11 +94,12 @@ def main() -> None:
     steps = round(args.duration / scenario.period)
     augmented = scenario.with_strategy("augmented")
     closed_loop(scenario, 0.05)  # load the compiled kernel before timing
-    bare, closed, closed_2 = [], [], []
+    bare, closed, closed_2, calls = [], [], [], []
     for _ in range(args.repeats):
         bare.append(bare_loop(scenario, args.duration))
         closed.append(closed_loop(scenario, args.duration))
         closed_2.append(closed_loop(augmented, args.duration))
+        calls.append(call_costs(scenario, steps))
     per_step = {name: statistics.median(times) / steps * 1e6 for name, times in
                 (("bare", bare), ("1", closed), ("2", closed_2))}  # fmt: skip
     ratio_1 = statistics.median(c / b for b, c in zip(bare, closed))
@@ -73,6 +112,16 @@ def main() -> None:
           "(medians of per-run ratios)")  # fmt: skip
     print(f"  {args.duration:g} s default run: strategy 1 {statistics.median(closed):.3f} s wall, "
           f"strategy 2 {statistics.median(closed_2):.3f} s wall")  # fmt: skip
+    call = {name: statistics.median(c[name] for c in calls) / steps * 1e6 for name in calls[0]}
+    checks = statistics.median((c["compute"] - c["kernel"]) / steps * 1e6 for c in calls)
+    print(f"strategy 1, one state, {steps} calls in a row, medians:")
+    print(f"  compiled kernel, bare:                             {call['kernel']:6.2f} us/call")
+    print(f"  controller.compute (signals checked, then kernel): {call['compute']:6.2f} us/call")
+    print(f"  ClosedLoop.step (state checked, kinematics, ...):  {call['step']:6.2f} us/call")
+    print(
+        f"  the checks: {checks:.2f} us/call, "
+        f"{statistics.median(c['compute'] / c['kernel'] for c in calls):.2f}x the bare kernel"
+    )
 
 
 if __name__ == "__main__":
