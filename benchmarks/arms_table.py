@@ -4,7 +4,8 @@
 
 For each arm (planar3r with the paper's scenario; Panda, UR5 and xArm7 with the presets of
 ``nnac.presets.ROBOT_PRESETS``) and each strategy: RMS tool error over the last 5 s, peak |τ| as a
-fraction of the URDF effort limit (and the steps the limit clipped), max |h| over the last 5 s, the mean
+fraction of the URDF effort limit (and the steps the limit clipped), the steps the plant held a joint
+at a position limit, the run's verdict (:mod:`nnac.verdict`), max |h| over the last 5 s, the mean
 and max of the strategy-2 criterion Ω along the run (evaluated on strategy 1's joints too, so the two
 rows compare), and wall time per simulated second. Writes the markdown table and prints it.
 """
@@ -33,8 +34,9 @@ def row(name: str, kind: str, scenario) -> str:
     torque = np.max(np.abs(log.tau) / robot.effort_limits)
     h = "—" if log.h is None else f"{np.abs(log.h[log.window(5.0)]).max():.1e}"
     return (
-        f"| {name} | {kind} | {log.rms_error() * 1e3:.2f} | {torque:.2f} ({int(log.saturated.sum())}) "
-        f"| {h} | {omega.mean():.3g} | {omega.max():.3g} | {wall / log.duration:.3f} |"
+        f"| {name} | {kind} | {log.status} | {log.rms_error() * 1e3:.2f} | {torque:.2f} "
+        f"({int(log.saturated.sum())}) | {int(log.stopped.sum())} | {h} | {omega.mean():.3g} | "
+        f"{omega.max():.3g} | {wall / log.duration:.3f} |"
     )
 
 
@@ -44,9 +46,9 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path("docs/arms_table.md"))
     args = parser.parse_args()
     lines = [
-        "| arm | strategy | RMS error, last 5 s [mm] | peak \\|τ\\| / limit (clipped steps) "
-        "| max \\|h\\|, last 5 s | mean Ω | max Ω | wall s per sim s |",
-        "|---|---|---|---|---|---|---|---|",
+        "| arm | strategy | verdict | RMS error, last 5 s [mm] | peak \\|τ\\| / limit (clipped steps) "
+        "| steps at a joint limit | max \\|h\\|, last 5 s | mean Ω | max Ω | wall s per sim s |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for name in robot_names():
         scenario = replace(scenario_for(name), duration=args.duration)

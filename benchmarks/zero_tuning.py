@@ -7,7 +7,8 @@ start posture, the path, the integrator and the gains are nnac's own choice. For
 error over the last 5 s, the share of steps whose torque the effort limits clipped, the mean of the
 strategy-2 criterion Ω along the run (the rest posture at the start, evaluated on strategy 1's joints
 too), and the chosen bandwidth, K_v and Γ_H. A run passes when it completes with an RMS error of at
-most 10 mm (5 mm for an arm whose reach is under 0.5 m), fewer than 1 % of its steps clipped, and, for
+most 10 mm (5 mm for an arm whose reach is under 0.5 m), fewer than 1 % of its steps clipped, fewer
+than 1 % with a joint held at a position limit by the plant's stops, and, for
 strategy 2, a mean Ω below strategy 1's. Runs nnac refuses before simulating are listed with the
 reason. Writes the markdown table and prints each row as it comes.
 """
@@ -58,7 +59,8 @@ def run_arm(entry, duration: float) -> list[dict]:
                 criterion = prepared.task.criterion
             start = time.perf_counter()
             try:
-                log, status = prepared.run(), "complete"
+                log = prepared.run()
+                status = log.status  # complete, or degraded (the run's own verdict)
             except SimulationDivergedError as error:
                 log, status = error.log, "diverged"
             gains = prepared.controller.gains
@@ -66,6 +68,7 @@ def run_arm(entry, duration: float) -> list[dict]:
                 **row, "status": status, "log": log, "reach": prepared.start.reach,
                 "radius": getattr(prepared.trajectory, "radius", float("nan")),
                 "rms_mm": log.rms_error(5.0) * 1e3, "clipped": 100 * log.saturated.mean(),
+                "stopped": 100 * log.stopped.mean(),
                 "omega": prepared.tuning.report["bandwidth_rad_s"],
                 "kv": (min(gains.kv), max(gains.kv)),
                 "gamma_h": gains.gamma_h_output * gains.row_factors(prepared.task.dimension),
@@ -84,12 +87,14 @@ def verdict(row: dict, rows: list[dict]) -> str:
         return "refused"
     tolerance = 5.0 if row["reach"] < 0.5 else 10.0
     problems = []
-    if row["status"] != "complete":
+    if row["status"] not in ("complete", "degraded"):  # degraded: the reasons below say why
         problems.append(row["status"])
     if row["rms_mm"] > tolerance:
         problems.append(f"RMS > {tolerance:g} mm")
     if row["clipped"] >= 1.0:
         problems.append("≥ 1 % clipped")
+    if row["stopped"] >= 1.0:
+        problems.append("≥ 1 % at a joint limit")
     if row["strategy"] == "augmented":
         first = next((r for r in rows if r["strategy"] == "cartesian" and "omega_mean" in r), None)
         if first is not None and not row["omega_mean"] < first["omega_mean"]:
@@ -104,7 +109,8 @@ def markdown(row: dict, rows: list[dict]) -> str:
     gamma = row["gamma_h"]
     return (
         f"| {row['arm']} | {row['strategy']} | {row['n']} | {row['reach']:.2f} | "
-        f"{row['radius']:.3f} | {row['rms_mm']:.2f} | {row['clipped']:.1f} | {omega} | "
+        f"{row['radius']:.3f} | {row['rms_mm']:.2f} | {row['clipped']:.1f} | "
+        f"{row['stopped']:.1f} | {omega} | "
         f"{row['omega']:.3g} | {row['kv'][0]:.3g}–{row['kv'][1]:.3g} | "
         f"{gamma.min():.3g}–{gamma.max():.3g} | {verdict(row, rows)} |"
     )
@@ -121,8 +127,9 @@ def main() -> None:
     arms = example_robot_data_arms() + random_arms(folder, args.random)
     lines = [
         "| arm | strategy | n | reach [m] | radius [m] | RMS, last 5 s [mm] | clipped [%] | "
+        "at a joint limit [%] | "
         "mean Ω | ω [rad/s] | K_v [N·s/m] | Γ_H | result |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     counts = {"pass": 0, "refused": 0, "total": 0}
     with ProcessPoolExecutor(args.jobs) as pool:

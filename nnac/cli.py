@@ -21,6 +21,7 @@ from nnac.exceptions import ConfigurationError, NnacError
 from nnac.presets import scenario_for
 from nnac.scenario import CRITERIA, GAIN_MODES, Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario, validated
+from nnac.stop_signals import exit_status, signal_name, stopping_on_signals
 
 #: Options whose value is a list of numbers: "-0.5,-1.0" there is a value, not an option.
 NUMBER_LISTS = ("--q0", "--goal", "--weights")
@@ -93,6 +94,10 @@ def _run_parser(commands) -> None:
     sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
     sim.add_argument("--integrator", choices=["auto", "rk4", "euler", "implicit"])
     sim.add_argument("--substeps", type=int)
+    sim.add_argument("--no-joint-stops", action="store_true",
+                     help="let the plant's joints pass the URDF's position limits")  # fmt: skip
+    sim.add_argument("--max-log-gb", type=float,
+                     help="the most memory the run's log may take [GiB] (default 4)")  # fmt: skip
     ctl = run.add_argument_group("controller")
     ctl.add_argument("--gains", choices=list(GAIN_MODES),
                      help="paper: the paper's; auto: derived from the URDF (the default for "
@@ -158,8 +163,10 @@ def _parser() -> argparse.ArgumentParser:
 
 def _viewer_options(group) -> None:
     group.add_argument(
-        "--port", type=int, help="Meshcat web port (default: the first free from 7000)"
+        "--port", type=int, help="Meshcat web port, 1–65535 (default: the first free from 7000)"
     )
+    group.add_argument("--host", default="127.0.0.1",
+                       help="address the viewer listens on (default: this machine only)")  # fmt: skip
     group.add_argument("--speed", type=float, default=1.0,
                        help="simulated seconds per wall second in the viewer; 'inf' never waits")  # fmt: skip
     group.add_argument("--export-html", type=Path, metavar="FILE",
@@ -191,7 +198,10 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                          ("period", args.circle_period), ("goal", args.goal),
                          ("duration", args.line_duration)))  # fmt: skip
     simulation = _given((("duration", args.duration), ("period", args.period),
-                         ("integrator", args.integrator), ("substeps", args.substeps)))  # fmt: skip
+                         ("integrator", args.integrator), ("substeps", args.substeps),
+                         ("max_log_gb", args.max_log_gb)))  # fmt: skip
+    if args.no_joint_stops:
+        simulation["joint_stops"] = False
     controller = _given((("gains", args.gains), ("kv", args.kv), ("lam", args.lam),
                          ("gamma", args.gamma), ("kappa", args.kappa), ("k_theta", args.k_theta),
                          ("theta_max", args.theta_max), ("hidden", args.hidden),
@@ -226,13 +236,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     previous, warnings.showwarning = warnings.showwarning, _show_warning  # one line, like errors
     try:
-        if args.command == "run":
-            return commands.command_run(args)
-        if args.command == "replay":
-            return commands.command_replay(args)
-        if args.command == "compare":
-            return commands.command_compare(args)
-        return commands.command_info(args)
+        with stopping_on_signals():
+            return _dispatch(commands, args)
     except NnacError as error:
         print(f"nnac: error: {error}", file=sys.stderr)
         return 2
@@ -240,10 +245,20 @@ def main(argv: list[str] | None = None) -> int:
         print(f"nnac: error: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("nnac: interrupted", file=sys.stderr)
-        return 130
+        print(f"nnac: interrupted ({signal_name()})", file=sys.stderr)
+        return exit_status()
     finally:
         warnings.showwarning = previous
+
+
+def _dispatch(commands, args: argparse.Namespace) -> int:
+    if args.command == "run":
+        return commands.command_run(args)
+    if args.command == "replay":
+        return commands.command_replay(args)
+    if args.command == "compare":
+        return commands.command_compare(args)
+    return commands.command_info(args)
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
 import time
 from pathlib import Path
@@ -11,10 +12,15 @@ from pathlib import Path
 import numpy as np
 
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
-from nnac.log import SimulationLog, write_results
+from nnac.log import SimulationLog
 from nnac.presets import scenario_for
+from nnac.results import ResultsFolder, write_results
 from nnac.scenario import Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario
+from nnac.stop_signals import exit_status, received, signal_name
+
+#: The exit status of a run that ended but was not healthy (:mod:`nnac.verdict`).
+DEGRADED_EXIT = 3
 
 
 def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -38,7 +44,7 @@ def _open_viewer(robot, args):
     from nnac.visualization import Viewer, ViewerError
 
     try:
-        viewer = Viewer(robot, port=args.port)
+        viewer = Viewer(robot, port=args.port, host=args.host)
     except ViewerError as error:
         if getattr(args, "viewer_errors", "stop") == "stop":
             raise
@@ -64,14 +70,18 @@ def _finish_viewer(viewer, log, args) -> list[Path]:
             while True:
                 time.sleep(1.0)
         except KeyboardInterrupt:
-            pass
+            if received() not in (None, signal.SIGINT):
+                raise  # SIGTERM or SIGHUP: nnac was stopped, not the viewer closed
     return written
 
 
 def _report(log: SimulationLog, label: str = "") -> None:
     summary = log.summary()
     if log.status == "interrupted":
-        print(f"nnac: interrupted at t = {log.t[-1]:.3f} s; the log keeps what was simulated")
+        print(f"nnac: interrupted ({signal_name()}) at t = {log.t[-1]:.3f} s; the log keeps what "
+              "was simulated")  # fmt: skip
+    for reason in log.metadata.get("verdict", []):
+        print(f"nnac: degraded run: {reason}", file=sys.stderr)
     shown = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
     print((f"{label}: " if label else "") + json.dumps(shown, indent=2))
 
@@ -123,7 +133,6 @@ def _run_one(prepared, args, folder: Path, figures: bool):
 
 def command_run(args: argparse.Namespace) -> int:
     """``nnac run``: prepare every requested strategy, then simulate, save and report each."""
-    from nnac import plots
     from nnac.cli import scenario_from_args
 
     if not (args.speed > 0):
@@ -133,12 +142,18 @@ def command_run(args: argparse.Namespace) -> int:
     if args.strategy == "both" and (args.viewer or args.export_html):
         raise ConfigurationError("--viewer", "shows one run: use --strategy cartesian or augmented")
     scenario = scenario_from_args(args)
-    folder = _results_folder(args, scenario)
-    folder.mkdir(parents=True, exist_ok=True)  # a bad --out fails now, not after the run
     kinds = _strategies(args, scenario)
     prepared = _prepare_all(scenario, kinds)
+    with ResultsFolder(_results_folder(args, scenario)) as folder:  # one run at a time in it
+        return _run_all(prepared, args, folder)
+
+
+def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
+    """Simulate, save and report every prepared strategy; returns the exit status."""
+    from nnac import plots
+
     first = next(iter(prepared.values()))
-    robot = first.robot
+    robot, scenario = first.robot, first.scenario
     print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
           f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
     shown: set[str] = set()
@@ -170,11 +185,27 @@ def command_run(args: argparse.Namespace) -> int:
         ):
             written.append(plots.plot_omega_comparison(logs["augmented"], logs["cartesian"],
                                                        folder / "omega_comparison.png"))  # fmt: skip
-    if any(log.status == "interrupted" for log in logs.values()):
-        code = 130
-    names = ", ".join(str(p.relative_to(folder)) for p in written)
+    names = ", ".join(_shown_path(p, folder) for p in written)
     print(f"nnac: results in {folder}/ ({names})")
-    return code
+    return _exit_status(logs.values(), code)
+
+
+def _shown_path(path: Path, folder: Path) -> str:
+    """``path`` relative to the results folder where it is inside it, else as given."""
+    try:
+        return str(Path(path).resolve().relative_to(folder.resolve()))
+    except ValueError:
+        return str(path)
+
+
+def _exit_status(logs, code: int) -> int:
+    """Interrupted: 128 + the signal; an error (2) next; a degraded run: 3; else 0."""
+    statuses = {log.status for log in logs}
+    if "interrupted" in statuses:
+        return exit_status()
+    if code:
+        return code
+    return DEGRADED_EXIT if "degraded" in statuses else 0
 
 
 def command_replay(args: argparse.Namespace) -> int:
@@ -188,23 +219,43 @@ def command_replay(args: argparse.Namespace) -> int:
         )
     log = SimulationLog.load(args.log)
     meta = log.metadata
-    if args.robot:  # the user's robot: its own tool and axes; the viewer checks the joints match
-        robot = Robot.load(args.robot)
-    else:
-        name = meta.get("scenario", {}).get("robot") or meta.get("urdf")
-        if not name:
-            raise ConfigurationError(
-                "--robot", "the log does not say its robot; name it with --robot"
-            )
-        robot = Robot.load(name, meta.get("tool_frame"), meta.get("axes"),
-                           meta.get("scenario", {}).get("locked_joints"))  # fmt: skip
-    with Viewer(robot, port=args.port) as viewer:
+    # the user's robot takes its own tool and axes; the viewer checks that the joints match
+    robot = Robot.load(args.robot) if args.robot else Robot.load(*_logged_robot(meta))
+    with Viewer(robot, port=args.port, host=args.host) as viewer:
         print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
         viewer.play(log, args.speed)
         written = _finish_viewer(viewer, log, args)
     for path in written:
         print(f"nnac: wrote {path}")
     return 0
+
+
+def _logged_robot(meta: dict) -> tuple:
+    """(name, tool, axes, locked joints) of the robot a log's metadata names, each checked.
+
+    Raises:
+        ConfigurationError: a log that does not say its robot, or says it in the wrong types.
+    """
+    scenario = meta.get("scenario", {})
+    scenario = scenario if isinstance(scenario, dict) else {}
+    name = scenario.get("robot") or meta.get("urdf")
+    tool, axes, locked = meta.get("tool_frame"), meta.get("axes"), scenario.get("locked_joints")
+    if not name:
+        raise ConfigurationError("--robot", "the log does not say its robot; name it with --robot")
+    texts = {"robot": name, "tool_frame": tool, "axes": axes}
+    for key, value in texts.items():
+        if value is not None and not isinstance(value, str):
+            raise ConfigurationError(
+                "--robot", f"the log's {key} is {value!r}, not a name: name the robot with --robot"
+            )
+    if locked is not None and not (
+        isinstance(locked, dict)
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in locked.values())
+    ):
+        raise ConfigurationError(
+            "--robot", f"the log's locked joints {locked!r} are not joint = value"
+        )
+    return name, tool, axes, locked
 
 
 def command_compare(args: argparse.Namespace) -> int:

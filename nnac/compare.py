@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from nnac.atomic import AtomicFile
 from nnac.controllers import Controller
 from nnac.controllers.osc import OperationalSpaceController
 from nnac.controllers.pd import CartesianPD
@@ -23,6 +24,7 @@ from nnac.controllers.pd_gravity import PDGravity
 from nnac.controllers.slotine_li import SlotineLi
 from nnac.log import SimulationLog
 from nnac.plant import Plant
+from nnac.plots import save_figure
 from nnac.scenario import Scenario
 from nnac.sensors import Sensor, VelocityNoise
 from nnac.simulation import simulate
@@ -145,8 +147,9 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     lines = [header, "|---" * (len(COLUMNS) + 1) + "|"]
     for row in rows:
         lines.append(f"| {row['name']} | " + " | ".join(_cell(k, row[k]) for k in COLUMNS) + " |")
-    (folder / "table.md").write_text("\n".join(lines) + "\n")
-    with open(folder / "table.csv", "w", newline="") as handle:
+    with AtomicFile(folder / "table.md", "w", encoding="utf-8") as handle:
+        handle.write("\n".join(lines) + "\n")
+    with AtomicFile(folder / "table.csv", "w", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=["name", *COLUMNS])
         writer.writeheader()
         writer.writerows(rows)
@@ -163,7 +166,7 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     title = "payload of 1 kg at t = 10 s, q̇ noise 0.01 rad/s" if disturbance else "no disturbance"
     ax.set_title(f"Tracking error, {scenario.robot_name}, {title}")
     figure.tight_layout()
-    figure.savefig(folder / "figure.png", dpi=120)
+    save_figure(figure, folder / "figure.png")
     return rows
 
 
@@ -196,5 +199,5 @@ def learned_model_figure(scenario: Scenario, path: Path) -> dict[str, float]:
     figure.tight_layout()
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    figure.savefig(path, dpi=120)
+    save_figure(figure, path)
     return summary

@@ -8,13 +8,12 @@ and :func:`write_results` (the log, its summary and the figures in one folder).
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from nnac.atomic import AtomicFile
 from nnac.exceptions import NnacError
 
 
@@ -28,6 +27,8 @@ class SimulationLog:
         x: Task coordinates [m], (N, m).  xd: desired task coordinates [m], (N, m).
         tau: Torque applied over [t_k, t_k+1) [N·m], (N, n) (the last row repeats the one before).
         saturated: Whether the commanded torque was clipped at step k, (N,).
+        stopped: Whether the plant held a joint at a position limit to reach row k, (N,); None
+            for a log of a run without joint stops (or from before they existed).
         diagnostics: The controller's per-step quantities (for the neural controller e, s, u and
             theta_norm), each (N, size) or (N,).
         task_values: The task's per-step quantities (for the augmented task h and the criterion's
@@ -36,7 +37,9 @@ class SimulationLog:
             (taken from ``task_values``), or the one :meth:`attach_criterion` evaluated; else None.
             ½qᵀq is :attr:`half_q_squared`, whatever the criterion.
         metadata: Scenario, robot and controller description (JSON-serialisable).
-        status: ``"complete"``, ``"interrupted"`` (Ctrl-C) or ``"diverged"``.
+        status: ``"complete"``; ``"degraded"`` (it ended, but unhealthy: :mod:`nnac.verdict`,
+            the reasons in ``metadata["verdict"]``); ``"interrupted"`` (Ctrl-C, SIGTERM, SIGHUP);
+            ``"diverged"``.
         snapshots: Where asked for, the controller's state at sampled times: ``t`` (K,) and
             ``state`` (K, dim).
     """
@@ -54,6 +57,7 @@ class SimulationLog:
     metadata: dict = field(default_factory=dict)
     status: str = "complete"
     snapshots: dict[str, np.ndarray] = field(default_factory=dict)
+    stopped: np.ndarray | None = None
 
     def __post_init__(self):
         if self.omega is None and "criterion" in self.task_values:
@@ -130,6 +134,10 @@ class SimulationLog:
             "peak_torque_Nm": float(np.abs(self.tau).max()),
             "saturated_steps": int(self.saturated.sum()),
         }
+        if self.stopped is not None:
+            summary["stopped_steps"] = int(self.stopped.sum())
+        if self.metadata.get("verdict"):
+            summary["verdict"] = list(self.metadata["verdict"])
         if self.omega is not None:
             summary.update(omega_mean=float(self.omega.mean()), omega_final=float(self.omega[-1]))
         summary["half_q_squared_mean"] = float(self.half_q_squared.mean())
@@ -167,6 +175,8 @@ class SimulationLog:
         }  # fmt: skip
         if self.omega is not None:
             arrays["omega"] = self.omega
+        if self.stopped is not None:
+            arrays["stopped"] = self.stopped
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays.update({f"task_{k}": v for k, v in self.task_values.items()})
         arrays.update({f"snap_{k}": v for k, v in self.snapshots.items()})
@@ -193,6 +203,9 @@ class SimulationLog:
             with np.load(npz_path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
+            problem = _log_problem(arrays, document)
+            if problem:
+                raise NnacError(f"{npz_path}: not a valid nnac log: {problem}")
 
             def prefixed(prefix):
                 return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
@@ -200,14 +213,52 @@ class SimulationLog:
             return cls(
                 t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
                 tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays.get("omega"),
-                diagnostics=prefixed("diag_"), task_values=prefixed("task_"),
+                stopped=arrays.get("stopped"), diagnostics=prefixed("diag_"), task_values=prefixed("task_"),
                 metadata=document.get("metadata", {}),
                 status=document.get("status", "complete"), snapshots=prefixed("snap_"),
             )  # fmt: skip
+        except NnacError:
+            raise
         except Exception as error:  # zip, pickle, JSON and shape errors all mean the same here
             raise NnacError(
                 f"{npz_path}: not a readable nnac log ({type(error).__name__}: {error})"
             ) from None
+
+
+_REQUIRED = ("t", "q", "qd", "x", "xd", "tau", "saturated")
+_STATUSES = ("complete", "degraded", "interrupted", "diverged")
+
+
+def _log_problem(arrays: dict, document) -> str | None:
+    """What makes these arrays and this JSON document not a log :meth:`SimulationLog.save` wrote."""
+    missing = [k for k in _REQUIRED if k not in arrays]
+    if missing:
+        return f"no {', '.join(missing)} array"
+    if not isinstance(document, dict) or not isinstance(document.get("metadata", {}), dict):
+        return "its JSON summary is not a table with a metadata table"
+    if document.get("status", "complete") not in _STATUSES:
+        return f"unknown status {document.get('status')!r}"
+    t = arrays["t"]
+    if t.ndim != 1 or t.size == 0:
+        return f"t must be a non-empty 1-D array, got shape {t.shape}"
+    rows = t.size
+    for name, value in arrays.items():
+        if value.dtype.kind not in "fiub":
+            return f"{name} holds {value.dtype} values, not numbers"
+        if value.ndim == 0 or value.shape[0] != rows:
+            return f"{name} has shape {value.shape}, not {rows} rows like t"
+        if name in ("snap_t", "snap_state"):
+            continue
+        if not np.all(np.isfinite(value)):
+            row = int(np.argwhere(~np.isfinite(value))[0][0])
+            return f"{name} has a non-finite value at row {row}"
+    if np.any(np.diff(t) <= 0):
+        return "t does not increase"
+    n, m = arrays["q"].shape[1:] or (0,), arrays["x"].shape[1:] or (0,)
+    for name, width in (("q", n), ("qd", n), ("tau", n), ("x", m), ("xd", m)):
+        if arrays[name].ndim != 2 or arrays[name].shape[1:] != width or width[0] < 1:
+            return f"{name} has shape {arrays[name].shape}, expected ({rows}, {width[0]})"
+    return None
 
 
 def _stem(path: str | Path) -> Path:
@@ -237,6 +288,7 @@ class LogRecorder:
         self.diagnostics = np.empty((rows, field_width(diagnostic_fields)))
         self.task = np.empty((rows, field_width(task_fields)))
         self.saturated = np.zeros(rows, dtype=bool)
+        self.stopped = np.zeros(rows, dtype=bool)
         self.snapshot_t: list[float] = []
         self.snapshot_state: list[np.ndarray] = []
 
@@ -249,7 +301,7 @@ class LogRecorder:
         rows = max(rows, 1)
         log = SimulationLog(
             t=times[:rows], q=self.q[:rows], qd=self.qd[:rows], x=self.x[:rows], xd=self.xd[:rows],
-            tau=self.tau[:rows], saturated=self.saturated[:rows],
+            tau=self.tau[:rows], saturated=self.saturated[:rows], stopped=self.stopped[:rows],
             diagnostics=unpack(self.diagnostics[:rows], self.diagnostic_fields),
             task_values=unpack(self.task[:rows], self.task_fields), metadata=metadata, status=status,
         )  # fmt: skip
@@ -278,49 +330,6 @@ def unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.nda
             out[name] = block[:, offset : offset + size].copy()
             offset += size
     return out
-
-
-def write_results(log: SimulationLog, robot, folder: Path, figures: bool) -> list[Path]:
-    """Write the log, its summary and (optionally) the figures into ``folder``; return the files."""
-    from nnac import plots
-
-    folder = Path(folder)
-    npz, summary = log.save(folder / "log")
-    written = [npz, summary]
-    if figures and log.t.size > 1:
-        written += [
-            plots.plot_tool_path(log, folder / "tool_path.png"),
-            plots.plot_configurations(log, robot, folder / "configurations.png"),
-            plots.plot_tracking_error(log, folder / "tracking_error.png"),
-        ]
-        if log.h is not None:
-            written.append(plots.plot_h(log, folder / "h.png"))
-    return written
-
-
-class AtomicFile:
-    """Open a temporary file beside ``path``; rename it onto ``path`` only once fully written.
-
-    Use as ``with AtomicFile(path, "wb") as handle: ...``: an exception (or a signal) inside the
-    block leaves ``path`` as it was.
-    """
-
-    def __init__(self, path: Path, mode: str, encoding: str | None = None):
-        self.path, self.mode, self.encoding = Path(path), mode, encoding
-
-    def __enter__(self):
-        fd, self.tmp = tempfile.mkstemp(dir=self.path.parent, prefix=f".{self.path.name}.")
-        self.handle = os.fdopen(fd, self.mode, encoding=self.encoding)
-        return self.handle
-
-    def __exit__(self, kind, value, traceback):
-        self.handle.close()
-        if kind is None:
-            os.chmod(self.tmp, 0o644)  # mkstemp makes it private; a log is an ordinary file
-            os.replace(self.tmp, self.path)
-        else:
-            os.unlink(self.tmp)
-        return False
 
 
 def json_default(value):

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.atomic import AtomicFile
 from nnac.checks import positive
 from nnac.controllers.base import (
     Adaptive,
@@ -31,7 +32,6 @@ from nnac.exceptions import (
     NnacWarning,
     SignalError,
 )
-from nnac.log import AtomicFile
 from nnac.stability import MARGINAL, UNSTABLE, LoopStiffness, joint_loop_stiffness, loop_stiffness
 from nnac.tasks import Task
 from nnac.trajectories import Trajectory, Transition

@@ -7,24 +7,56 @@ nnac only; :meth:`MeshcatServer.close` stops it, and the viewer closes it on eve
 from __future__ import annotations
 
 import contextlib
+import os
 import select
 import subprocess
 import sys
 import tempfile
 import time
+import warnings
 
-from nnac.exceptions import ViewerError
+from nnac.exceptions import ConfigurationError, NnacWarning, ViewerError
+
+LOOPBACK = "127.0.0.1"
+
+
+def check_port(port) -> None:
+    """Refuse a web port outside 1–65535 (None, the default choice, passes).
+
+    Raises:
+        ConfigurationError: naming the value.
+    """
+    if port is None:
+        return
+    if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
+        raise ConfigurationError("--port", f"must be a whole number from 1 to 65535, got {port!r}")
 
 
 class MeshcatServer:
     """A Meshcat server in a child process, on ``port`` (or the first free port from 7000).
 
+    Args:
+        port: The web port, 1–65535 (None: the first free from 7000).
+        timeout: How long the server may take to start [s].
+        host: The address it listens on (loopback by default; any other is warned about).
+
     Raises:
         ViewerError: if meshcat is missing or the port cannot be used (the message says which).
+        ConfigurationError: a port outside 1–65535.
     """
 
-    def __init__(self, port: int | None = None, timeout: float = 30.0):
-        command = [sys.executable, "-u", "-m", "nnac._meshcat_server"]
+    def __init__(self, port: int | None = None, timeout: float = 30.0, host: str = LOOPBACK):
+        check_port(port)
+        if host not in ("127.0.0.1", "localhost", "::1"):
+            warnings.warn(
+                f"the viewer will listen on {host}: anyone who can reach this machine there can "
+                "watch the run (the default, 127.0.0.1, is this machine only)",
+                NnacWarning,
+                stacklevel=3,
+            )
+        # --parent: the server exits when nnac does, however nnac ends
+        command = [sys.executable, "-u", "-m", "nnac._meshcat_server", "--host", host,
+                   "--parent", str(os.getpid())]  # fmt: skip
         if port is not None:
             command += ["--port", str(int(port))]
         # the server logs every browser connection on stderr: a file, so that no pipe ever fills

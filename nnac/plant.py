@@ -44,6 +44,13 @@ class Plant:
         payload_mass: A point mass [kg] fixed to the tool frame at ``payload_time`` [s]: a
             disturbance of the plant alone (the controller is not told).
         payload_time: When the payload is attached [s].
+        joint_stops: Hold each joint inside the URDF's position limits, as an inelastic stop: a
+            joint that would pass a limit stays at it and loses its velocity into the limit
+            (:attr:`stopped` says when the last step did). False: the limits do not exist for the
+            plant.
+
+    Attributes:
+        stopped: Whether the last :meth:`step` held a joint at a limit.
 
     Raises:
         ConfigurationError: an unknown integrator, a bad period, substep count or payload.
@@ -58,6 +65,7 @@ class Plant:
         substeps: int = 1,
         payload_mass: float = 0.0,
         payload_time: float = math.inf,
+        joint_stops: bool = True,
     ):
         if integrator not in INTEGRATORS:
             raise ConfigurationError(
@@ -78,6 +86,9 @@ class Plant:
             model.armature = model.armature + self.period / substeps * friction_slope(robot)
         self._model, self._data = model, model.createData()
         self._payload = self._with_payload(model) if self.payload_mass > 0 else None
+        self.joint_stops = bool(joint_stops)
+        self._lower, self._upper = robot.lower_limits, robot.upper_limits
+        self.stopped = False
 
     def friction_rate(self, q: np.ndarray) -> float:
         """The fastest decay rate the URDF friction gives the plant at q [1/s]: max eig M⁻¹D."""
@@ -148,4 +159,16 @@ class Plant:
             a4 = accel(q + h * v3, v4)
             q = q + (h / 6.0) * (qd + 2.0 * v2 + 2.0 * v3 + v4)
             qd = qd + (h / 6.0) * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if self.joint_stops:
+            return self._stop(q, qd)
+        return q, qd
+
+    def _stop(self, q: np.ndarray, qd: np.ndarray):
+        """Joints past a limit put back at it, their velocity into it removed (inelastic)."""
+        below, above = q < self._lower, q > self._upper
+        self.stopped = bool(below.any() or above.any())
+        if not self.stopped:
+            return q, qd
+        q = np.minimum(np.maximum(q, self._lower), self._upper)
+        qd = np.where((below & (qd < 0.0)) | (above & (qd > 0.0)), 0.0, qd)
         return q, qd

@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 from matplotlib.figure import Figure
 
+from nnac.atomic import AtomicFile
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.log import SimulationLog
 from nnac.robot import Robot
@@ -44,7 +45,7 @@ def plot_tool_path(log: SimulationLog, path: str | Path, title: str | None = Non
     ax.legend(loc="best")
     ax.set_title(title or f"Tool path, {log.metadata.get('robot', '')}")
     ax.grid(alpha=0.3)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def joint_points(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -79,7 +80,7 @@ def plot_configurations(
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_title(title or f"Configurations every {every:g} s (dark: start, light: end)")
     ax.grid(alpha=0.3)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
@@ -91,7 +92,7 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
     ax.set_ylabel("‖x − x_d‖ [m]")
     ax.set_title(title or f"Tracking error (RMS over the last 5 s: {log.rms_error() * 1e3:.2f} mm)")
     ax.grid(alpha=0.3, which="both")
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def _figure(width: float, height: float):
@@ -99,11 +100,13 @@ def _figure(width: float, height: float):
     return figure, figure.subplots()
 
 
-def _save(figure: Figure, path: str | Path) -> Path:
+def save_figure(figure: Figure, path: str | Path) -> Path:
+    """Write ``figure`` to ``path`` (its suffix the format) atomically; returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
-    figure.savefig(path, dpi=120)
+    with AtomicFile(path, "wb") as handle:  # a kill mid-write leaves no torn figure
+        figure.savefig(handle, dpi=120, format=path.suffix.lstrip(".") or "png")
     return path
 
 
@@ -129,7 +132,7 @@ def plot_h(
     ax.legend(loc="best")
     ax.set_title(title or "The augmented variable h (driven to zero)")
     ax.grid(alpha=0.3)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_omega_comparison(
@@ -160,7 +163,7 @@ def plot_omega_comparison(
     ax.legend(loc="best")
     ax.set_title(title or "The criterion Ω for the two strategies")
     ax.grid(alpha=0.3)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def _criterion_of(reference: SimulationLog, log: SimulationLog) -> np.ndarray:

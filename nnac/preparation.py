@@ -22,6 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from nnac.augmented import SINGULAR_TOLERANCE, AugmentedTask
+from nnac.checks import positive
 from nnac.controllers import NeuralAdaptiveController
 from nnac.exceptions import (
     ConfigurationError,
@@ -36,7 +37,7 @@ from nnac.placement import PathCheck, check_path
 from nnac.plant import Plant
 from nnac.posture import StartPosture, describe_posture
 from nnac.robot import Robot
-from nnac.simulation import simulate
+from nnac.simulation import check_log_memory, simulate
 from nnac.tasks import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
 from nnac.tuning import Tuning, tune
@@ -77,9 +78,8 @@ class PreparedRun:
     def plant(self) -> Plant:
         """The simulated arm for this run."""
         scenario = self.scenario
-        return Plant(
-            self.robot, scenario.period, integrator=self.integrator, substeps=scenario.substeps
-        )
+        return Plant(self.robot, scenario.period, integrator=self.integrator,
+                     substeps=scenario.substeps, joint_stops=scenario.joint_stops)  # fmt: skip
 
     def loop(self, *, limit_effort: bool = True) -> ClosedLoop:
         """The prepared task and controller as a :class:`~nnac.loop.ClosedLoop` at the scenario's
@@ -131,12 +131,37 @@ class PreparedRun:
                 self.task, self.controller, self.q0, duration=scenario.duration,
                 period=scenario.period, plant=self.plant(), observer=observer,
                 limit_effort=limit_effort, progress=progress, metadata=self.metadata(),
+                log_budget=scenario.max_log_gb * 2**30,
             )  # fmt: skip
         except (SimulationDivergedError, ViewerStoppedError) as error:
             error.log.attach_criterion(criterion)
             raise
         log.attach_criterion(criterion)
         return log
+
+
+def check_run_size(scenario, robot: Robot) -> None:
+    """Refuse a duration or period that is not a finite positive number of seconds, and a run whose
+    log would exceed the scenario's memory budget — before anything is sampled or allocated.
+
+    Raises:
+        ConfigurationError: naming the value, or the memory figure and what changes it.
+    """
+    for name in ("duration", "period"):
+        value = getattr(scenario, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigurationError(name, f"must be a number of seconds, got {value!r}")
+        positive(value, name, "s")
+    budget = positive(scenario.max_log_gb, "max_log_gb", "GiB")
+    if scenario.period > scenario.duration:
+        raise ConfigurationError(
+            "period", f"{scenario.period} s is longer than the run ({scenario.duration} s)"
+        )
+    steps = scenario.duration / scenario.period
+    dimension = robot.n if scenario.strategy_kind == "augmented" else robot.m
+    task_fields = {"h": robot.n - robot.m, "criterion": None} if dimension > robot.m else {}
+    check_log_memory(steps, robot.n, robot.m, {"esu": 3 * dimension, "theta": None},
+                     task_fields, budget * 2**30)  # fmt: skip
 
 
 def check_gravity(robot: Robot, share: np.ndarray, where: str) -> None:
@@ -253,6 +278,7 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
         ConfigurationError, TrajectoryError: for what cannot work, before any simulation.
     """
     kind = scenario.strategy_kind
+    check_run_size(scenario, robot)
     _warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
     start = robot.start_report() if scenario.q0 is None else describe_posture(robot, q0)

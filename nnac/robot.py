@@ -198,8 +198,8 @@ class Robot:
             spec = catalog.resolve(text)
             return cls(
                 spec.urdf,
-                tool_frame=tool_frame or spec.tool_frame,
-                axes=axes or spec.axes,
+                tool_frame=spec.tool_frame if tool_frame is None else tool_frame,
+                axes=spec.axes if axes is None else axes,
                 locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
                 name=spec.name,
                 package_dirs=spec.package_dirs,
@@ -211,7 +211,8 @@ class Robot:
         path = Path(text)
         if not path.suffix and not path.exists():
             catalog.resolve(text)  # raises UnknownRobotError listing the names
-        return cls(path, tool_frame=tool_frame, axes=axes or "xyz", locked_joints=locked_joints)
+        axes = "xyz" if axes is None else axes
+        return cls(path, tool_frame=tool_frame, axes=axes, locked_joints=locked_joints)
 
     def _check_axes(self, axes: str) -> str:
         if not isinstance(axes, str) or not axes:

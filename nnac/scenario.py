@@ -36,6 +36,8 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     integrator = "auto"        # "rk4", "euler", "implicit"; auto: rk4 unless the URDF's
                                # friction is too stiff for it, then implicit
     substeps = 1
+    joint_stops = true         # the plant stops the joints at the URDF's position limits
+    max_log_gb = 4.0           # a run whose log would need more memory is refused
 
     [strategy]
     kind = "cartesian"         # strategy 1; "augmented" is strategy 2 (h = Nᵀ∇Ω driven to 0)
@@ -108,6 +110,9 @@ class Scenario:
         trajectory: The ``[trajectory]`` table (see the module docstring).
         duration: Simulated time [s].  period: control period [s].
         integrator, substeps: How the plant is integrated (``"auto"``: see the module docstring).
+        joint_stops: The plant holds the joints inside the URDF's position limits (inelastic
+            stops, counted in the log); False lets them pass.
+        max_log_gb: The most memory the run's log may take [GiB]; a longer run is refused.
         strategy: The ``[strategy]`` table: ``kind`` (``"cartesian"`` or ``"augmented"``), the
             criterion and the h rows' gains.
         gain_mode: ``"paper"`` (:attr:`gains` as they are) or ``"auto"`` (derived by
@@ -131,6 +136,8 @@ class Scenario:
     period: float = 1e-3
     integrator: str = AUTO
     substeps: int = 1
+    joint_stops: bool = True
+    max_log_gb: float = 4.0
     strategy: dict = field(default_factory=lambda: {"kind": "cartesian"})
     gain_mode: str = "paper"
     gains: NeuralGains = field(default_factory=NeuralGains)
@@ -285,6 +292,8 @@ class Scenario:
             "period": self.period,
             "integrator": self.integrator,
             "substeps": self.substeps,
+            "joint_stops": self.joint_stops,
+            "max_log_gb": self.max_log_gb,
             "gain_mode": self.gain_mode,
             "gains": self.gains.to_dict(),
             "gain_overrides": self.gain_overrides,

@@ -16,6 +16,7 @@ import numpy as np
 from nnac.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
 from nnac.scenario import GAIN_MODES, Scenario, _check_keys, default_scenario
+from nnac.scenario_schema import check_types
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -25,6 +26,8 @@ else:  # pragma: no cover
 #: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve.
 _GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)}
+#: A scenario file is a few hundred bytes; anything this large is not one.
+MAX_FILE_BYTES = 1_000_000
 _TABLES = {"robot", "trajectory", "strategy", "simulation", "controller"}
 
 
@@ -101,7 +104,8 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     _check_keys(table, _TABLES, "scenario")
     for name, value in table.items():
         if not isinstance(value, dict):
-            raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}")
+            raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}"[:300])
+    check_types(table)
     changes = _robot_changes(dict(table.get("robot", {})))
     if "trajectory" in table:
         merged = dict(scenario.trajectory)
@@ -112,7 +116,8 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     if "strategy" in table:
         changes["strategy"] = {**scenario.strategy, **table["strategy"]}
     simulation = table.get("simulation", {})
-    _check_keys(simulation, {"duration", "period", "integrator", "substeps"}, "[simulation]")
+    _check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
+                             "max_log_gb"}, "[simulation]")  # fmt: skip
     changes.update(simulation)
     changes.update(_controller_changes(scenario, table.get("controller", {})))
     return replace(scenario, **changes)
@@ -131,8 +136,21 @@ def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     path = Path(path)
     if not path.is_file():
         raise ConfigurationError("scenario", f"{path}: no such file")
+    if path.stat().st_size > MAX_FILE_BYTES:
+        raise ConfigurationError(
+            "scenario", f"{path}: {path.stat().st_size} bytes, more than a scenario file's "
+            f"{MAX_FILE_BYTES}",
+        )  # fmt: skip
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as error:
+        raise ConfigurationError(
+            "scenario", f"{path}: not a UTF-8 text file (byte {error.start})"
+        ) from None
+    except RecursionError:
+        raise ConfigurationError(
+            "scenario", f"{path}: nested too deeply to be a scenario"
+        ) from None
     except tomllib.TOMLDecodeError as error:
         raise ConfigurationError("scenario", f"{path}: invalid TOML: {error}") from None
     robot = table.get("robot", {})

@@ -22,15 +22,18 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
-from nnac.log import LogRecorder, SimulationLog
+from nnac.log import LogRecorder, SimulationLog, field_width
 from nnac.loop import ClosedLoop
 from nnac.observer import Observer
 from nnac.plant import Plant
 from nnac.sensors import Sensor
-from nnac.tasks import Logged, Task
+from nnac.tasks import Logged, Task, reach
+from nnac.verdict import degradations
 
 #: A joint speed beyond this is taken as a runaway, not a motion [rad/s].
 RUNAWAY_SPEED = 1.0e3
+#: The most memory a run's log may take by default [bytes] (``nnac run --max-log-gb``).
+LOG_BUDGET = 4 * 2**30
 
 
 def simulate(
@@ -48,6 +51,7 @@ def simulate(
     limit_effort: bool = True,
     progress: bool = False,
     metadata: dict | None = None,
+    log_budget: float = LOG_BUDGET,
 ) -> SimulationLog:
     """Run the closed loop on a simulated arm and return its log.
 
@@ -64,9 +68,13 @@ def simulate(
         limit_effort: Clip τ to the URDF's effort limits (counted in the log).
         progress: A progress bar on stderr once the run takes more than 2 s of wall time.
         metadata: Extra entries for the log's metadata.
+        log_budget: The most memory the log may take [bytes]; a longer run is refused before
+            anything is allocated.
 
     Returns:
-        The log; ``status`` is ``"interrupted"`` if Ctrl-C stopped the run (the log keeps what ran).
+        The log; ``status`` is ``"interrupted"`` if Ctrl-C (or SIGTERM, SIGHUP under ``nnac``)
+        stopped the run (the log keeps what ran), ``"degraded"`` if it ended unhealthy
+        (:mod:`nnac.verdict`; the reasons in ``metadata["verdict"]``), else ``"complete"``.
 
     Raises:
         SimulationDivergedError: a non-finite or runaway state or torque, or a task or controller
@@ -94,6 +102,7 @@ def simulate(
         observer.start(period)
     fields = controller.diagnostic_fields() if isinstance(controller, Diagnosed) else {}
     task_fields = task.log_fields() if isinstance(task, Logged) else {}
+    check_log_memory(steps, robot.n, task.tool_dimension, fields, task_fields, log_budget)
     record = LogRecorder(steps, robot.n, task.tool_dimension, fields, task_fields)
     snap_every = 0 if snapshot_every is None else max(1, round(snapshot_every / period))
     start = wallclock.perf_counter()
@@ -108,7 +117,28 @@ def simulate(
         raise failure
     if observer is not None and observer.failure is not None:
         raise ViewerStoppedError(log, observer.failure)
+    if log.status == "complete":
+        reasons = degradations(log, reach(robot)[1])
+        if reasons:
+            log.status, log.metadata["verdict"] = "degraded", reasons
     return log
+
+
+def check_log_memory(steps, n, tool, fields, task_fields, budget: float) -> None:
+    """Refuse a run whose log would take more than ``budget`` bytes (before allocating it).
+
+    Raises:
+        ConfigurationError: with the figure, and what to change.
+    """
+    row = 8 * (3 * n + 2 * tool + field_width(fields) + field_width(task_fields) + 1) + 2
+    needed = (steps + 1) * row
+    if not needed <= budget:
+        raise ConfigurationError(
+            "duration",
+            f"{steps + 1:.3g} log rows of {row} bytes would need {needed / 2**30:.3g} GiB, over "
+            f"the log's budget of {budget / 2**30:.3g} GiB: shorten --duration, lengthen --period, "
+            "or raise --max-log-gb",
+        )
 
 
 def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
@@ -138,6 +168,7 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
             if k == steps:
                 break
             q, qd = plant.step(q, qd, tau, k * period)
+            record.stopped[k + 1] = plant.stopped
             if not (math.isfinite(q.sum()) and math.isfinite(qd.sum())):
                 what = "the joint state became non-finite"
                 return (
@@ -183,6 +214,7 @@ def _metadata(task, controller, plant, sensor, q0, duration, period, loop) -> di
         "period_s": period,
         "integrator": plant.integrator,
         "substeps": plant.substeps,
+        "joint_stops": plant.joint_stops,
         "sensor": sensor.to_dict(),
         "task": task.to_dict(),
         "controller": controller.to_dict(),

@@ -24,9 +24,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from nnac.atomic import AtomicFile
 from nnac.exceptions import ViewerError
-from nnac.log import AtomicFile, SimulationLog
-from nnac.meshcat_process import MeshcatServer, server_errors
+from nnac.log import SimulationLog
+from nnac.meshcat_process import LOOPBACK, MeshcatServer, server_errors
 from nnac.observer import Observer
 from nnac.robot import Robot
 
@@ -52,20 +53,23 @@ class Viewer:
 
     Args:
         robot: The arm to draw.
-        port: The web port; None takes the first free one from 7000.
+        port: The web port, 1–65535; None takes the first free one from 7000.
+        host: The address the server listens on: this machine only by default; another one is
+            warned about (anyone who reaches it can watch).
 
     Raises:
         ViewerError: if the server cannot start or the URDF's visuals cannot be loaded.
+        ConfigurationError: a port outside 1–65535.
     """
 
-    def __init__(self, robot: Robot, port: int | None = None):
+    def __init__(self, robot: Robot, port: int | None = None, host: str = LOOPBACK):
         try:
             import meshcat
             from pinocchio.visualize import MeshcatVisualizer
         except ImportError as error:
             raise ViewerError(f"the viewer needs meshcat: {error}") from None
         self.robot = robot
-        self.server = MeshcatServer(port)
+        self.server = MeshcatServer(port, host=host)
         try:
             import zmq
 

@@ -163,6 +163,10 @@ class NeuralGains:
         return asdict(self)
 
 
+#: The most hidden neurons a row network may have: the weights and the per-step cost grow with it.
+MAX_HIDDEN = 1000
+
+
 @dataclass(frozen=True)
 class NetworkShape:
     """Sizes and initialisation of the approximators of eq. 5.
@@ -185,8 +189,13 @@ class NetworkShape:
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
                 raise ConfigurationError(name, f"must be a whole number >= 1, got {value!r}")
-        if not isinstance(self.seed, (int, np.integer)) or isinstance(self.seed, bool):
-            raise ConfigurationError("seed", f"must be a whole number, got {self.seed!r}")
+            if value > MAX_HIDDEN:
+                raise ConfigurationError(
+                    name, f"{value} hidden neurons: at most {MAX_HIDDEN} (the paper uses 5)"
+                )
+        seed = self.seed
+        if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+            raise ConfigurationError("seed", f"must be a whole number >= 0, got {seed!r}")
         if not (np.isfinite(self.init_range) and self.init_range >= 0):
             raise ConfigurationError("init_range", f"must be >= 0, got {self.init_range!r}")
 
