@@ -71,11 +71,10 @@ def test_strategy_2_keeps_the_criterion_bounded_where_strategy_1_lets_it_grow(
     }
     assert omega["augmented"].max() < 1.0
     assert omega["cartesian"].max() > 5 * omega["augmented"].max()
-    late, early = (
-        twenty_second_runs[name]["cartesian"].t >= 15,
-        twenty_second_runs[name]["cartesian"].t <= 5,
-    )
-    assert omega["cartesian"][late].mean() > omega["cartesian"][early].mean()
+    # and strategy 1 does not come back: at the end too its Ω is far above strategy 2's (on the
+    # Panda it ends held by its joint limits)
+    late = twenty_second_runs[name]["cartesian"].t >= 15
+    assert omega["cartesian"][late].mean() > 5 * omega["augmented"][late].mean()
 
 
 FOUR_JOINT_ARM = """<?xml version="1.0"?>
@@ -121,30 +120,26 @@ def write_four_joint_arm(folder):
     return path
 
 
-def test_a_users_urdf_runs_through_the_cli(tmp_path):
+def test_a_users_urdf_runs_through_the_cli(tmp_path, capsys):
     urdf = write_four_joint_arm(tmp_path)
     out = tmp_path / "out"
-    # this arm's light last link makes the paper's h-row K_v = 10 too stiff at 1 ms (the run says so
-    # and refuses); 2 is within reach
-    for strategy, extra in (("cartesian", []), ("augmented", ["--h-kv", "2"])):
-        args = [
-            "run",
-            "--urdf",
-            str(urdf),
-            "--tool",
-            "tip",
-            "--axes",
-            "xyz",
-            "--strategy",
-            strategy,
-        ]
-        code = main([*args, *extra, "--duration", "1.0", "--out", str(out / strategy), "--quiet"])
-
-        assert code == 0
+    # strategy 1 leaves this arm's self-motion free, and its narrow joint ranges stop it: the run
+    # ends, degraded (status 3), and says why; strategy 2 holds the self-motion
+    for strategy, expected in (("cartesian", 3), ("augmented", 0)):
+        args = ["run", "--urdf", str(urdf), "--tool", "tip", "--axes", "xyz", "--strategy", strategy]
+        code = main([*args, "--duration", "1.0", "--out", str(out / strategy), "--quiet"])
+        err = capsys.readouterr().err
+        assert code == expected, err
         log = SimulationLog.load(out / strategy / "log")
         assert log.q.shape == (1001, 4) and np.all(np.isfinite(log.q))
         assert log.metadata["robot"] == "fourbar"
         assert (out / strategy / "tool_path.png").is_file()
+        stopped = int(log.stopped.sum())
+        if expected:
+            assert log.status == "degraded"
+            assert f"{stopped / 1001:.1%} of the steps with a joint held at a position limit" in err
+        else:
+            assert log.status == "complete" and stopped <= 0.01 * 1001
 
 
 def test_mesh_paths_resolve_relative_to_the_urdf(tmp_path):

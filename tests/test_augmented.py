@@ -203,10 +203,9 @@ def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(pa
     task.reset(cartesian.q[0])
     wandering = np.array([task.measure(q)[0][3:] for q in cartesian.q[::10]]) / task.scale
     assert np.abs(augmented.h[-1]).max() <= 0.01 * np.abs(wandering).max()
-    # strategy 1 lets the redundant joints wind: Ω ends two orders of magnitude above strategy 2's
-    assert _rest_omega(cartesian, weights)[-1] > 100 * _rest_omega(augmented, weights).max()
-    omega = _rest_omega(cartesian, weights)
-    assert omega[cartesian.t >= 15.0].mean() > 3 * omega[cartesian.t <= 5.0].mean()  # still growing
+    # strategy 1 lets the redundant joints fall into their limits: Ω ends far above strategy 2's
+    assert _rest_omega(cartesian, weights)[-1] > 30 * _rest_omega(augmented, weights).max()
+    assert cartesian.stopped[cartesian.t >= 15.0].mean() > 0.2 and not augmented.stopped.any()
 
 
 def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):

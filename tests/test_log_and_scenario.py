@@ -206,10 +206,14 @@ def test_cli_runs_a_line_without_adaptation(tmp_path):
     out = tmp_path / "line"
     code = main(["run", "--trajectory", "line", "--goal", "0.4,0.7", "--line-duration", "0.5",
                  "--duration", "1.0", "--no-adaptation", "--no-figures", "--out", str(out), "--quiet"])  # fmt: skip
-    assert code == 0
     log = SimulationLog.load(out / "log")
     np.testing.assert_allclose(log.xd[-1], [0.4, 0.7])
     assert log.metadata["scenario"]["adaptation"] is False
+    # without adaptation nothing holds the arm up against gravity: the run ends, but degraded
+    sag = log.rms_error(0.5)
+    assert sag > 0.12  # 10 % of planar3r's 1.2 m reach
+    assert code == 3 and log.status == "degraded"
+    assert log.metadata["verdict"][0].startswith(f"tracking lost: RMS error {sag * 1e3:.1f} mm")
 
 
 def test_cli_reports_errors_in_one_line(tmp_path, capsys):
@@ -315,17 +319,17 @@ def test_unknown_strategy_and_criterion(tmp_path):
 @pytest.mark.parametrize(
     ("text", "message"),
     [
-        ('[robot]\nq0 = "abc"', r"scenario: an entry has the wrong type or value"),
+        ('[robot]\nq0 = "abc"', r"robot\.q0: must be a list of numbers, got 'abc'"),
         (
             '[simulation]\nduration = "2"',
-            r"simulation.duration: must be a number of seconds, got '2'",
+            r"simulation\.duration: must be a number, got '2'",
         ),
         (
             '[controller]\nadaptation = "false"',
             r"controller.adaptation: must be true or false, got 'false'",
         ),
         ('robot = "panda"', r"\[robot\]: must be a table of keys, got 'panda'"),
-        ('[trajectory]\nradius = "x"', r"circle radius: must be a number > 0, got 'x'"),
+        ('[trajectory]\nradius = "x"', r'trajectory\.radius: must be a number or "auto", got \'x\''),
     ],
 )
 def test_scenario_values_of_the_wrong_type(tmp_path, text, message):
@@ -357,7 +361,9 @@ def test_cli_errors_on_output_paths_and_speed_are_one_line(tmp_path, capsys):
     blocker = tmp_path / "file"
     blocker.write_text("")
     assert main(["run", "--out", str(blocker), "--duration", "0.1"]) == 2
-    assert "nnac: error: [Errno 17] File exists" in capsys.readouterr().err
+    assert capsys.readouterr().err == (
+        f"nnac: error: --out: cannot use {blocker} as a results folder: File exists\n"
+    )
     assert main(["run", "--speed", "0", "--duration", "0.1", "--out", str(tmp_path / "o")]) == 2
     assert "nnac: error: --speed: must be > 0" in capsys.readouterr().err
 

@@ -316,8 +316,9 @@ def test_nnac_info_reports_the_posture_its_margins_and_the_loads(capsys):
 def test_derived_gains_are_printed_and_kept_in_the_log(tmp_path, capsys):
     entry = ARMS["so101"]
     out = tmp_path / "out"
+    # strategy 2: on this arm strategy 1's free wrist roll spins into its joint limit at once
     code = main(["run", "--urdf", str(entry.urdf), "--tool", entry.tool, "--duration", "0.3",
-                 "--no-figures", "--out", str(out), "--quiet"])  # fmt: skip
+                 "--strategy", "augmented", "--no-figures", "--out", str(out), "--quiet"])  # fmt: skip
     assert code == 0
     printed = capsys.readouterr().out
     assert "gains auto: ω = " in printed and "start posture [" in printed
