@@ -2,44 +2,82 @@
 
 from __future__ import annotations
 
+import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from nnac.exceptions import UrdfError
 from nnac.urdf import UrdfDescription
 
+#: The mesh formats a URDF's visuals may name (what Pinocchio's loaders read).
+MESH_SUFFIXES = (".stl", ".dae", ".obj", ".ply", ".mesh", ".glb", ".gltf")
+
 
 def resolve_mesh_uri(uri: str, urdf_path: Path | None, package_dirs: tuple[Path, ...] = ()) -> Path:
-    """The file a URDF ``<mesh filename>`` points at.
+    """The file a URDF ``<mesh filename>`` points at, never outside the folder the URI names.
 
     * ``package://NAME/rest``: ``DIR/NAME/rest`` for each of ``package_dirs``, then the URDF file's
-      ancestors: an ancestor folder called NAME (a ROS package), or ``ANCESTOR/NAME/rest``.
-    * ``file:///abs/path``: that path.
-    * a relative path: relative to the URDF file's folder.
+      ancestors: an ancestor folder called NAME (a ROS package), or ``ANCESTOR/NAME/rest``. The file
+      must lie inside that package folder (NAME itself a plain folder name).
+    * ``file:///abs/path`` or an absolute path: that path, which must lie inside the URDF file's
+      folder (or its subfolders).
+    * a relative path: relative to the URDF file's folder, and inside it.
+
+    Only mesh files (:data:`MESH_SUFFIXES`) are looked for.
+
+    A URDF given as text has the working directory for its folder. "Inside" is checked before
+    anything is opened, with the URI's ``..`` collapsed (see :func:`_inside` for symbolic links).
 
     Raises:
-        UrdfError: if no such file exists, naming the URI and every place searched.
+        UrdfError: if the URI is not of a mesh file or leaves its folder (``package://../..``,
+            ``../../etc/passwd``), or if no such file exists, naming the URI (and every place
+            searched).
     """
-    searched: list[Path] = []
+    urdf_folder = Path(urdf_path).resolve().parent if urdf_path is not None else Path.cwd()
     if uri.startswith("package://"):
         package, _, rest = uri[len("package://") :].partition("/")
-        candidates = [Path(d) / package / rest for d in package_dirs]
+        if package in ("", ".", "..") or "\\" in package:
+            raise UrdfError(f"mesh {uri!r} names no package folder", urdf_path, uri)
+        roots = [Path(d) / package for d in package_dirs]
         if urdf_path is not None:
             for ancestor in Path(urdf_path).resolve().parents:
                 if ancestor.name == package:
-                    candidates.append(ancestor / rest)
-                candidates.append(ancestor / package / rest)
-    elif uri.startswith("file://"):
-        candidates = [Path(uri[len("file://") :])]
+                    roots.append(ancestor)
+                if ancestor.parent != ancestor:  # not /NAME: the system's folders are no package
+                    roots.append(ancestor / package)
+        candidates = [(root, root / rest) for root in roots]
+        outside = f"package {package!r}"
     else:
-        base = Path(urdf_path).resolve().parent if urdf_path is not None else Path.cwd()
-        candidates = [Path(uri) if Path(uri).is_absolute() else base / uri]
-    for candidate in candidates:
-        searched.append(candidate)
+        relative = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
+        candidates = [(urdf_folder, relative if relative.is_absolute() else urdf_folder / relative)]
+        outside = f"the URDF's folder {urdf_folder}"
+    for root, candidate in candidates:
+        # refused before it is looked at: whether a file outside exists is no business of the URDF
+        if not _inside(candidate, root):
+            raise UrdfError(f"mesh {uri!r} points outside {outside}", urdf_path, uri)
+    if Path(uri).suffix.lower() not in MESH_SUFFIXES:
+        raise UrdfError(
+            f"mesh {uri!r} is not a mesh file (nnac reads {', '.join(MESH_SUFFIXES)})",
+            urdf_path, uri,
+        )  # fmt: skip
+    for _, candidate in candidates:
         if candidate.is_file():
             return candidate
-    where = ", ".join(str(p) for p in searched[:6]) + (" …" if len(searched) > 6 else "")
+    searched = [str(candidate) for _, candidate in candidates]
+    where = ", ".join(searched[:6]) + (" …" if len(searched) > 6 else "")
     raise UrdfError(f"mesh {uri!r} not found (looked in: {where})", urdf_path, uri)
+
+
+def _inside(candidate: Path, root: Path) -> bool:
+    """Whether ``candidate`` lies in ``root``, with ``..`` collapsed or with links followed.
+
+    Either suffices: the URDF's text controls the ``..`` (collapsed without looking at the disk, it
+    must stay in), not the links on disk; following links keeps a package reached through one (a
+    ROS symlink install links each mesh to the source tree) and an absolute path through a linked
+    folder inside.
+    """
+    lexical = Path(os.path.normpath(candidate)).is_relative_to(os.path.normpath(root))
+    return lexical or candidate.resolve().is_relative_to(root.resolve())
 
 
 def visual_meshes(

@@ -4,7 +4,8 @@ Pinocchio's URDF parser reports few problems clearly: a missing link or a broken
 generic ``ValueError`` or a crash deep in the model. This module reads the file twice, once with the
 standard XML parser (syntax, with line numbers) and once with yourdfpy (an independent URDF reader),
 checks the kinematic tree (one root, every parent and child link defined, each link with one parent,
-no floating or planar joints), and works out the serial chain from the root link to a tool frame.
+no loop, no floating or planar joints), and works out the serial chain from the root link to a tool
+frame. Size limits and the physical checks (masses, inertias, axes) are in :mod:`nnac.urdf_checks`.
 
 Continuous joints are rewritten as revolute joints with unbounded limits before Pinocchio loads the
 model: Pinocchio would represent them by (cos q, sin q), nq = 2 per joint, which breaks the one angle per
@@ -16,11 +17,13 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from nnac import urdf_checks
 from nnac.exceptions import FrameNotFoundError, UrdfError
 
 #: Joint types nnac can control: one real coordinate per joint.
@@ -49,6 +52,7 @@ class UrdfJoint:
     upper: float  # upper position limit [rad or m], +inf where none
     effort_given: bool = True  # False where the file gives no (or a non-positive) effort limit
     limits_given: bool = True  # False where the file gives no (or an empty) position range
+    mimics: str | None = None  # the joint its <mimic> element names, None for an ordinary joint
 
     @property
     def movable(self) -> bool:
@@ -67,6 +71,7 @@ class UrdfDescription:
         root_link: The one link that is nobody's child (Pinocchio's world frame).
         links: All link names, in file order.
         joints: All joints, by name, in file order.
+        link_masses: Link name → mass [kg], 0 for a link without ``<inertial>``.
     """
 
     path: Path | None
@@ -75,6 +80,7 @@ class UrdfDescription:
     root_link: str
     links: tuple[str, ...]
     joints: dict[str, UrdfJoint]
+    link_masses: Mapping[str, float] = field(default_factory=dict)
 
     @property
     def frame_names(self) -> tuple[str, ...]:
@@ -113,6 +119,8 @@ class UrdfDescription:
 
         Raises:
             FrameNotFoundError: if ``frame`` does not exist.
+            UrdfError: if the chain holds a mimic joint or moves no mass
+                (:func:`nnac.urdf_checks.check_chain`).
         """
         link = self.link_of_frame(frame)
         by_child = {joint.child: joint for joint in self.joints.values()}
@@ -120,11 +128,15 @@ class UrdfDescription:
         if frame in self.joints:
             chain.append(frame)
             link = self.joints[frame].parent
-        while link != self.root_link:
-            joint = by_child[link]
-            chain.append(joint.name)
-            link = joint.parent
-        return tuple(reversed(chain))
+        # bounded, so that a description built by hand around a loop cannot hang here
+        while link != self.root_link and link in by_child and len(chain) <= len(self.joints):
+            chain.append(by_child[link].name)
+            link = by_child[link].parent
+        if link != self.root_link:
+            raise UrdfError(f"no path from {self.root_link!r} to {frame!r}", self.path, frame)
+        chain.reverse()
+        urdf_checks.check_chain(self, tuple(chain), frame)
+        return tuple(chain)
 
     def default_tool_frame(self) -> str:
         """The tool frame to use when the user names none: the single leaf link of a serial chain.
@@ -201,6 +213,7 @@ def _joint_with_limits(
         upper,
         effort_given,
         limits_given,
+        None if element.find("mimic") is None else element.find("mimic").get("joint", ""),
     )
 
 
@@ -223,6 +236,12 @@ def _check_tree(links: tuple[str, ...], joints: dict[str, UrdfJoint], path: Path
                 path,
                 joint.name,
             )
+        if joint.parent == joint.child:
+            raise UrdfError(
+                f"joint {joint.name!r} has link {joint.child!r} as both parent and child",
+                path,
+                joint.name,
+            )
         for role, link in (("parent", joint.parent), ("child", joint.child)):
             if link not in link_set:
                 raise UrdfError(
@@ -239,17 +258,14 @@ def _check_tree(links: tuple[str, ...], joints: dict[str, UrdfJoint], path: Path
             )
         children[joint.child] = joint.name
     roots = [link for link in links if link not in children]
-    if len(roots) != 1:
+    if len(roots) > 1:
         raise UrdfError(
-            "the links do not form one tree: "
-            + (
-                "every link is some joint's child (a loop)"
-                if not roots
-                else f"{len(roots)} links have no parent ({', '.join(map(repr, roots))}), "
-                "so some have no path from the base"
-            ),
+            f"the links do not form one tree: {len(roots)} links have no parent "
+            f"({', '.join(map(repr, roots))}), so some have no path from the base",
             path,
         )
+    # every link has at most one parent: a link the root does not reach is on or below a loop
+    urdf_checks.refuse_loops(links, joints, roots[0] if roots else None, path)
     return roots[0]
 
 
@@ -279,16 +295,23 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
 
     Raises:
         UrdfError: missing file, malformed XML (with line and column), a joint naming an undefined
-            link, a link with two parents, several roots, a floating or planar joint, a revolute or
-            prismatic joint without limits.
+            link, a link with two parents, several roots, a loop, a floating or planar joint, a
+            revolute or prismatic joint without limits, and what :mod:`nnac.urdf_checks` refuses
+            (too large, a DTD, impossible masses and inertias, zero axes).
     """
     path = None if is_string else Path(source)
     if path is not None:
         if not path.is_file():
             raise UrdfError("no such URDF file", path)
-        text = path.read_text(encoding="utf-8")
+        urdf_checks.check_byte_size(path.stat().st_size, path)  # before reading it
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as error:
+            raise UrdfError(f"cannot read the file as UTF-8 text: {error}", path) from None
     else:
         text = str(source)
+        urdf_checks.check_byte_size(len(text.encode("utf-8", "replace")), path)
+    urdf_checks.refuse_dtd(text, path)
     try:
         root = ET.fromstring(text)
     except ET.ParseError as error:
@@ -296,6 +319,7 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
         raise UrdfError(f"malformed XML at line {line}, column {column}: {error}", path) from None
     if root.tag != "robot":
         raise UrdfError(f"the root element is <{root.tag}>, not <robot>", path, root.tag)
+    urdf_checks.check_counts(root, path)  # before the work that grows with the model
     links = tuple(element.get("name", "") for element in root.findall("link"))
     if not links:
         raise UrdfError("the file defines no <link>", path, "link")
@@ -306,6 +330,8 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
         raise UrdfError(f"link {duplicates[0]!r} is defined twice", path, duplicates[0])
     joints = _parse_joints(root, path)
     root_link = _check_tree(links, joints, path)
+    urdf_checks.check_joint_geometry(root, path)
+    masses = urdf_checks.check_inertials(root, urdf_checks.moving_links(joints, root_link), path)
     _cross_read_with_yourdfpy(text, path, links, joints)
     _rewrite_continuous(root)
     return UrdfDescription(
@@ -315,6 +341,7 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
         root_link=root_link,
         links=links,
         joints=joints,
+        link_masses=masses,
     )
 
 
