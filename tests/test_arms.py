@@ -126,7 +126,17 @@ def test_a_users_urdf_runs_through_the_cli(tmp_path, capsys):
     # strategy 1 leaves this arm's self-motion free, and its narrow joint ranges stop it: the run
     # ends, degraded (status 3), and says why; strategy 2 holds the self-motion
     for strategy, expected in (("cartesian", 3), ("augmented", 0)):
-        args = ["run", "--urdf", str(urdf), "--tool", "tip", "--axes", "xyz", "--strategy", strategy]
+        args = [
+            "run",
+            "--urdf",
+            str(urdf),
+            "--tool",
+            "tip",
+            "--axes",
+            "xyz",
+            "--strategy",
+            strategy,
+        ]
         code = main([*args, "--duration", "1.0", "--out", str(out / strategy), "--quiet"])
         err = capsys.readouterr().err
         assert code == expected, err

@@ -329,7 +329,10 @@ def test_unknown_strategy_and_criterion(tmp_path):
             r"controller.adaptation: must be true or false, got 'false'",
         ),
         ('robot = "panda"', r"\[robot\]: must be a table of keys, got 'panda'"),
-        ('[trajectory]\nradius = "x"', r'trajectory\.radius: must be a number or "auto", got \'x\''),
+        (
+            '[trajectory]\nradius = "x"',
+            r'trajectory\.radius: must be a number or "auto", got \'x\'',
+        ),
     ],
 )
 def test_scenario_values_of_the_wrong_type(tmp_path, text, message):
