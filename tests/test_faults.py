@@ -102,6 +102,25 @@ def test_a_second_run_into_a_folder_in_use_is_refused(tmp_path, capsys):
     assert main(["run", "--duration", "0.1", "--out", str(folder), "--quiet"]) == 0
 
 
+def test_two_nnac_processes_cannot_share_a_results_folder(tmp_path):
+    folder = tmp_path / "shared"
+    first = subprocess.Popen([*NNAC, "run", "--duration", "400", "--out", str(folder), "--quiet"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    try:
+        _wait_for(lambda: (folder / LOCK_NAME).exists(), 120, "the first run did not start")
+        second = subprocess.run([*NNAC, "run", "--duration", "0.1", "--out", str(folder)],
+                                capture_output=True, text=True, timeout=120)  # fmt: skip
+    finally:
+        first.send_signal(signal.SIGTERM)
+        first.wait(timeout=120)
+    assert second.returncode == 2
+    assert second.stderr == (f"nnac: error: --out: {folder} is in use by another nnac run "
+                             f"(pid {first.pid}): choose another folder, or wait for that run to "
+                             "end\n")  # fmt: skip
+    assert first.returncode == 143
+    assert SimulationLog.load(folder / "log").status == "interrupted"  # the first run's, whole
+
+
 def test_a_run_without_figures_leaves_no_stale_ones(tmp_path):
     folder = tmp_path / "run"
     assert main(["run", "--duration", "0.2", "--out", str(folder), "--quiet"]) == 0

@@ -78,6 +78,20 @@ def test_exported_html_plays_offline(tmp_path):
     assert changed(shot, empty).sum() > 500
 
 
+def test_the_readmes_export_command_writes_the_page_outside_the_results_folder(
+    tmp_path, monkeypatch, capsys
+):
+    from nnac.cli import main
+
+    monkeypatch.chdir(tmp_path)  # `nnac run --duration 0.5 --export-html run.html`, as printed
+    code = main(
+        ["run", "--duration", "0.5", "--export-html", "run.html", "--out", "out", "--quiet"]
+    )
+    assert code == 0, capsys.readouterr().err
+    assert (tmp_path / "run.html").stat().st_size > 1000
+    assert "run.html)" in capsys.readouterr().out
+
+
 def test_a_port_in_use_is_a_clear_error():
     from nnac.visualization import Viewer, ViewerError
 
