@@ -27,6 +27,7 @@ from nnac.exceptions import (
     TaskAxesError,
     UrdfError,
 )
+from nnac.jacobian_derivatives import HessianLayout
 from nnac.meshes import visual_meshes
 from nnac.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
 from nnac.urdf import UrdfDescription, read_urdf
@@ -152,6 +153,7 @@ class Robot:
             else self.check_within_limits(start_posture, "start_posture")
         )
         self._start_report = None
+        self._hessians: HessianLayout | None = None
 
     @property
     def start_posture(self) -> np.ndarray:
@@ -313,15 +315,11 @@ class Robot:
     def jacobian_derivatives(self, q: np.ndarray) -> np.ndarray:
         """All partial derivatives ∂J/∂q_k [m/rad²], shape (n, m, n); entry k is ∂J/∂q_k.
 
-        Exact: Pinocchio's J̇ for a unit velocity along joint k.
+        Exact, in one pass of the kinematics (:mod:`nnac.jacobian_derivatives`).
         """
-        derivatives = np.empty((self.n, self.m, self.n))
-        unit = np.zeros(self.n)
-        for k in range(self.n):
-            unit[:] = 0.0
-            unit[k] = 1.0
-            derivatives[k] = self.jacobian_time_derivative(q, unit)
-        return derivatives
+        if self._hessians is None:
+            self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
+        return self._hessians.derivatives(q)[:, self._rows, :]
 
     # ------------------------------------------------------------------ ground truth
 

@@ -113,6 +113,42 @@ def test_jacobian_partial_derivatives_match_central_differences(name, rng):
     assert _relative_error(exact, numeric) < 1e-6
 
 
+def test_jacobian_derivatives_take_one_pass_and_match_on_every_collection_and_random_arm(
+    tmp_path, rng
+):
+    """The one-pass kinematic Hessian, read with the layout found at first use, on arms of every
+    shape (prismatic joints, locked fingers, 2 to 10 joints): central differences to 1e-6."""
+    import warnings
+
+    from nnac import Robot
+    from nnac.collection import example_robot_data_arms, random_arms
+
+    entries = example_robot_data_arms() + random_arms(tmp_path, 6, first_seed=40)
+    for entry in entries:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            robot = Robot(entry.urdf, tool_frame=entry.tool, axes=entry.axes)
+        q = random_configuration(robot, rng)
+        exact = robot.jacobian_derivatives(q)
+        numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
+        assert _relative_error(exact, numeric) < 1e-6, entry.name
+        assert robot._hessians.layout != "n-pass", entry.name  # the one-pass tensor is used
+
+
+def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, rng):
+    from nnac import Robot, jacobian_derivatives
+
+    monkeypatch.setattr(
+        jacobian_derivatives, "_arranged", lambda buffer, layout, n: np.zeros((n, 6, n))
+    )
+    robot = Robot.load("panda")  # a fresh robot: its layout is found under the patch
+    q = random_configuration(robot, rng)
+    exact = robot.jacobian_derivatives(q)
+    assert robot._hessians.layout == "n-pass"
+    numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
+    assert _relative_error(exact, numeric) < 1e-6
+
+
 @pytest.mark.parametrize("name", robot_names())
 def test_mdot_minus_two_c_is_skew(name, rng):
     robot = load_robot(name)
