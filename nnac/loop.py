@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac._fast import clip_in_place
 from nnac.atomic import AtomicFile
 from nnac.checks import positive
 from nnac.controllers.base import (
@@ -137,14 +138,27 @@ class ClosedLoop:
             raise
         except NnacError as error:  # the task or controller refused mid-run
             raise ControlLoopError(k * self.period, str(error)) from None
+        tau = self._torque(tau, k)
+        if self.limit_effort:
+            self.saturated = clip_in_place(tau, self._lower, self._upper)
+        self._k = k + 1
+        return tau
+
+    def _torque(self, tau, k: int) -> np.ndarray:
+        """The controller's τ as the loop's own float64 copy (clipping must not touch the
+        controller's buffer), checked for shape and finiteness."""
+        try:
+            tau = np.array(tau, dtype=np.float64)
+        except (TypeError, ValueError):
+            tau = None
+        if tau is None or tau.shape != self._shape:
+            shape = "not numbers" if tau is None else f"shape {tau.shape}"
+            raise ControlLoopError(
+                k * self.period, f"the controller returned a torque of {shape}, not {self._shape}"
+            )
         if not math.isfinite(tau.sum()):
             raise ControlLoopError(k * self.period, self.diagnose("the controller returned a "
                                                                  "non-finite torque"))  # fmt: skip
-        if self.limit_effort:
-            clipped = np.minimum(np.maximum(tau, self._lower), self._upper)
-            self.saturated = bool(np.any(clipped != tau))
-            tau = clipped
-        self._k = k + 1
         return tau
 
     @property

@@ -12,6 +12,7 @@ import math
 import numpy as np
 import pinocchio as pin
 
+from nnac._fast import stop_in_place
 from nnac.checks import non_negative, positive
 from nnac.exceptions import ConfigurationError
 from nnac.robot import Robot
@@ -165,10 +166,5 @@ class Plant:
 
     def _stop(self, q: np.ndarray, qd: np.ndarray):
         """Joints past a limit put back at it, their velocity into it removed (inelastic)."""
-        below, above = q < self._lower, q > self._upper
-        self.stopped = bool(below.any() or above.any())
-        if not self.stopped:
-            return q, qd
-        q = np.minimum(np.maximum(q, self._lower), self._upper)
-        qd = np.where((below & (qd < 0.0)) | (above & (qd > 0.0)), 0.0, qd)
+        self.stopped = stop_in_place(q, qd, self._lower, self._upper)
         return q, qd

@@ -8,12 +8,12 @@ robot → task signals → controller → τ → plant → log.
 
 from __future__ import annotations
 
-import math
 import sys
 import time as wallclock
 
 import numpy as np
 
+from nnac._fast import state_health
 from nnac.checks import positive
 from nnac.controllers.base import Adaptive, Controller, Diagnosed
 from nnac.exceptions import (
@@ -169,20 +169,12 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
                 break
             q, qd = plant.step(q, qd, tau, k * period)
             record.stopped[k + 1] = plant.stopped
-            if not (math.isfinite(q.sum()) and math.isfinite(qd.sum())):
-                what = "the joint state became non-finite"
-                return (
-                    done,
-                    "diverged",
-                    SimulationDivergedError((k + 1) * period, loop.diagnose(what)),
-                )
-            if np.abs(qd).max() > RUNAWAY_SPEED:
-                what = f"a joint speed exceeded {RUNAWAY_SPEED:g} rad/s"
-                return (
-                    done,
-                    "diverged",
-                    SimulationDivergedError((k + 1) * period, loop.diagnose(what)),
-                )
+            health = state_health(q, qd, RUNAWAY_SPEED)
+            if health:
+                what = ("the joint state became non-finite" if health == 1
+                        else f"a joint speed exceeded {RUNAWAY_SPEED:g} rad/s")  # fmt: skip
+                return done, "diverged", SimulationDivergedError((k + 1) * period,
+                                                                 loop.diagnose(what))  # fmt: skip
             if k % 1000 == 0:
                 bar.update(k * period)
     except KeyboardInterrupt:

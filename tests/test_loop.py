@@ -328,3 +328,61 @@ def test_the_loop_check_puts_the_limit_where_the_simulated_loop_goes_unstable(pl
     assert stiffness.product == pytest.approx(2.0, rel=0.03)
     with pytest.raises(ConfigurationError, match="too stiff for the control period"):
         ClosedLoop(task, NeuralAdaptiveController(NeuralGains(kv=high * 1.03)), 1e-3).reset(q0)
+
+
+class _Returning:
+    """A controller that returns whatever it was given, from its own buffer."""
+
+    def __init__(self, tau):
+        self.tau = tau
+
+    def reset(self, task, period):
+        pass
+
+    def compute(self, signals):
+        return self.tau
+
+    def to_dict(self):
+        return {"kind": "returning"}
+
+
+def test_the_loop_clips_its_own_copy_and_refuses_a_torque_that_is_not_one(planar3r):
+    from nnac import ControlLoopError
+
+    buffer = np.array([1e4, -1e4, 1.0])
+    task = CartesianTask(planar3r, Circle.starting_at(planar3r.position(planar3r.start_posture),
+                                                      0.1, 5.0))  # fmt: skip
+    loop = ClosedLoop(task, _Returning(buffer), 1e-3)
+    loop.reset(planar3r.start_posture)
+    tau = loop.step(planar3r.start_posture, np.zeros(3))
+    np.testing.assert_array_equal(tau, np.clip(buffer, -planar3r.effort_limits,
+                                               planar3r.effort_limits))  # fmt: skip
+    assert loop.saturated and buffer[0] == 1e4  # the controller's own array is left alone
+    for bad, message in (([1.0, 2.0], r"a torque of shape \(2,\), not \(3,\)"),
+                         ("abc", "a torque of not numbers"),
+                         ([np.nan, 0.0, 0.0], "non-finite torque")):  # fmt: skip
+        loop = ClosedLoop(task, _Returning(bad), 1e-3)
+        loop.reset(planar3r.start_posture)
+        with pytest.raises(ControlLoopError, match=message):
+            loop.step(planar3r.start_posture, np.zeros(3))
+
+
+def test_the_compiled_stop_clip_and_health_checks_match_numpy(rng):
+    from nnac._fast import clip_in_place, state_health, stop_in_place
+
+    for _ in range(200):
+        n = int(rng.integers(1, 9))
+        lower, upper = -rng.uniform(0.1, 2.0, n), rng.uniform(0.1, 2.0, n)
+        q, qd, tau = rng.normal(scale=1.5, size=(3, n))
+        clipped = tau.copy()
+        assert clip_in_place(clipped, lower, upper) == bool(np.any((tau < lower) | (tau > upper)))
+        np.testing.assert_array_equal(clipped, np.minimum(np.maximum(tau, lower), upper))
+        q2, qd2 = q.copy(), qd.copy()
+        below, above = q < lower, q > upper
+        assert stop_in_place(q2, qd2, lower, upper) == bool(np.any(below | above))
+        np.testing.assert_array_equal(q2, np.minimum(np.maximum(q, lower), upper))
+        np.testing.assert_array_equal(qd2, np.where((below & (qd < 0)) | (above & (qd > 0)), 0, qd))
+    assert state_health(np.zeros(3), np.array([0.0, 2e3, 0.0]), 1e3) == 2
+    assert state_health(np.array([0.0, np.nan, 0.0]), np.zeros(3), 1e3) == 1
+    assert state_health(np.zeros(3), np.array([0.0, np.inf, 0.0]), 1e3) == 1
+    assert state_health(np.zeros(3), np.full(3, 999.0), 1e3) == 0
