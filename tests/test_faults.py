@@ -37,6 +37,15 @@ def _wait_for(predicate, timeout: float, what: str) -> None:
         time.sleep(0.1)
 
 
+def _gone_within(predicate, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.1)
+    return True
+
+
 def _listening(port: int) -> bool:
     with socket.socket() as probe:
         probe.settimeout(0.5)
@@ -79,12 +88,15 @@ def test_the_viewer_server_dies_with_a_killed_nnac(tmp_path):
         _wait_for(lambda: (tmp_path / "run" / "log.json").exists(), 120, "the run did not end")
         child.send_signal(signal.SIGKILL)  # nothing in nnac runs: only the server can act
         child.wait(timeout=30)
-        _wait_for(lambda: not _listening(port), 5, "the Meshcat server still listens")
+        gone = _gone_within(lambda: not _listening(port), 5)
     finally:
         child.kill()
     leftovers = subprocess.run(["pgrep", "-f", f"_meshcat_server.*--parent {child.pid}"],
-                               capture_output=True, text=True)  # fmt: skip
-    assert leftovers.stdout == ""
+                               capture_output=True, text=True).stdout.split()  # fmt: skip
+    for pid in leftovers:  # a failing run must not leave its own orphan behind either
+        os.kill(int(pid), signal.SIGKILL)
+    assert gone, "the Meshcat server still listens 5 s after nnac was killed"
+    assert leftovers == []
 
 
 def test_a_second_run_into_a_folder_in_use_is_refused(tmp_path, capsys):
