@@ -10,7 +10,12 @@ kernel called bare, ``controller.compute`` (the signals' shape, dtype and finite
 the same kernel) and ``ClosedLoop.step`` (the state checked, the task measured, the desired point
 read, the controller, the effort clip).
 
-    python benchmarks/bench_step.py [--repeats 7] [--duration 20]
+Then, per catalog arm (planar3r, Panda, UR5, xArm7, each on its preset scenario) and strategy: the
+closed loop per step against the bare loop of the same arm, and the control step alone, what a real
+arm pays each period (``ClosedLoop.step``: state checks, the task's kinematics, for strategy 2 the
+null space, h and J_h, the controller, the clip), timed call by call along a simulated run: p50, p99.
+
+    python benchmarks/bench_step.py [--repeats 7] [--duration 20] [--arm-duration 5]
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -85,10 +91,59 @@ def call_costs(scenario, calls: int) -> dict[str, float]:
     return times
 
 
+def control_steps(prepared, log) -> np.ndarray:
+    """Wall time [s] of each ``ClosedLoop.step`` call along the states of ``log``."""
+    loop = prepared.loop()
+    loop.reset(prepared.q0)
+    times = np.empty(log.t.size)
+    clock = time.perf_counter
+    for k in range(log.t.size):
+        q, qd = log.q[k], log.qd[k]
+        start = clock()
+        loop.step(q, qd)
+        times[k] = clock() - start
+    return times
+
+
+def per_arm(duration: float, repeats: int) -> list[str]:
+    """The per-arm markdown table (rows as strings)."""
+    from nnac.catalog import robot_names
+    from nnac.presets import scenario_for
+
+    rows = [
+        "| arm | strategy | closed loop [us/step] | / bare | control step p50 [us] | p99 [us] |",
+        "|---|---|---|---|---|---|",
+    ]
+    print("\n".join(rows), flush=True)
+    for name in robot_names():
+        base = replace(scenario_for(name), duration=duration)
+        steps = round(duration / base.period)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            bare = [bare_loop(base, duration) for _ in range(repeats)]
+            for kind in ("cartesian", "augmented"):
+                prepared = base.with_strategy(kind).prepare()  # not timed: done once per run
+                closed = []
+                for _ in range(repeats):
+                    start = time.perf_counter()
+                    log = prepared.run()
+                    closed.append(time.perf_counter() - start)
+                step = control_steps(prepared, log) * 1e6
+                ratio = statistics.median(c / b for b, c in zip(bare, closed))
+                rows.append(
+                    f"| {name} | {kind} | {statistics.median(closed) / steps * 1e6:.1f} | "
+                    f"{ratio:.2f}x | {np.percentile(step, 50):.1f} | {np.percentile(step, 99):.1f} |"
+                )
+                print(rows[-1], flush=True)
+    return rows
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")
+    parser.add_argument("--arm-duration", type=float, default=5.0,
+                        help="simulated seconds per run of the per-arm table (0: no table)")  # fmt: skip
     args = parser.parse_args()
     scenario = default_scenario()
     steps = round(args.duration / scenario.period)
@@ -122,6 +177,10 @@ def main() -> None:
         f"  the checks: {checks:.2f} us/call, "
         f"{statistics.median(c['compute'] / c['kernel'] for c in calls):.2f}x the bare kernel"
     )
+    if args.arm_duration > 0:
+        print(f"per arm, preset scenarios, {args.arm_duration:g} s runs, medians of "
+              f"{min(args.repeats, 3)}:")  # fmt: skip
+        per_arm(args.arm_duration, min(args.repeats, 3))
 
 
 if __name__ == "__main__":
