@@ -25,6 +25,7 @@ from nnac.controllers.base import (
     JointDamped,
     TaskDamped,
     TaskSignals,
+    checked_array,
 )
 from nnac.exceptions import (
     ConfigurationError,
@@ -40,7 +41,6 @@ from nnac.trajectories import Trajectory, Transition
 #: Steps of desired motion sampled at once beyond a reset's horizon (a trajectory costs nothing
 #: per step).
 BLOCK = 1000
-_FLOAT = np.dtype(np.float64)
 
 
 class ClosedLoop:
@@ -120,7 +120,7 @@ class ClosedLoop:
         """
         if self._k is None:
             raise ConfigurationError("ClosedLoop", "call reset(q0) before step")
-        q, qd = self._checked(q, "q"), self._checked(qd, "qd")
+        q, qd = checked_array("q", q, self._shape), checked_array("qd", qd, self._shape)
         k = self._k
         row = k - self._first
         if row >= self._xd.shape[0]:
@@ -302,20 +302,6 @@ class ClosedLoop:
         return self.controller
 
     # ------------------------------------------------------------------ checks
-
-    def _checked(self, value, name: str) -> np.ndarray:
-        if not (type(value) is np.ndarray and value.dtype is _FLOAT and value.shape == self._shape
-                and value.flags.c_contiguous):  # fmt: skip
-            try:
-                value = np.ascontiguousarray(value, dtype=np.float64)
-            except (TypeError, ValueError):
-                raise SignalError(name, f"is not an array of numbers: {value!r}"[:200]) from None
-            if value.shape != self._shape:
-                raise SignalError(name, f"expected shape {self._shape}, got {value.shape}",
-                                  expected=self._shape, actual=value.shape)  # fmt: skip
-        if not math.isfinite(value.sum()) and not np.all(np.isfinite(value)):
-            raise SignalError(name, f"has a non-finite entry: {value.tolist()}")
-        return value
 
     def _non_finite_cause(self, error: SignalError, q: np.ndarray) -> str:
         if error.signal in ("x", "jacobian"):

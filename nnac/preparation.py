@@ -37,7 +37,7 @@ from nnac.placement import PathCheck, check_path
 from nnac.plant import Plant
 from nnac.posture import StartPosture, describe_posture
 from nnac.robot import Robot
-from nnac.simulation import check_log_memory, simulate
+from nnac.simulation import check_log_memory, run_steps, simulate
 from nnac.tasks import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
 from nnac.tuning import Tuning, tune
@@ -151,13 +151,8 @@ def check_run_size(scenario, robot: Robot) -> None:
         value = getattr(scenario, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigurationError(name, f"must be a number of seconds, got {value!r}")
-        positive(value, name, "s")
+    steps = run_steps(scenario.duration, scenario.period)
     budget = positive(scenario.max_log_gb, "max_log_gb", "GiB")
-    if scenario.period > scenario.duration:
-        raise ConfigurationError(
-            "period", f"{scenario.period} s is longer than the run ({scenario.duration} s)"
-        )
-    steps = scenario.duration / scenario.period
     dimension = robot.n if scenario.strategy_kind == "augmented" else robot.m
     task_fields = {"h": robot.n - robot.m, "criterion": None} if dimension > robot.m else {}
     check_log_memory(steps, robot.n, robot.m, {"esu": 3 * dimension, "theta": None},

@@ -171,14 +171,8 @@ def validated(scenario: Scenario) -> Scenario:
             allows (a scenario file's numbers that are strings, say), and for whatever
             :func:`nnac.preparation.prepare` refuses.
     """
-    for name in ("duration", "period"):
-        value = getattr(scenario, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigurationError(
-                f"simulation.{name}", f"must be a number of seconds, got {value!r}"
-            )
     try:
-        scenario.prepare()
+        scenario.prepare()  # it checks the duration and period first
     except (TypeError, ValueError) as error:
         raise ConfigurationError(
             "scenario", f"an entry has the wrong type or value: {error}"

@@ -85,7 +85,7 @@ def simulate(
     robot = task.robot
     q0 = robot.check_configuration(q0, "q0")
     qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
-    steps = _steps(duration, period)
+    steps = run_steps(duration, period)
     plant = plant or Plant(robot, period)
     if plant.period != period:
         raise ConfigurationError(
@@ -186,7 +186,13 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
     return done, "complete", None
 
 
-def _steps(duration, period) -> int:
+def run_steps(duration, period) -> int:
+    """The control periods in a run of ``duration`` [s] at ``period`` [s], both checked.
+
+    Raises:
+        ConfigurationError: a duration or period that is not finite and > 0, or a period longer
+            than the run.
+    """
     duration, period = positive(duration, "duration", "s"), positive(period, "period", "s")
     if period > duration:
         raise ConfigurationError("period", f"{period} s is longer than the run ({duration} s)")

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nnac import Robot
+from nnac.criteria import RedundancyCriterion
 
 
 @functools.cache
@@ -31,3 +32,15 @@ def random_configuration(robot: Robot, rng: np.random.Generator, spread: float =
     low = np.maximum(robot.lower_limits, -spread)
     high = np.minimum(robot.upper_limits, spread)
     return rng.uniform(low, high)
+
+
+class ElbowAt(RedundancyCriterion):
+    """Ω = ½ (q₂ − 1.2)²: a user's own criterion (nnac cannot rebuild it from a log's description)."""
+
+    def value(self, q):
+        return 0.5 * (q[1] - 1.2) ** 2
+
+    def gradient(self, q):
+        gradient = np.zeros_like(q)
+        gradient[1] = q[1] - 1.2
+        return gradient

@@ -10,10 +10,10 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import ElbowAt
 
 from nnac import ConfigurationError, NnacError
 from nnac.cli import main
-from nnac.criteria import RedundancyCriterion
 from nnac.scenario import default_scenario
 from nnac.scenario_file import load_scenario
 from nnac.simulation import SimulationLog
@@ -81,18 +81,6 @@ def test_omega_is_the_runs_own_criterion_under_either_strategy(kind, tmp_path):
     assert loaded.criterion_description["kind"] == "rest_posture"
 
 
-class _ElbowAt(RedundancyCriterion):
-    """Ω = ½ (q₂ − 1.2)², a user's criterion that nnac cannot rebuild from a description."""
-
-    def value(self, q):
-        return 0.5 * (q[1] - 1.2) ** 2
-
-    def gradient(self, q):
-        gradient = np.zeros_like(q)
-        gradient[1] = q[1] - 1.2
-        return gradient
-
-
 def test_the_omega_figure_draws_a_users_criterion_on_both_runs(tmp_path, monkeypatch):
     from nnac import plots
     from nnac.augmented import AugmentedTask
@@ -104,7 +92,7 @@ def test_the_omega_figure_draws_a_users_criterion_on_both_runs(tmp_path, monkeyp
     robot = default_scenario().robot()
     q0 = robot.start_posture
     circle = Circle.starting_at(robot.position(q0), 0.2, 5.0)
-    criterion = _ElbowAt()
+    criterion = ElbowAt()
     two = simulate(AugmentedTask(CartesianTask(robot, circle), criterion),
                    NeuralAdaptiveController(), q0, duration=0.5)  # fmt: skip
     one = simulate(CartesianTask(robot, circle), NeuralAdaptiveController(), q0, duration=0.5)

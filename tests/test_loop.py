@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import ElbowAt
 
 from nnac import ClosedLoop, ConfigurationError, NnacError, SignalError, TrajectoryError
 from nnac.augmented import AugmentedTask
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains, TaskSignals
-from nnac.criteria import JointDisplacement, RedundancyCriterion
+from nnac.criteria import JointDisplacement
 from nnac.scenario import default_scenario
 from nnac.tasks import CartesianTask
 from nnac.trajectories import Circle, Transition
@@ -258,22 +259,10 @@ def test_a_trajectory_out_of_reach_is_refused_and_the_old_one_kept(planar3r):
     assert loop.steps == 2
 
 
-class _ElbowAt(RedundancyCriterion):
-    """Ω = ½ (q₂ − 1.2)², a user's criterion (nnac cannot rebuild it from a log)."""
-
-    def value(self, q):
-        return 0.5 * (q[1] - 1.2) ** 2
-
-    def gradient(self, q):
-        gradient = np.zeros_like(q)
-        gradient[1] = q[1] - 1.2
-        return gradient
-
-
 def test_peek_leaves_the_augmented_task_as_it_was(planar3r, rng):
     def path(peeking):
         task = AugmentedTask(CartesianTask(planar3r, Circle(np.array([1.0, 0.5]), 0.1, 5.0)),
-                             _ElbowAt())  # fmt: skip
+                             ElbowAt())  # fmt: skip
         q = planar3r.start_posture.copy()
         task.reset(q)
         out = []

@@ -13,6 +13,7 @@ small protocols, each checked with ``isinstance``:
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
@@ -86,6 +87,21 @@ def checked_signals(
             if not np.isfinite(value).all():
                 raise SignalError(name, f"has a non-finite entry: {np.round(value, 6).tolist()}")
     return signals
+
+
+def checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
+    """One signal ``value`` as a C-contiguous float64 array of ``shape`` with finite entries.
+
+    Raises:
+        SignalError: naming ``name``, for the wrong shape, a non-numeric type or a non-finite entry.
+    """
+    if not (type(value) is np.ndarray and value.dtype is _FLOAT and value.flags.c_contiguous
+            and value.shape == shape):  # fmt: skip
+        value = _converted(name, value, shape)
+    # one reduction in the usual case; an overflowing sum of finite entries is looked at again
+    if not math.isfinite(value.sum()) and not np.isfinite(value).all():
+        raise SignalError(name, f"has a non-finite entry: {np.round(value, 6).tolist()}")
+    return value
 
 
 def _converted(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
