@@ -118,7 +118,8 @@ def simulate(
     if observer is not None and observer.failure is not None:
         raise ViewerStoppedError(log, observer.failure)
     if log.status == "complete":
-        reasons = degradations(log, reach(robot)[1])
+        free = task.tool_dimension == task.dimension < robot.n  # strategy 1, redundant arm
+        reasons = degradations(log, reach(robot)[1], robot, self_motion_free=free)
         if reasons:
             log.status, log.metadata["verdict"] = "degraded", reasons
     return log

@@ -31,8 +31,17 @@ def settled_window(duration: float) -> float:
     return min(SETTLED, 0.5 * duration)
 
 
-def degradations(log, reach: float) -> list[str]:
-    """Why the run of ``log`` (on an arm of ``reach`` [m]) is degraded: one phrase per reason."""
+def degradations(log, reach: float, robot=None, self_motion_free: bool = False) -> list[str]:
+    """Why the run of ``log`` (on an arm of ``reach`` [m]) is degraded: one phrase per reason.
+
+    Args:
+        log: The run's :class:`~nnac.log.SimulationLog`.
+        reach: The arm's reach [m].
+        robot: The run's :class:`~nnac.robot.Robot`; with it, a run held at its position limits
+            names the joints and the limits.
+        self_motion_free: Whether the task left a self-motion uncontrolled (strategy 1 on a
+            redundant arm): then the reason says that strategy 2 controls it.
+    """
     reasons = []
     steps = max(log.t.size, 1)
     window = settled_window(log.duration)
@@ -51,10 +60,18 @@ def degradations(log, reach: float) -> list[str]:
         )
     stopped = log.stopped
     if stopped is not None and np.count_nonzero(stopped) > STOPPED_SHARE * steps:
-        reasons.append(
+        reason = (
             f"{np.count_nonzero(stopped) / steps:.1%} of the steps with a joint held at a position "
             f"limit (over {STOPPED_SHARE:.0%})"
         )
+        if robot is not None:
+            reason += ": " + ", ".join(joints_at_limits(log.q, robot))
+        if self_motion_free:
+            reason += (
+                "; strategy 1 leaves the self-motion to gravity (τ = Jᵀu), strategy 2 "
+                "(--strategy augmented) controls it"
+            )
+        reasons.append(reason)
     theta = log.theta_norm
     if theta is not None and theta.size:
         start = max(float(theta[0]), 1.0)
@@ -64,3 +81,21 @@ def degradations(log, reach: float) -> list[str]:
                 f"{THETA_GROWTH:g} times)"
             )
     return reasons
+
+
+def joints_at_limits(q: np.ndarray, robot, most: int = 3) -> list[str]:
+    """The joints that spent most steps at a position limit, up to ``most``, as phrases such as
+    "'joint2' at its upper limit 1.763 rad in 96.9% of the steps" (q: (N, n) [rad])."""
+    steps = max(q.shape[0], 1)
+    found = []
+    for side, limits in (("lower", robot.lower_limits), ("upper", robot.upper_limits)):
+        finite = np.isfinite(limits)
+        at = np.isclose(q, limits, rtol=0.0, atol=1e-9) & finite
+        for joint in np.flatnonzero(at.any(axis=0)):
+            found.append((int(at[:, joint].sum()), side, int(joint), float(limits[joint])))
+    found.sort(reverse=True)
+    return [
+        f"'{robot.joint_names[joint]}' at its {side} limit {limit:.4g} rad in "
+        f"{count / steps:.1%} of the steps"
+        for count, side, joint, limit in found[:most]
+    ]

@@ -8,6 +8,7 @@ from __future__ import annotations
 import errno
 import json
 import os
+import re
 import signal
 import socket
 import subprocess
@@ -209,3 +210,22 @@ def test_a_run_that_keeps_hitting_the_joint_limits_is_degraded():
                             "position limit") for r in log.metadata["verdict"])  # fmt: skip
     robot = scenario_for("panda").robot()
     assert np.all(log.q >= robot.lower_limits) and np.all(log.q <= robot.upper_limits)
+    # the reason names the joints held, each with its limit and share, and the remedy
+    (reason,) = [r for r in log.metadata["verdict"] if "position limit" in r]
+    named = re.findall(
+        r"'(\w+)' at its (lower|upper) limit (\S+) rad in (\S+)% of the steps", reason
+    )
+    assert named
+    for joint, side, limit, share in named:
+        k = robot.joint_names.index(joint)
+        bound = (robot.lower_limits if side == "lower" else robot.upper_limits)[k]
+        assert float(limit) == pytest.approx(bound, rel=1e-3)
+        held = np.count_nonzero(log.q[:, k] == bound)  # the stop holds q exactly at the limit
+        assert float(share) == pytest.approx(100 * held / log.t.size, abs=0.051)
+    # the joints named are those held longest, longest first
+    held = [np.count_nonzero(np.isin(log.q[:, k], (robot.lower_limits[k], robot.upper_limits[k])))
+            for k in range(robot.n)]  # fmt: skip
+    shares = [float(share) for *_, share in named]
+    assert shares == sorted(shares, reverse=True)
+    assert min(shares) >= 100 * sorted(held)[-len(named)] / log.t.size - 0.051
+    assert "strategy 2 (--strategy augmented) controls it" in reason
