@@ -92,7 +92,8 @@ def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd
         offsets: Start of each weight array in θ̂, (6,): hidden then output layer of each network.
         hidden: Hidden sizes (p_M, p_C, p_H).
         lam, kv: Λ and K_v per task row, (m,).  gamma_hidden: Γ of the hidden layers, (3,).
-        gamma_output: Γ of the output layers per row, (3, m).  sign: −1 derived, +1 paper.
+        gamma_output: Γ of the output layers per row, (3, m).  kappa: κ per row, (m,).
+        sign: −1 derived, +1 paper.
         dt: The Euler step of the weights [s] (0 freezes them).
 
     Returns:
@@ -131,13 +132,13 @@ def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd
     u = np.empty(m)
     for i in range(m):
         value = _row_network(theta, offsets[0], offsets[1], q, n, hidden[0], i, m, xr_ddot, True,
-                             s[i], s_norm, gamma_hidden[0], gamma_output[0, i], kappa, sign, dt,
+                             s[i], s_norm, gamma_hidden[0], gamma_output[0, i], kappa[i], sign, dt,
                              activation, wr)  # fmt: skip
         value += _row_network(theta, offsets[2], offsets[3], z_dot, 2 * n, hidden[1], i, m, xr_dot,
-                              True, s[i], s_norm, gamma_hidden[1], gamma_output[1, i], kappa, sign,
+                              True, s[i], s_norm, gamma_hidden[1], gamma_output[1, i], kappa[i], sign,
                               dt, activation, wr)  # fmt: skip
         value += _row_network(theta, offsets[4], offsets[5], z_dot, 2 * n, hidden[2], i, m, xr_dot,
-                              False, s[i], s_norm, gamma_hidden[2], gamma_output[2, i], kappa, sign,
+                              False, s[i], s_norm, gamma_hidden[2], gamma_output[2, i], kappa[i], sign,
                               dt, activation, wr)  # fmt: skip
         u[i] = value - kv[i] * s[i] - robust * s[i]
         diag[2 * m + i] = u[i]

@@ -165,7 +165,7 @@ def _layer_rates(xi, hidden, output, pre, r, s, gamma_hidden, gamma_output, kapp
     Args:
         xi: Input (d,). hidden: V, (m, d, p). output: W, (m, p, m) or (m, p) for Ĥ*.
         pre: a = Vᵀξ, (m, p). r: (m,) signal multiplying the output, or None for Ĥ* (r = 1).
-        s: (m,). gamma_output: the output layer's Γ on each row, (m,).
+        s: (m,). gamma_output: the output layer's Γ on each row, (m,). kappa: κ on each row, (m,).
         sign: −1 for σ − σ'⊙a (derived), +1 for σ + σ'⊙a (paper).
     """
     sigma = np.tanh(pre)
@@ -175,14 +175,14 @@ def _layer_rates(xi, hidden, output, pre, r, s, gamma_hidden, gamma_output, kapp
     if r is None:  # Ĥ*: W is (m, p), the output multiplies 1
         w_r = output
         gamma = gamma_output[:, None]
-        output_rate = -kappa * gamma * s_norm * output - gamma * regressor * s[:, None]
+        output_rate = -kappa[:, None] * gamma * s_norm * output - gamma * regressor * s[:, None]
     else:
         w_r = np.einsum("ipj,j->ip", output, r)
         gamma = gamma_output[:, None, None]
-        output_rate = -kappa * gamma * s_norm * output - gamma * np.einsum(
+        output_rate = -kappa[:, None, None] * gamma * s_norm * output - gamma * np.einsum(
             "ip,i,j->ipj", regressor, s, r
         )
-    hidden_rate = -kappa * gamma_hidden * s_norm * hidden - gamma_hidden * np.einsum(
+    hidden_rate = -kappa[:, None, None] * gamma_hidden * s_norm * hidden - gamma_hidden * np.einsum(
         "k,ip->ikp", xi, w_r * slope * s[:, None]
     )
     return hidden_rate, output_rate
@@ -199,19 +199,20 @@ def weight_rates(
     """dθ̂/dt of eq. 11 (with e-modification), as a :class:`NetworkWeights` of rates."""
     sign = gains.regressor_sign_value
     rows = gains.row_factors(weights.m)
+    kappa = gains.kappa_rows(weights.m)
     z_dot = np.concatenate([q, qd])
     a_m, a_c, a_h = outputs.pre_activations
     rates = NetworkWeights(weights.n, weights.m, weights.shape)
     rates.m_hidden[...], rates.m_output[...] = _layer_rates(
         q, weights.m_hidden, weights.m_output, a_m, signals.xr_ddot, signals.s,
-        gains.gamma_m_hidden, rows * gains.gamma_m_output, gains.kappa, sign,
+        gains.gamma_m_hidden, rows * gains.gamma_m_output, kappa, sign,
     )  # fmt: skip
     rates.c_hidden[...], rates.c_output[...] = _layer_rates(
         z_dot, weights.c_hidden, weights.c_output, a_c, signals.xr_dot, signals.s,
-        gains.gamma_c_hidden, rows * gains.gamma_c_output, gains.kappa, sign,
+        gains.gamma_c_hidden, rows * gains.gamma_c_output, kappa, sign,
     )  # fmt: skip
     rates.h_hidden[...], rates.h_output[...] = _layer_rates(
         z_dot, weights.h_hidden, weights.h_output, a_h, None, signals.s,
-        gains.gamma_h_hidden, rows * gains.gamma_h_output, gains.kappa, sign,
+        gains.gamma_h_hidden, rows * gains.gamma_h_output, kappa, sign,
     )  # fmt: skip
     return rates

@@ -350,7 +350,8 @@ def _notes(prepared: PreparedRun) -> list[str]:
             f"K_v = {_rounded(gains.kv)} N·s/m, Λ = {_rounded(gains.lam)} 1/s, Γ_H = "
             f"{_span(gains.gamma_h_output * rows)}, Γ_C = {_span(gains.gamma_c_output * rows)}, "
             f"Γ_M = {_span(gains.gamma_m_output * rows)} (per row), Γ_hidden = "
-            f"{gains.gamma_h_hidden:.3g}, K_θ = {gains.k_theta:.3g}, κ = {gains.kappa:.3g}"
+            f"{gains.gamma_h_hidden:.3g}, K_θ = {gains.k_theta:.3g}, κ = "
+            f"{_span(gains.kappa_rows(prepared.task.dimension))}"
         )
         if isinstance(prepared.task, AugmentedTask):
             text += (

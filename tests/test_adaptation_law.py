@@ -113,6 +113,14 @@ def test_e_modification_leaks_weights_in_proportion_to_s(rng):
     np.testing.assert_allclose(rates.m_output, leak * weights.m_output, rtol=1e-12)
     np.testing.assert_allclose(rates.c_output, leak * weights.c_output, rtol=1e-12)
     np.testing.assert_allclose(rates.m_hidden, leak * weights.m_hidden, rtol=1e-12)
+    # one κ per row: row i leaks at κᵢΓ‖s‖, hidden and output layers alike
+    kappas = 0.1 + 0.2 * np.arange(M)
+    rates = networks.weight_rates(
+        weights, q, qd, out, signals, NeuralGains(kappa=tuple(kappas)).with_gamma(GAMMA)
+    )
+    leaks = -kappas * GAMMA * np.linalg.norm(s)
+    np.testing.assert_allclose(rates.m_output, leaks[:, None, None] * weights.m_output, rtol=1e-12)
+    np.testing.assert_allclose(rates.c_hidden, leaks[:, None, None] * weights.c_hidden, rtol=1e-12)
 
 
 def test_initial_weights_are_seeded_with_zero_second_layers():
@@ -171,13 +179,14 @@ def _task(n: int, m: int, tool: int):
 @pytest.mark.parametrize(("n", "m", "tool"), [(3, 2, 2), (3, 3, 2), (7, 3, 3), (7, 7, 3)])
 def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, rng):
     # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
-    # changes the result: distinct Γ per layer, κ ≠ 0.01, per-row K_v, Λ and Γ factors, distinct
+    # changes the result: distinct Γ per layer, per-row κ, per-row K_v, Λ and Γ factors, distinct
     # h-row gains, distinct hidden sizes.
     h = m - tool
     gains = NeuralGains(
         kv=tuple(20.0 - 1.5 * i for i in range(tool)), lam=tuple(10.0 - 0.7 * i for i in range(tool)),
         h_kv=tuple(6.0 + 1.3 * i for i in range(h)) or 10.0, h_lam=4.2,
-        kappa=0.03, k_theta=0.2, theta_max=7.0, regressor_sign=sign,
+        kappa=tuple(0.03 + 0.011 * i for i in range(m)), k_theta=0.2, theta_max=7.0,
+        regressor_sign=sign,
         gamma_m_hidden=0.3, gamma_m_output=1.1, gamma_c_hidden=0.7, gamma_c_output=2.3,
         gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=tuple(0.5 + 0.4 * i for i in range(m)),
     )  # fmt: skip

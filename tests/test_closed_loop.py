@@ -198,7 +198,7 @@ def test_ctrl_c_keeps_what_was_simulated():
         ({"kv": 0.0}, r"kv: must be > 0 N·s/m on every row, got 0.0"),
         ({"lam": -1.0}, r"lam: must be > 0 1/s on every row, got -1.0"),
         ({"kv": (20.0, -1.0)}, r"kv: must be > 0 N·s/m on every row"),
-        ({"kappa": -0.1}, r"kappa: must be >= 0, got -0.1"),
+        ({"kappa": -0.1}, r"kappa: must be >= 0 on every row, got -0.1"),
         ({"gamma_m_output": float("nan")}, r"gamma_m_output: must be >= 0, got nan"),
         (
             {"regressor_sign": "plus"},

@@ -23,6 +23,22 @@ def _row_gain(value, name: str, unit: str) -> float | tuple[float, ...]:
     return float(array[0]) if np.ndim(value) == 0 else tuple(float(v) for v in array)
 
 
+def _non_negative_rows(value, name: str) -> float | tuple[float, ...]:
+    """One value ≥ 0, or a list of them (kept as a tuple)."""
+    try:
+        array = np.atleast_1d(np.asarray(value, dtype=float))
+    except (TypeError, ValueError):
+        array = None
+    if (
+        array is None
+        or array.ndim != 1
+        or array.size == 0
+        or not (np.all(np.isfinite(array)) and np.all(array >= 0))
+    ):
+        raise ConfigurationError(name, f"must be >= 0 on every row, got {value!r}")
+    return float(array[0]) if np.ndim(value) == 0 else tuple(array.tolist())
+
+
 def _broadcast(value, name: str, rows: int, what: str) -> np.ndarray:
     """One gain or one per row, as an array of ``rows`` values."""
     array = np.atleast_1d(np.asarray(value, dtype=float))
@@ -40,7 +56,9 @@ class NeuralGains:
     Attributes:
         kv: K_v, the feedback gain on s, per task row or one for all [N·s/m]. Paper: 20.
         lam: Λ, the sliding-surface slope s = ė + Λe, per task row or one for all [1/s]. Paper: 10.
-        kappa: κ, the e-modification gain (adaptation leakage ∝ ‖s‖) [s/m]. Paper: 0.01.
+        kappa: κ, the e-modification gain (adaptation leakage ∝ ‖s‖) [s/m], one for all or one per
+            row of the whole task (tool rows, then h rows): row i's weights leak at κᵢΓ‖s‖. Paper:
+            0.01.
         k_theta: K_θ, gain of the robust term w = −K_θ (‖θ̂‖_F + θ_max) s [N·s/m]. Paper: 0.1
             (printed "K_w").
         theta_max: θ_max, the assumed bound on the ideal weights' norm [-]. Paper: 10.
@@ -66,7 +84,7 @@ class NeuralGains:
 
     kv: float | tuple[float, ...] = 20.0
     lam: float | tuple[float, ...] = 10.0
-    kappa: float = 0.01
+    kappa: float | tuple[float, ...] = 0.01
     k_theta: float = 0.1
     theta_max: float = 10.0
     gamma_m_hidden: float = 5.0
@@ -83,18 +101,10 @@ class NeuralGains:
     def __post_init__(self):
         for name, unit in (("kv", "N·s/m"), ("lam", "1/s"), ("h_kv", "N·s/m"), ("h_lam", "1/s")):
             object.__setattr__(self, name, _row_gain(getattr(self, name), name, unit))
-        for name in ("kappa", "k_theta", "theta_max", *self.gamma_names()):
+        for name in ("k_theta", "theta_max", *self.gamma_names()):
             object.__setattr__(self, name, non_negative(getattr(self, name), name))
-        factors = np.atleast_1d(np.asarray(self.gamma_rows, dtype=float))
-        if factors.ndim != 1 or not (np.all(np.isfinite(factors)) and np.all(factors >= 0)):
-            raise ConfigurationError(
-                "gamma_rows", f"must be >= 0 on every row, got {self.gamma_rows!r}"
-            )
-        object.__setattr__(
-            self,
-            "gamma_rows",
-            float(factors[0]) if np.ndim(self.gamma_rows) == 0 else tuple(factors.tolist()),
-        )
+        for name in ("kappa", "gamma_rows"):
+            object.__setattr__(self, name, _non_negative_rows(getattr(self, name), name))
         if self.regressor_sign not in REGRESSOR_SIGNS:
             raise ConfigurationError(
                 "regressor_sign",
@@ -157,6 +167,14 @@ class NeuralGains:
             ConfigurationError: if a per-row factor has another length.
         """
         return _broadcast(self.gamma_rows, "gamma_rows", dimension, "rows in the task")
+
+    def kappa_rows(self, dimension: int) -> np.ndarray:
+        """:attr:`kappa` broadcast to ``dimension`` task rows, shape (dimension,) [s/m].
+
+        Raises:
+            ConfigurationError: if a per-row κ has another length.
+        """
+        return _broadcast(self.kappa, "kappa", dimension, "rows in the task")
 
     def to_dict(self) -> dict:
         """The gains as a JSON-serialisable dict."""

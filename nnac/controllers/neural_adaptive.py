@@ -67,6 +67,7 @@ class NeuralAdaptiveController(Controller):
         self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
         self._gamma_hidden = self.gains.hidden_gammas()
         self._gamma_output = np.ascontiguousarray(self.gains.output_gammas(m))
+        self._kappa = self.gains.kappa_rows(m)
         self._sign = self.gains.regressor_sign_value
         self._shapes = signal_shapes(n, m)
         self._tau = np.zeros(n)
@@ -85,7 +86,7 @@ class NeuralAdaptiveController(Controller):
         self._kernel(
             self.weights.theta.copy(), self.weights.offsets, self._hidden, n, m, zeros_n, zeros_n,
             zeros_m, np.zeros((m, n)), zeros_m, zeros_m, zeros_m, self.lam, self.kv,
-            self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, g.kappa, self._sign,
+            self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, self._kappa, self._sign,
             0.0, np.zeros(n), np.zeros(3 * m + 1),
         )  # fmt: skip
 
@@ -106,7 +107,7 @@ class NeuralAdaptiveController(Controller):
         bad = self._kernel(
             self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
             self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
-            g.kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
+            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
         )  # fmt: skip
         if bad:
             name = TaskSignals._fields[bad - 1]
