@@ -130,6 +130,7 @@ class AugmentedTask(Task):
         self.criterion = criterion
         self.dimension = robot.n
         self.tool_dimension = cartesian.dimension
+        self.relative_rows = cartesian.relative_rows
         self._previous: np.ndarray | None = None
         self._log = np.zeros(self.redundancy + 1)
 
@@ -188,6 +189,15 @@ class AugmentedTask(Task):
         x_e = np.concatenate([x, self.scale * h])
         return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
 
+    def relative(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tool rows as the Cartesian task relates them (a pose task's orientation error);
+        the h rows unchanged."""
+        if not self.relative_rows:
+            return x, xd
+        tool = self.tool_dimension
+        x_tool, xd_tool = self.cartesian.relative(x[:tool], xd[:tool])
+        return np.concatenate([x_tool, x[tool:]]), np.concatenate([xd_tool, xd[tool:]])
+
     def desired(self, times: np.ndarray) -> DesiredSamples:
         """(x_d, 0), (ẋ_d, 0), (ẍ_d, 0): h_d = ḣ_d = ḧ_d = 0 (eq. 29)."""
         position, velocity, acceleration = self.cartesian.desired(times)
@@ -210,6 +220,7 @@ class AugmentedTask(Task):
         return {
             "kind": "augmented",
             "axes": self.robot.axes,
+            "orientation": self.robot.orientation,
             "trajectory": self.trajectory.to_dict(),
             "criterion": self.criterion.to_dict(),
             "scale": self.scale,

@@ -19,7 +19,7 @@ from pathlib import Path
 from nnac.catalog import robot_names
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.presets import scenario_for
-from nnac.scenario import CRITERIA, GAIN_MODES, Scenario, default_scenario
+from nnac.scenario import CRITERIA, GAIN_MODES, TASKS, Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario, validated
 from nnac.stop_signals import exit_status, signal_name, stopping_on_signals
 
@@ -68,6 +68,9 @@ def _run_parser(commands) -> None:
     where.add_argument("--urdf", type=Path, help="a URDF file (instead of --robot)")
     where.add_argument("--tool", help="tool frame name")
     where.add_argument("--axes", help="task axes, e.g. xz or xyz")
+    where.add_argument("--task", choices=list(TASKS),
+                       help="position (default): the tool's position along the axes; pose: its "
+                       "position and orientation, 6 rows (needs 6 joints)")  # fmt: skip
     where.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE",
                        help="lock a joint at a value [rad or m]; repeatable (joints off the "
                        "base→tool chain are locked at their neutral value anyway)")  # fmt: skip
@@ -80,6 +83,11 @@ def _run_parser(commands) -> None:
     path.add_argument("--circle-period", type=float, help="time for one turn [s]")
     path.add_argument("--goal", type=_numbers, help="line goal [m]")
     path.add_argument("--line-duration", type=float, help="line travel time [s]")
+    path.add_argument("--orientation-goal", type=_numbers, metavar="RX,RY,RZ",
+                      help="pose task: turn the tool to this rotation vector (world axes) [rad] "
+                      "along a minimum-jerk slerp (default: hold the start orientation)")  # fmt: skip
+    path.add_argument("--orientation-duration", type=float,
+                      help="time of that turn [s] (default 2)")  # fmt: skip
     strategy = run.add_argument_group("strategy")
     strategy.add_argument("--strategy", choices=["cartesian", "augmented", "both"],
                           help="1: cartesian (default); 2: augmented, h = Nᵀ∇Ω driven to zero; "
@@ -147,6 +155,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     compare.add_argument("--scenario", type=Path, help="a TOML scenario file")
     compare.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
+    compare.add_argument("--task", choices=list(TASKS), help="position (default) or pose")
     compare.add_argument("--disturbance", action="store_true",
                          help="a 1 kg payload on the tool at t = 10 s and noise on the measured q̇")  # fmt: skip
     compare.add_argument("--learned-model", action="store_true",
@@ -157,6 +166,7 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
     info.add_argument("--tool", help="tool frame")
     info.add_argument("--axes", help="task axes")
+    info.add_argument("--task", choices=list(TASKS), help="position (default) or pose")
     info.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE")
     return parser
 
@@ -189,14 +199,17 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         scenario = scenario_for(str(args.urdf or args.robot))
     else:
         scenario = default_scenario()
-    robot = _given((("tool", args.tool), ("axes", args.axes), ("q0", args.q0)))
+    robot = _given((("tool", args.tool), ("axes", args.axes), ("task", args.task),
+                    ("q0", args.q0)))  # fmt: skip
     if args.robot or args.urdf:
         robot["name"] = str(args.urdf or args.robot)
     if args.lock:
         robot["lock"] = dict(args.lock)
     trajectory = _given((("kind", args.trajectory), ("radius", args.radius),
                          ("period", args.circle_period), ("goal", args.goal),
-                         ("duration", args.line_duration)))  # fmt: skip
+                         ("duration", args.line_duration),
+                         ("orientation_goal", args.orientation_goal),
+                         ("orientation_duration", args.orientation_duration)))  # fmt: skip
     simulation = _given((("duration", args.duration), ("period", args.period),
                          ("integrator", args.integrator), ("substeps", args.substeps),
                          ("max_log_gb", args.max_log_gb)))  # fmt: skip

@@ -270,6 +270,8 @@ def command_compare(args: argparse.Namespace) -> int:
         scenario = default_scenario()
     if args.duration is not None:
         scenario = apply_overrides(scenario, {"simulation": {"duration": args.duration}})
+    if args.task is not None:
+        scenario = apply_overrides(scenario, {"robot": {"task": args.task}})
     folder = args.out or Path("results") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
     compare(scenario, folder, disturbance=args.disturbance)
     print((folder / "table.md").read_text(), end="")
@@ -289,15 +291,18 @@ def command_info(args: argparse.Namespace) -> int:
         robot_table["tool"] = args.tool
     if args.axes:
         robot_table["axes"] = args.axes
+    if args.task:
+        robot_table["task"] = args.task
     if args.lock:
         robot_table["lock"] = dict(args.lock)
     scenario = apply_overrides(scenario_for(args.robot), {"robot": robot_table})
     prepared = scenario.prepare()
     robot, start, path = prepared.robot, prepared.start, prepared.path
     print(f"{robot.name}: {robot.urdf_path}")
-    print(
-        f"  tool frame {robot.tool_frame!r}, task axes {robot.axes!r} (m = {robot.m}), n = {robot.n}"
+    rows = f"position {robot.axes!r}" + (
+        ", orientation (3 rows)" if robot.m > len(robot.axes) else ""
     )
+    print(f"  tool frame {robot.tool_frame!r}, task rows: {rows} (m = {robot.m}), n = {robot.n}")
     if robot.auto_locked:
         print(f"  locked off the chain: {robot.auto_locked}")
     user_locked = {k: v for k, v in robot.locked_joints.items() if k not in robot.auto_locked}

@@ -99,8 +99,11 @@ def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:
     error = np.linalg.norm(log.e, axis=1)
     log.attach_criterion(criterion)
     omega = log.omega
+    orientation = log.rms_orientation_error(5.0)
+    turn = {} if orientation is None else {"rms_orientation_last_5s_deg": np.degrees(orientation)}
     return {
         "rms_error_last_5s_mm": log.rms_error(5.0) * 1e3,
+        **turn,
         "peak_error_mm": float(error.max()) * 1e3,
         "peak_torque_Nm": float(np.abs(log.tau).max()),
         "rms_torque_Nm": float(np.sqrt(np.mean(np.sum(log.tau**2, axis=1)))),
@@ -112,6 +115,7 @@ def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:
 
 COLUMNS = {
     "rms_error_last_5s_mm": "RMS error, last 5 s [mm]",
+    "rms_orientation_last_5s_deg": "RMS orientation error, last 5 s [°]",
     "peak_error_mm": "peak error [mm]",
     "peak_torque_Nm": "peak \\|τ\\| [N·m]",
     "rms_torque_Nm": "RMS ‖τ‖ [N·m]",
@@ -132,42 +136,64 @@ def _cell(key: str, value: float) -> str:
 def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list[dict]:
     """Run every :func:`entries` controller on ``scenario`` and write table.md, table.csv, figure.png.
 
+    Strategy 2 is left out on an arm with no redundancy for the task (n = m: a pose task on a
+    6-joint arm). A pose task adds the orientation error's column and panel.
+
     Returns:
         One dict of metrics per controller (with its ``name``), in table order.
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    criterion = scenario.criterion(scenario.robot())
+    robot = scenario.robot()
+    criterion = scenario.criterion(robot)
     rows, logs = [], {}
     for entry in entries():
+        if entry.strategy == "augmented" and robot.n <= robot.m:
+            continue
         log, _, _, wall = run_entry(entry, scenario, disturbance)
         logs[entry.name] = log
         rows.append({"name": entry.name, **metrics(log, wall, criterion)})
-    header = "| controller | " + " | ".join(COLUMNS.values()) + " |"
-    lines = [header, "|---" * (len(COLUMNS) + 1) + "|"]
+    columns = {key: title for key, title in COLUMNS.items() if key in rows[0]}
+    header = "| controller | " + " | ".join(columns.values()) + " |"
+    lines = [header, "|---" * (len(columns) + 1) + "|"]
     for row in rows:
-        lines.append(f"| {row['name']} | " + " | ".join(_cell(k, row[k]) for k in COLUMNS) + " |")
+        lines.append(f"| {row['name']} | " + " | ".join(_cell(k, row[k]) for k in columns) + " |")
     with AtomicFile(folder / "table.md", "w", encoding="utf-8") as handle:
         handle.write("\n".join(lines) + "\n")
     with AtomicFile(folder / "table.csv", "w", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=["name", *COLUMNS])
+        writer = csv.DictWriter(handle, fieldnames=["name", *columns])
         writer.writeheader()
         writer.writerows(rows)
-    figure = Figure(figsize=(8, 4))
-    ax = figure.subplots()
-    for name, log in logs.items():
-        ax.semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-7), lw=0.8, label=name)
-    if disturbance:
-        ax.axvline(PAYLOAD_TIME, color="k", lw=0.6, ls=":")
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("‖x − x_d‖ [m]")
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="lower right")
-    title = "payload of 1 kg at t = 10 s, q̇ noise 0.01 rad/s" if disturbance else "no disturbance"
-    ax.set_title(f"Tracking error, {scenario.robot_name}, {title}")
-    figure.tight_layout()
-    save_figure(figure, folder / "figure.png")
+    _error_figure(logs, scenario, disturbance, folder / "figure.png")
     return rows
+
+
+def _error_figure(logs: dict, scenario: Scenario, disturbance: bool, path: Path) -> None:
+    """‖x − x_d‖ of every run over time (and a pose task's orientation error beside it)."""
+    pose = next(iter(logs.values())).e_orientation is not None
+    figure = Figure(figsize=(12, 4) if pose else (8, 4))
+    axes = figure.subplots(1, 2) if pose else [figure.subplots()]
+    for name, log in logs.items():
+        axes[0].semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1), 1e-7), lw=0.8,
+                         label=name)  # fmt: skip
+        if pose:
+            angle = np.degrees(np.linalg.norm(log.e_orientation, axis=1))
+            axes[1].semilogy(log.t, np.maximum(angle, 1e-6), lw=0.8, label=name)
+    axes[0].set_ylabel("‖x − x_d‖ [m]")
+    if pose:
+        axes[1].set_ylabel("‖log₃(R R_dᵀ)‖ [°]")
+    title = "payload of 1 kg at t = 10 s, q̇ noise 0.01 rad/s" if disturbance else "no disturbance"
+    for ax in axes:
+        if disturbance:
+            ax.axvline(PAYLOAD_TIME, color="k", lw=0.6, ls=":")
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7, loc="lower right")
+    axes[0].set_title(f"Tracking error, {scenario.robot_name}, {title}")
+    if pose:
+        axes[1].set_title("Orientation error")
+    figure.tight_layout()
+    save_figure(figure, path)
 
 
 def learned_model_figure(scenario: Scenario, path: Path) -> dict[str, float]:

@@ -24,7 +24,9 @@ class SimulationLog:
     Attributes:
         t: Times [s], shape (N,).
         q: Joint positions [rad], (N, n).  qd: joint velocities [rad/s], (N, n).
-        x: Task coordinates [m], (N, m).  xd: desired task coordinates [m], (N, m).
+        x: Task coordinates [m], (N, m).  xd: desired task coordinates [m], (N, m). For a pose
+            task rows 3–5 are what the controller saw: the orientation error e_o = log₃(R R_dᵀ)
+            [rad] in ``x`` and zeros in ``xd`` (:meth:`nnac.tasks.Task.relative`).
         tau: Torque applied over [t_k, t_k+1) [N·m], (N, n) (the last row repeats the one before).
         saturated: Whether the commanded torque was clipped at step k, (N,).
         stopped: Whether the plant held a joint at a position limit to reach row k, (N,); None
@@ -86,9 +88,23 @@ class SimulationLog:
         return 0.5 * np.sum(self.q**2, axis=1)
 
     @property
+    def position_rows(self) -> int:
+        """How many leading rows of x are the tool's position (all but a pose task's last 3)."""
+        return int(self.metadata.get("position_rows", self.x.shape[1]))
+
+    @property
     def e(self) -> np.ndarray:
-        """Tracking error x − x_d [m], (N, m)."""
-        return self.x - self.xd
+        """Tool position error x − x_d [m], (N, position rows)."""
+        p = self.position_rows
+        return self.x[:, :p] - self.xd[:, :p]
+
+    @property
+    def e_orientation(self) -> np.ndarray | None:
+        """A pose task's orientation error log₃(R R_dᵀ) [rad], (N, 3); None for a position task."""
+        p = self.position_rows
+        if p == self.x.shape[1]:
+            return None
+        return self.x[:, p:] - self.xd[:, p:]
 
     @property
     def s(self) -> np.ndarray | None:
@@ -121,6 +137,14 @@ class SimulationLog:
         error = self.e[self.window(last)]
         return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
 
+    def rms_orientation_error(self, last: float = 5.0) -> float | None:
+        """RMS of a pose task's orientation error angle ‖log₃(R R_dᵀ)‖ over the last ``last``
+        seconds [rad]; None for a position task."""
+        error = self.e_orientation
+        if error is None:
+            return None
+        return float(np.sqrt(np.mean(np.sum(error[self.window(last)] ** 2, axis=1))))
+
     def summary(self, last: float = 5.0) -> dict:
         """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion)."""
         norm = np.linalg.norm(self.e, axis=1)
@@ -134,6 +158,13 @@ class SimulationLog:
             "peak_torque_Nm": float(np.abs(self.tau).max()),
             "saturated_steps": int(self.saturated.sum()),
         }
+        if self.e_orientation is not None:
+            angle = np.linalg.norm(self.e_orientation, axis=1)
+            summary.update({
+                f"rms_orientation_error_last_{last:g}s_rad": self.rms_orientation_error(last),
+                "peak_orientation_error_rad": float(angle.max()),
+                "final_orientation_error_rad": float(angle[-1]),
+            })  # fmt: skip
         if self.stopped is not None:
             summary["stopped_steps"] = int(self.stopped.sum())
         if self.metadata.get("verdict"):

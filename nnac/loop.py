@@ -75,6 +75,7 @@ class ClosedLoop:
         self.signals: TaskSignals | None = None
         self.saturated = False
         self.stiffness: LoopStiffness | None = None
+        self._relative = bool(task.relative_rows)
 
     # ------------------------------------------------------------------ running
 
@@ -128,8 +129,10 @@ class ClosedLoop:
             row = 0
         try:
             x, jacobian = self.task.measure(q)
-            signals = TaskSignals(q, qd, x, jacobian, self._xd[row], self._xd_dot[row],
-                                  self._xd_ddot[row])  # fmt: skip
+            xd = self._xd[row]
+            if self._relative:  # a pose task: orientation rows as the error against zero
+                x, xd = self.task.relative(x, xd)
+            signals = TaskSignals(q, qd, x, jacobian, xd, self._xd_dot[row], self._xd_ddot[row])
             self.signals = signals
             tau = self.controller.compute(signals)
         except SignalError as error:
@@ -208,11 +211,17 @@ class ClosedLoop:
         position, velocity and acceleration to ``goal`` at rest, then holds it. Returns it.
 
         Raises:
-            ConfigurationError: before reset, a bad goal or duration. TrajectoryError: a goal out of
-                reach (the previous motion is kept).
+            ConfigurationError: before reset, a bad goal or duration, or a pose task.
+                TrajectoryError: a goal out of reach (the previous motion is kept).
         """
         if self._k is None:
             raise ConfigurationError("ClosedLoop", "call reset(q0) before move_to")
+        if self._relative:  # a Transition's rates are not angular velocities
+            raise ConfigurationError(
+                "ClosedLoop.move_to",
+                "moves a position task's tool; for a pose task give set_trajectory a "
+                "PoseTrajectory (a MinimumJerkLine with a MinimumJerkSlerp)",
+            )
         tool = self.task.tool_dimension
         row = self._k - self._first
         if row >= self._xd.shape[0]:

@@ -19,7 +19,7 @@ from itertools import permutations
 import numpy as np
 
 from nnac.exceptions import TrajectoryError
-from nnac.trajectories import Circle, Trajectory
+from nnac.trajectories import Circle, ConstantOrientation, PoseTrajectory, Trajectory
 
 #: The default circle's radius as a share of the arm's reach, and its largest radius [m].
 RADIUS_SHARE = 0.1
@@ -82,22 +82,28 @@ class PathCheck:
 def follow(robot, q0: np.ndarray, positions: np.ndarray, iterations: int = 8) -> tuple:
     """Joint positions that put the tool at each of ``positions`` (N, m) [m], from q0 on.
 
-    Damped least squares; on a redundant arm the self-motion is pulled back toward q0. Returns the
-    joint path (N, n) and the miss at each point (N,) [m].
+    Damped least squares; on a redundant arm the self-motion is pulled back toward q0. For a pose
+    task the orientation rows are held too (errors on SO(3)). Returns the joint path (N, n) and the
+    miss at each point (N,): of the position [m], or for a pose task the larger of the position
+    miss [m] and the orientation miss [rad] times the reach [m].
     """
+    from nnac.tasks import reach
+
+    p, scale = robot.position_rows, reach(robot)[1]
     q = np.array(q0, dtype=float)
     path, misses = np.empty((len(positions), robot.n)), np.empty(len(positions))
     for k, target in enumerate(positions):
         for _ in range(iterations):
             x, jacobian = robot.kinematics(q)
-            error = target - x
+            error = robot.task_difference(target, x)
             if np.linalg.norm(error) < 1e-9:
                 break
             damping = 1e-6 * np.trace(jacobian @ jacobian.T)
             pseudo = jacobian.T @ np.linalg.inv(jacobian @ jacobian.T + damping * np.eye(robot.m))
             q = q + pseudo @ error + 0.2 * (q0 - q - pseudo @ (jacobian @ (q0 - q)))
         path[k] = q
-        misses[k] = np.linalg.norm(target - robot.position(q))
+        miss = robot.task_difference(target, robot.position(q))
+        misses[k] = max(np.linalg.norm(miss[:p]), scale * float(np.sqrt(np.sum(miss[p:] ** 2))))
     return path, misses
 
 
@@ -105,13 +111,19 @@ def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -
     """Follow ``trajectory`` over ``duration`` [s] (one period of a circle is enough) from q0."""
     from nnac.tasks import reach
 
-    span = min(duration, trajectory.period) if isinstance(trajectory, Circle) else duration
+    circle = trajectory.position if isinstance(trajectory, PoseTrajectory) else trajectory
+    periodic = isinstance(circle, Circle) and (
+        circle is trajectory or isinstance(trajectory.orientation, ConstantOrientation)
+    )
+    span = min(duration, circle.period) if periodic else duration
     times = np.linspace(0.0, span, SAMPLES + 1)
     positions = trajectory.sample(times).position
     path, misses = follow(robot, q0, positions)
     centre, radius = reach(robot)
     rows = [{"x": 0, "y": 1, "z": 2}[axis] for axis in robot.axes]
-    farthest = float(np.max(np.linalg.norm(positions - centre[rows], axis=1)))
+    farthest = float(
+        np.max(np.linalg.norm(positions[:, : robot.position_rows] - centre[rows], axis=1))
+    )
     sigma = [np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] for q in path]
     range_ = robot.upper_limits - robot.lower_limits
     bounded = np.isfinite(range_)
@@ -136,6 +148,16 @@ def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -
         gravity_share=float(loads.max()),
         gravity_joint=robot.joint_names[heaviest],
         residual=float(misses.max()),
+    )
+
+
+def with_orientation(robot, trajectory: Trajectory, q0: np.ndarray) -> Trajectory:
+    """For a pose task, ``trajectory`` (of the tool's position) at the tool's orientation at q0;
+    for a position task, ``trajectory`` itself."""
+    if robot.m == robot.position_rows:
+        return trajectory
+    return PoseTrajectory(
+        trajectory, ConstantOrientation(robot.position(q0)[robot.position_rows :])
     )
 
 
@@ -165,10 +187,11 @@ def place_line(robot, q0: np.ndarray, duration: float = LINE_DURATION) -> tuple:
     from nnac.tasks import reach
     from nnac.trajectories import MinimumJerkLine
 
-    start = robot.position(q0)
+    start = robot.position(q0)[: robot.position_rows]
     best, reasons = None, []
     for sign in (-1.0, 1.0):
         line = MinimumJerkLine(start, start + sign * default_radius(robot), duration)
+        line = with_orientation(robot, line, q0)
         check = check_path(robot, q0, line, duration)
         problem = check.problem(reach(robot)[1])
         if problem is not None:
@@ -195,23 +218,24 @@ def place_circle(
     """
     from nnac.tasks import reach
 
-    if robot.m < 2:
+    if robot.position_rows < 2:
         raise TrajectoryError(
             f"a circle needs two task axes, the task {robot.axes!r} has one: use a line"
         )
     _, reach_radius = reach(robot)
-    start = robot.position(q0)
+    start = robot.position(q0)[: robot.position_rows]
     radii = (
         [radius]
         if radius is not None
         else [default_radius(robot) / 2**k for k in range(HALVINGS + 1)]
     )
-    eye = np.eye(robot.m)
+    eye = np.eye(robot.position_rows)
     reasons = []
     for size in radii:
         best = None
-        for u, v in circle_planes(robot.m):
+        for u, v in circle_planes(robot.position_rows):
             circle = Circle.starting_at(start, size, period, eye[u], eye[v])
+            circle = with_orientation(robot, circle, q0)
             check = check_path(robot, q0, circle, period)
             if check.problem(reach_radius) is None and (
                 best is None or check.sigma_min > best[1].sigma_min

@@ -3,12 +3,14 @@
 :class:`Robot` answers two kinds of question and keeps them apart:
 
 * **Kinematics** (what a real controller knows): the task coordinates x(q) of the tool frame along the
-  selected world axes, the task Jacobian J(q), its time derivative J̇(q, q̇) and its partial
-  derivatives ∂J/∂q_k. Jacobians are the rows of Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian:
-  the tool's linear velocity in world axes.
-* **Ground truth** (what only the simulated plant and the diagnostics may use): M(q), C(q, q̇)
-  (Pinocchio's Coriolis matrix, so that Ṁ − 2C is skew), g(q), joint friction, forward dynamics (ABA),
-  and the Cartesian model of the paper's eq. 4 or Khatib's operational-space model.
+  selected world axes (and for a pose task its orientation as a rotation vector), the task Jacobian
+  J(q), its time derivative J̇(q, q̇) and its partial derivatives ∂J/∂q_k. Jacobians are the rows of
+  Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian: the tool's linear (and angular) velocity in
+  world axes.
+* **Ground truth** (what only the simulated plant and the diagnostics may use, from
+  :class:`nnac.ground_truth.GroundTruth`): M(q), C(q, q̇) (Pinocchio's Coriolis matrix, so that
+  Ṁ − 2C is skew), g(q), joint friction, forward dynamics (ABA), and the Cartesian model of the
+  paper's eq. 4 or Khatib's operational-space model.
 """
 
 from __future__ import annotations
@@ -27,8 +29,10 @@ from nnac.exceptions import (
     TaskAxesError,
     UrdfError,
 )
+from nnac.ground_truth import GroundTruth
 from nnac.jacobian_derivatives import HessianLayout
 from nnac.meshes import visual_meshes
+from nnac.orientation import check_orientation, rotation_difference
 from nnac.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
 from nnac.urdf import UrdfDescription, read_urdf
 
@@ -36,7 +40,7 @@ _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class Robot:
+class Robot(GroundTruth):
     """A fixed-base serial arm loaded from URDF, with a tool frame and task axes.
 
     Args:
@@ -44,6 +48,12 @@ class Robot:
         tool_frame: The frame (link or joint name) whose position is the task. Default: the single
             leaf link of an unbranched chain.
         axes: The world axes of the tool position that form the task, e.g. ``"xz"`` or ``"xyz"``.
+        orientation: ``"none"`` (a position task, the default) or ``"full"``: three more task rows
+            for the tool's orientation (a pose task; needs ``axes="xyz"`` and at least 6 joints).
+            Their coordinates are the rotation vector log₃(R) of the tool's rotation R in world
+            axes [rad], their Jacobian the angular rows of the ``LOCAL_WORLD_ALIGNED`` frame
+            Jacobian (ω = J_ω q̇); differences of orientation rows are taken on SO(3)
+            (:meth:`task_difference`), never as plain differences of rotation vectors.
         locked_joints: Joints to remove from the model, with their fixed positions [rad or m]. Movable
             joints off the path from the base to the tool frame that are not listed are locked at
             their neutral value (0, or the nearer limit where 0 is outside the range); see
@@ -68,7 +78,9 @@ class Robot:
         UrdfError: for a missing or malformed file, a non-serial model or a floating base.
         FrameNotFoundError: for an unknown tool frame (the message lists the frames that exist).
         JointNotFoundError: for a locked joint that does not exist or is fixed.
-        TaskAxesError: for unknown or repeated axes, or more axes than joints.
+        TaskAxesError: for unknown or repeated axes, more axes than joints, or a pose task with
+            other axes than xyz.
+        ConfigurationError: an unknown ``orientation``, or a pose task on fewer than 6 joints.
     """
 
     def __init__(
@@ -81,6 +93,7 @@ class Robot:
         package_dirs: tuple[Path, ...] = (),
         coulomb_smoothing: float = 0.1,
         start_posture=None,
+        orientation: str = "none",
     ):
         self.description: UrdfDescription = read_urdf(urdf)
         self.urdf_path = Path(urdf)
@@ -127,9 +140,11 @@ class Robot:
         self.tool_frame_id = frame_id(self.model, self.tool_frame)
         self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
 
+        self.orientation = check_orientation(orientation)
         self.axes = self._check_axes(axes)
-        self.m = len(self.axes)
-        self._rows = [_AXIS_ROWS[a] for a in self.axes]
+        self.position_rows = len(self.axes)
+        self.m = self.position_rows + (3 if self.orientation == "full" else 0)
+        self._rows = [_AXIS_ROWS[a] for a in self.axes] + ([3, 4, 5] if self.m > len(axes) else [])
 
         joints = description.joints
         self.effort_limits = np.array([joints[j].effort for j in self.joint_names])  # [N·m]
@@ -186,11 +201,13 @@ class Robot:
         tool_frame: str | None = None,
         axes: str | None = None,
         locked_joints: Mapping[str, float] | None = None,
+        orientation: str = "none",
     ) -> Robot:
         """Load a robot by catalog name (``planar3r``, ``panda``, ``ur5``, ``xarm7``) or URDF path.
 
         Arguments other than ``robot`` override the catalog's choices; for a path, ``axes``
-        defaults to ``"xyz"``.
+        defaults to ``"xyz"``. ``orientation="full"`` makes the task a pose task (axes ``"xyz"``
+        then by default).
 
         Raises:
             UnknownRobotError: for a name that is neither known nor an existing file.
@@ -201,7 +218,7 @@ class Robot:
             return cls(
                 spec.urdf,
                 tool_frame=spec.tool_frame if tool_frame is None else tool_frame,
-                axes=spec.axes if axes is None else axes,
+                axes=(spec.axes if orientation == "none" else "xyz") if axes is None else axes,
                 locked_joints=spec.locked_joints if locked_joints is None else locked_joints,
                 name=spec.name,
                 package_dirs=spec.package_dirs,
@@ -209,12 +226,14 @@ class Robot:
                 start_posture=spec.start
                 if locked_joints is None or set(locked_joints) == set(spec.locked_joints)
                 else None,
+                orientation=orientation,
             )
         path = Path(text)
         if not path.suffix and not path.exists():
             catalog.resolve(text)  # raises UnknownRobotError listing the names
         axes = "xyz" if axes is None else axes
-        return cls(path, tool_frame=tool_frame, axes=axes, locked_joints=locked_joints)
+        return cls(path, tool_frame=tool_frame, axes=axes, locked_joints=locked_joints,
+                   orientation=orientation)  # fmt: skip
 
     def _check_axes(self, axes: str) -> str:
         if not isinstance(axes, str) or not axes:
@@ -224,6 +243,16 @@ class Robot:
             raise TaskAxesError(axes, f"unknown axis {unknown[0]!r}")
         if len(set(axes)) != len(axes):
             raise TaskAxesError(axes, "an axis is repeated")
+        if self.orientation == "full" and axes != "xyz":
+            raise TaskAxesError(
+                axes, "a pose task controls the whole position: give axes 'xyz' with it"
+            )
+        if self.orientation == "full" and self.n < 6:
+            raise ConfigurationError(
+                "task",
+                f"a pose task has 6 rows (position and orientation) but only {self.n} joints lie "
+                f"between the base and {self.tool_frame!r}: the task cannot be tracked",
+            )
         if len(axes) > self.n:
             raise TaskAxesError(
                 axes,
@@ -285,9 +314,35 @@ class Robot:
     # ------------------------------------------------------------------ kinematics
 
     def position(self, q: np.ndarray) -> np.ndarray:
-        """Task coordinates x(q): the tool frame's position along the task axes [m], shape (m,)."""
+        """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
+        then for a pose task the rotation vector log₃(R) of its orientation [rad]."""
         pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.tool_frame_id].translation[self._rows]
+        return self._coordinates(self.data.oMf[self.tool_frame_id])
+
+    def _coordinates(self, placement: pin.SE3) -> np.ndarray:
+        position = placement.translation[self._rows[: self.position_rows]]
+        if self.m == self.position_rows:
+            return position
+        return np.concatenate([position, pin.log3(placement.rotation)])
+
+    def tool_rotation(self, q: np.ndarray) -> np.ndarray:
+        """The tool frame's rotation R in world axes, shape (3, 3)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_frame_id].rotation.copy()
+
+    def task_difference(self, target: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """target − x for task coordinates, (m,) or (N, m): position rows subtracted [m]; orientation
+        rows as the rotation vector log₃(R_target Rᵀ) [rad] that turns x's rotation into the
+        target's (world axes), continuous however the two rotation vectors were written."""
+        difference = np.array(target, dtype=float) - x
+        if self.m == self.position_rows:
+            return difference
+        p = self.position_rows
+        rows = difference.reshape(-1, self.m)
+        targets, xs = np.reshape(target, (-1, self.m)), np.reshape(x, (-1, self.m))
+        for k in range(rows.shape[0]):
+            rows[k, p:] = rotation_difference(targets[k, p:], xs[k, p:])
+        return rows.reshape(difference.shape)
 
     def tool_position(self, q: np.ndarray) -> np.ndarray:
         """The tool frame's full position in the base frame [m], shape (3,)."""
@@ -299,7 +354,10 @@ class Robot:
         jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
         # (6, n) even for n = 1, where Pinocchio hands back a vector
         jacobian = jacobian.reshape(6, self.n)
-        return self.data.oMf[self.tool_frame_id].translation[self._rows], jacobian[self._rows]
+        placement = self.data.oMf[self.tool_frame_id]
+        if self.m == self.position_rows:
+            return placement.translation[self._rows], jacobian[self._rows]
+        return self._coordinates(placement), jacobian[self._rows]
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian J = ∂x/∂q [m/rad], shape (m, n)."""
@@ -321,73 +379,9 @@ class Robot:
             self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
         return self._hessians.derivatives(q)[:, self._rows, :]
 
-    # ------------------------------------------------------------------ ground truth
-
-    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
-        """Joint-space inertia M(q) [kg·m²], shape (n, n), symmetric positive definite."""
-        upper = pin.crba(self.model, self.data, q).reshape(self.n, self.n)
-        return np.triu(upper) + np.triu(upper, 1).T
-
-    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """Coriolis matrix C(q, q̇) [N·m·s/rad], shape (n, n), with Ṁ − 2C skew-symmetric."""
-        return (
-            pin.computeCoriolisMatrix(self.model, self.data, q, qd).reshape(self.n, self.n).copy()
-        )
-
-    def gravity(self, q: np.ndarray) -> np.ndarray:
-        """Gravity torque g(q) [N·m], shape (n,)."""
-        return pin.computeGeneralizedGravity(self.model, self._gravity_data, q).copy()
-
-    def friction(self, qd: np.ndarray) -> np.ndarray:
-        """Joint friction torque from the URDF's ``<dynamics>`` [N·m], shape (n,).
-
-        Viscous damping d·q̇ plus Coulomb friction f·tanh(q̇/ε); it opposes the motion, so the
-        plant sees τ − friction.
-        """
-        return self.damping * qd + self.coulomb_friction * np.tanh(qd / self.coulomb_smoothing)
-
-    def bias_torque(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """H(q, q̇) = g(q) + friction(q̇) [N·m], shape (n,): the paper's gravity-and-friction term."""
-        return self.gravity(q) + self.friction(qd)
-
-    def forward_dynamics(
-        self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, data: pin.Data | None = None
-    ) -> np.ndarray:
-        """Joint acceleration q̈ [rad/s²] from M q̈ + C q̇ + H = τ (ABA), shape (n,).
-
-        Args:
-            data: Pinocchio data to work in; a plant passes its own so that the controller's
-                kinematics and the plant never share state.
-        """
-        work = self.data if data is None else data
-        if self.has_friction:
-            tau = tau - self.friction(qd)
-        return pin.aba(self.model, work, q, qd, tau)
-
-    @property
-    def has_friction(self) -> bool:
-        """True where the URDF gives non-zero damping or Coulomb friction."""
-        return bool(np.any(self.damping) or np.any(self.coulomb_friction))
-
-    def cartesian_model(self, q: np.ndarray, qd: np.ndarray):
-        """The paper's Cartesian model M*, C*, H* (eq. 4); needs a square, regular J.
-
-        See :func:`nnac.task_models.cartesian_model`.
-        """
-        from nnac.task_models import cartesian_model
-
-        return cartesian_model(self, q, qd)
-
-    def operational_space_model(self, q: np.ndarray, qd: np.ndarray):
-        """Khatib's operational-space model Λ, μ, p of the task (any J of full row rank).
-
-        See :func:`nnac.task_models.operational_space_model`.
-        """
-        from nnac.task_models import operational_space_model
-
-        return operational_space_model(self, q, qd)
-
     def __repr__(self) -> str:
+        pose = ", orientation='full'" if self.orientation == "full" else ""
         return (
-            f"Robot({self.name!r}, n={self.n}, tool_frame={self.tool_frame!r}, axes={self.axes!r})"
+            f"Robot({self.name!r}, n={self.n}, tool_frame={self.tool_frame!r}, axes={self.axes!r}"
+            f"{pose})"
         )

@@ -13,6 +13,7 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     name = "planar3r"          # or: urdf = "path/to/arm.urdf"
     tool = "tool"              # tool frame
     axes = "xz"                # task axes
+    task = "position"          # or "pose": the tool's position (axes "xyz") and orientation
     lock = { }                 # joints to lock: { joint_name = value }; joints off the
                                # base→tool chain are locked at their neutral value anyway
     q0 = [0.3, 0.9, 0.9]       # [rad]; default: the catalog's, or chosen from the URDF
@@ -26,6 +27,9 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     u = [1, 0]                 # plane of the circle (orthonormal u, v); default the first two axes
     v = [0, 1]
     clockwise = false
+    # for a pose task the orientation stays the tool's at the start, or turns from it to
+    #   orientation_goal = [rx, ry, rz] (a rotation vector, world axes [rad]) along a
+    #   minimum-jerk slerp: orientation_duration = 2.0 [s], orientation_delay = 0.0 [s]
     # for kind = "line": goal = [...] or offset = [...] (goal = start + offset; default a tenth
     #                     of the reach, at most 0.1 m, toward −(first task axis)),
     #                     start = [...] (default: the tool), duration = 2.0, delay = 0.0
@@ -77,25 +81,41 @@ from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, R
 from nnac.exceptions import ConfigurationError
 from nnac.robot import Robot
 from nnac.tasks import Task
-from nnac.trajectories import Circle, MinimumJerkLine, Trajectory
+from nnac.trajectories import (
+    Circle,
+    ConstantOrientation,
+    MinimumJerkLine,
+    MinimumJerkSlerp,
+    OrientationProfile,
+    PoseTrajectory,
+    Trajectory,
+)
 
 TRAJECTORY_KINDS = ("circle", "line")
 STRATEGIES = ("cartesian", "augmented")
 CRITERIA = ("joint_displacement", "rest_posture", "joint_limits")
 GAIN_MODES = ("paper", "auto")
 #: The keys of each trajectory kind.
+ORIENTATION_KEYS = {"orientation_goal", "orientation_duration", "orientation_delay"}
 TRAJECTORY_KEYS = {
-    "circle": {"radius", "period", "plane", "centre", "u", "v", "clockwise"},
-    "line": {"goal", "offset", "start", "duration", "delay"},
+    "circle": {"radius", "period", "plane", "centre", "u", "v", "clockwise", *ORIENTATION_KEYS},
+    "line": {"goal", "offset", "start", "duration", "delay", *ORIENTATION_KEYS},
 }
+TASKS = {"position": "none", "pose": "full"}  # the task's name → the robot's orientation rows
 STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "kv", "lam"}
 AUTO = "auto"
 
 
 @functools.lru_cache(maxsize=16)
-def _load_robot(name: str, tool: str | None, axes: str | None, locked: tuple | None) -> Robot:
+def _load_robot(
+    name: str, tool: str | None, axes: str | None, locked: tuple | None, task: str
+) -> Robot:
     """One Robot per distinct load, so that its chosen start posture is computed once."""
-    return Robot.load(name, tool, axes, None if locked is None else dict(locked))
+    if task not in TASKS:
+        raise ConfigurationError("task", f"unknown {task!r}; valid: {', '.join(TASKS)}")
+    return Robot.load(
+        name, tool, axes, None if locked is None else dict(locked), orientation=TASKS[task]
+    )
 
 
 @dataclass(frozen=True)
@@ -105,6 +125,8 @@ class Scenario:
     Attributes:
         robot_name: Catalog name or URDF path of the arm.
         tool_frame, axes, locked_joints: Overrides of the catalog's choices (None: keep them).
+        task_kind: ``"position"`` (the tool's position along the axes) or ``"pose"`` (position and
+            orientation, 6 rows).
         q0: Initial joint positions [rad], (n,); None: the robot's start posture (for planar3r the
             paper's (0.3, 0.9, 0.9), for a URDF one chosen from it).
         trajectory: The ``[trajectory]`` table (see the module docstring).
@@ -127,6 +149,7 @@ class Scenario:
     robot_name: str = "planar3r"
     tool_frame: str | None = None
     axes: str | None = None
+    task_kind: str = "position"
     locked_joints: dict[str, float] | None = None
     q0: np.ndarray | None = None
     trajectory: dict = field(
@@ -151,7 +174,7 @@ class Scenario:
     def robot(self) -> Robot:
         """The arm, loaded from the catalog or the URDF file (once per distinct load)."""
         locked = None if self.locked_joints is None else tuple(sorted(self.locked_joints.items()))
-        return _load_robot(self.robot_name, self.tool_frame, self.axes, locked)
+        return _load_robot(self.robot_name, self.tool_frame, self.axes, locked, self.task_kind)
 
     def initial_configuration(self, robot: Robot) -> np.ndarray:
         """q0 for ``robot`` [rad], shape (n,): the scenario's (inside the limits), or the start posture.
@@ -165,10 +188,35 @@ class Scenario:
 
     def build_trajectory(self, robot: Robot) -> Trajectory:
         """The desired trajectory for ``robot`` starting from q0 (placed by :mod:`nnac.placement`
-        where its radius or plane is ``"auto"``)."""
+        where its radius or plane is ``"auto"``); for a pose task, with its orientation profile."""
+        spec = dict(self.trajectory)
+        turn = {key: spec.pop(key) for key in ORIENTATION_KEYS & set(spec)}
+        trajectory = self._position_trajectory(robot, spec)
+        if robot.m == robot.position_rows:
+            if turn:
+                raise ConfigurationError(
+                    f"trajectory.{sorted(turn)[0]}", 'needs a pose task ([robot] task = "pose")'
+                )
+            return trajectory
+        if isinstance(trajectory, PoseTrajectory):  # placed: at the start orientation already
+            trajectory = trajectory.position
+        return PoseTrajectory(trajectory, self._orientation(robot, turn))
+
+    def _orientation(self, robot: Robot, turn: dict) -> OrientationProfile:
+        start = robot.position(self.initial_configuration(robot))[robot.position_rows :]
+        if "orientation_goal" not in turn:
+            if turn:
+                raise ConfigurationError(
+                    f"trajectory.{sorted(turn)[0]}", "needs trajectory.orientation_goal"
+                )
+            return ConstantOrientation(start)
+        return MinimumJerkSlerp(start, turn["orientation_goal"],
+                                turn.get("orientation_duration", 2.0),
+                                turn.get("orientation_delay", 0.0))  # fmt: skip
+
+    def _position_trajectory(self, robot: Robot, spec: dict) -> Trajectory:
         from nnac import placement
 
-        spec = dict(self.trajectory)
         kind = spec.pop("kind", "circle")
         if kind not in TRAJECTORY_KEYS:
             raise ConfigurationError(
@@ -176,12 +224,12 @@ class Scenario:
             )
         _check_keys(spec, TRAJECTORY_KEYS[kind], f"[trajectory] ({kind})")
         q0 = self.initial_configuration(robot)
-        start = robot.position(q0)
+        start = robot.position(q0)[: robot.position_rows]
         if kind == "circle":
             radius, period = spec.get("radius", AUTO), spec.get("period", placement.PERIOD)
             fixed = {"centre", "u", "v"} & set(spec)
             if spec.get("plane") == AUTO and not fixed:
-                if robot.m < 2:  # a one-axis task has no circle: a line along its axis instead
+                if robot.position_rows < 2:  # one axis: no circle, a line along it instead
                     return placement.place_line(robot, q0)[0]
                 size = None if radius == AUTO else radius
                 return placement.place_circle(robot, q0, size, period)[0]
@@ -205,7 +253,7 @@ class Scenario:
         if "goal" in spec:
             goal = spec["goal"]
         else:  # default: toward −(first task axis), as far as the default circle's radius
-            default = -placement.default_radius(robot) * np.eye(robot.m)[0]
+            default = -placement.default_radius(robot) * np.eye(robot.position_rows)[0]
             goal = line_start + np.asarray(spec.get("offset", default), dtype=float)
         return MinimumJerkLine(line_start, goal, spec.get("duration", 2.0), spec.get("delay", 0.0))
 
@@ -284,6 +332,7 @@ class Scenario:
             "robot": self.robot_name,
             "tool_frame": self.tool_frame,
             "axes": self.axes,
+            "task": self.task_kind,
             "locked_joints": self.locked_joints,
             "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
             "trajectory": self.trajectory,

@@ -46,13 +46,14 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
 
 
 def _robot_changes(robot: dict) -> dict:
-    _check_keys(robot, {"name", "urdf", "tool", "axes", "lock", "q0"}, "[robot]")
+    _check_keys(robot, {"name", "urdf", "tool", "axes", "task", "lock", "q0"}, "[robot]")
     if "name" in robot and "urdf" in robot:
         raise ConfigurationError("[robot]", "give either name or urdf, not both")
     changes: dict = {}
     if "name" in robot or "urdf" in robot:
         changes["robot_name"] = str(robot.get("name", robot.get("urdf")))
-    for key, attribute in (("tool", "tool_frame"), ("axes", "axes"), ("lock", "locked_joints")):
+    for key, attribute in (("tool", "tool_frame"), ("axes", "axes"), ("task", "task_kind"),
+                           ("lock", "locked_joints")):  # fmt: skip
         if key in robot:
             changes[attribute] = robot[key]
     if "q0" in robot:

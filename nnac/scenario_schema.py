@@ -17,12 +17,13 @@ from nnac.exceptions import ConfigurationError
 #: numbers), "list" (a list of numbers), "bool", "text", "auto" (the string "auto"), "table" (of
 #: joint name → number); "a|b" takes either.
 SCHEMA: dict[str, dict[str, str]] = {
-    "robot": {"name": "text", "urdf": "text", "tool": "text", "axes": "text", "lock": "table",
-              "q0": "list"},
+    "robot": {"name": "text", "urdf": "text", "tool": "text", "axes": "text", "task": "text",
+              "lock": "table", "q0": "list"},
     "trajectory": {"kind": "text", "radius": "number|auto", "period": "number",
                    "plane": "text", "centre": "list", "u": "list", "v": "list", "clockwise": "bool",
                    "goal": "list", "offset": "list", "start": "list", "duration": "number",
-                   "delay": "number"},
+                   "delay": "number", "orientation_goal": "list",
+                   "orientation_duration": "number", "orientation_delay": "number"},
     "strategy": {"kind": "text", "criterion": "text", "rest": "list",
                  "weights": "numbers|auto", "kv": "numbers", "lam": "numbers"},
     "simulation": {"duration": "number", "period": "number", "integrator": "text",

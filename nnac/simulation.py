@@ -207,6 +207,8 @@ def _metadata(task, controller, plant, sensor, q0, duration, period, loop) -> di
         "urdf": str(robot.urdf_path.resolve()),
         "tool_frame": robot.tool_frame,
         "axes": robot.axes,
+        "orientation": robot.orientation,
+        "position_rows": robot.position_rows,
         "joint_names": list(robot.joint_names),
         "q0": q0.tolist(),
         "duration_s": duration,

@@ -15,6 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.exceptions import ConfigurationError, TrajectoryError
+from nnac.orientation import rotation_difference
 from nnac.robot import Robot
 from nnac.trajectories import DesiredSamples, Trajectory
 
@@ -31,6 +32,9 @@ class Task(ABC):
     robot: Robot
     dimension: int
     tool_dimension: int
+    #: Whether :meth:`relative` changes the signals (a pose task's orientation rows); the loop
+    #: calls it only then.
+    relative_rows: bool = False
 
     def reset(self, q0: np.ndarray) -> None:  # noqa: B027 (a stateless task needs nothing)
         """Prepare for a run that starts at q0 [rad] (a task with memory clears it here)."""
@@ -42,6 +46,15 @@ class Task(ABC):
         Called exactly once per control step: a task with memory (the aligned null space of
         strategy 2) advances it here.
         """
+
+    def relative(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The measured X and the desired X_d of one step, (m,) each, as the controller sees them.
+
+        Rows whose error is not a plain difference (orientation) come back as the error itself
+        against zero, so that x − x_d is the error the controller must drive to zero. The default
+        leaves both unchanged.
+        """
+        return x, xd
 
     def peek(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What :meth:`measure` would return at q, without advancing the task's memory.
@@ -88,11 +101,18 @@ class Logged(Protocol):
 
 
 class CartesianTask(Task):
-    """Track a trajectory with the tool frame's position along the robot's task axes.
+    """Track a trajectory with the tool frame's position along the robot's task axes (and, for a
+    robot with ``orientation="full"``, its orientation: a pose task).
+
+    For a pose task the orientation rows the controller sees are e_o = log₃(R R_dᵀ) against zero
+    (:meth:`relative`): the rotation vector that turns the desired orientation into the measured
+    one, in world axes, continuous through any wrap of the rotation vectors; their rate is ω − ω_d
+    to first order in e_o, with ω = J_ω q̇ from the angular rows of the world-aligned Jacobian.
 
     Args:
-        robot: The arm; its ``axes`` define the task coordinates x ∈ Rᵐ.
-        trajectory: The desired x_d(t), of dimension m.
+        robot: The arm; its ``axes`` (and ``orientation``) define the task coordinates x ∈ Rᵐ.
+        trajectory: The desired x_d(t), of dimension m (a
+            :class:`~nnac.trajectories.PoseTrajectory` for a pose task).
 
     Raises:
         ConfigurationError: if the trajectory's dimension is not the task's.
@@ -101,6 +121,7 @@ class CartesianTask(Task):
     def __init__(self, robot: Robot, trajectory: Trajectory):
         self.robot = robot
         self.dimension = self.tool_dimension = robot.m
+        self.relative_rows = robot.m > robot.position_rows
         self.replace_trajectory(trajectory)
 
     def replace_trajectory(self, trajectory: Trajectory) -> None:
@@ -121,6 +142,18 @@ class CartesianTask(Task):
         """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n)."""
         return self.robot.kinematics(q)
 
+    def relative(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Orientation rows as (e_o = log₃(R R_dᵀ), 0); position rows unchanged."""
+        if not self.relative_rows:
+            return x, xd
+        p = self.robot.position_rows
+        x, xd = x.copy(), xd.copy()
+        x[p : self.tool_dimension] = rotation_difference(
+            x[p : self.tool_dimension], xd[p : self.tool_dimension]
+        )
+        xd[p : self.tool_dimension] = 0.0
+        return x, xd
+
     def desired(self, times: np.ndarray) -> DesiredSamples:
         """The desired trajectory sampled at ``times`` [s]; checked to stay within reach.
 
@@ -135,6 +168,7 @@ class CartesianTask(Task):
         return {
             "kind": "cartesian",
             "axes": self.robot.axes,
+            "orientation": self.robot.orientation,
             "trajectory": self.trajectory.to_dict(),
         }
 
@@ -165,11 +199,12 @@ def check_reachable(robot: Robot, positions: np.ndarray, times: np.ndarray) -> N
     """Raise :class:`TrajectoryError` at the first desired position beyond the arm's reach.
 
     Args:
-        positions: Desired task positions [m], shape (N, m).
+        positions: Desired task coordinates, shape (N, m): only the position rows [m] count.
         times: Their times [s], shape (N,).
     """
     centre, radius = reach(robot)
     rows = [{"x": 0, "y": 1, "z": 2}[axis] for axis in robot.axes]
+    positions = np.asarray(positions)[:, : robot.position_rows]
     distance = np.linalg.norm(positions - centre[rows], axis=1)
     outside = np.flatnonzero(distance > radius * (1 + 1e-9))
     if outside.size:

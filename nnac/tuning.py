@@ -7,9 +7,12 @@ from a datasheet: the controller itself never sees M, C or g.
 
 * **Feedback** (DESIGN §7). Near q₀ tool row i of the loop is Λ_x,ii ë + K_v ė + K_v Λ e ≈ 0 with
   Λ_x = (J M⁻¹ Jᵀ)⁻¹ Khatib's task inertia, so a bandwidth ω and damping ratio ζ give
-  K_v,i = 2ζω Λ_x,ii and Λ = ω/(2ζ). A row whose URDF Coulomb friction f_x,i (seen through
-  J̄ᵀ = Λ_x J M⁻¹) would need more stiffness to hold it within :data:`FRICTION_ERROR` gets the
-  bandwidth that does: ω_i² Λ_x,ii ≥ f_x,i / FRICTION_ERROR.
+  K_v,i = 2ζω Λ_x,ii and Λ = ω/(2ζ) (a pose task: 1/(J M⁻¹ Jᵀ)_ii in place of Λ_x,ii, see
+  :func:`row_inertia`). A row whose URDF Coulomb friction f_x,i (seen through
+  J̄ᵀ = Λ_x J M⁻¹) would need more stiffness to hold it within :data:`FRICTION_ERROR` (a pose
+  task's orientation rows: :data:`ANGULAR_FRICTION_ERROR`) gets the bandwidth that does,
+  ω_i² Λ_x,ii ≥ f_x,i / FRICTION_ERROR, up to what the digital loop holds on one row
+  (2ζω_i·dt ≤ :data:`LOOP_MARGIN`/2): the networks' Ĥ* learns the rest of the friction.
 * **The h rows** (strategy 2). h = Nᵀ∇Ω has the criterion's units, so the task scales them
   (``h_scale``) until their mean inertia, the diagonal of (J_h M⁻¹ J_hᵀ)⁻¹, is the tool rows'; each
   then gets the same design at a bandwidth :data:`H_BANDWIDTH_SHARE` as high. The default criterion,
@@ -24,8 +27,9 @@ from a datasheet: the controller itself never sees M, C or g.
   square of the output weights, forces of the size F of what the networks must learn, so their
   (common) Γ is divided by F² and by the size of the input, ‖q₀‖².
 * **Robust term and leakage** (eq. 17, e-modification). K_θ is set so that the robust term adds a
-  share ρ of the smallest K_v at the start, and κ so that the Ĥ* output layer leaks at the paper's
-  rate per unit ‖s‖.
+  share ρ of the smallest K_v at the start, and κ per row so that every row's Ĥ* output layer
+  leaks at the paper's rate per unit ‖s‖ (κᵢΓ_H,i = :data:`LEAK`, whatever the row's Γ: a pose
+  task's orientation rows have K_v hundreds of times below its position rows').
 * **The digital loop.** The fastest damping rate λ of the whole loop (:mod:`nnac.stability`) is then
   computed; above λ·dt = :data:`LOOP_MARGIN` the bandwidth of the stiffest rows (the h rows, or the
   tool rows) is lowered in proportion, until it is under the margin.
@@ -46,8 +50,10 @@ BANDWIDTH = 28.0
 DAMPING_RATIO = 0.7
 #: Bandwidth of the h rows as a share of the tool rows' (the paper: h rows at about half).
 H_BANDWIDTH_SHARE = 0.5
-#: The tracking error [m] within which the tool rows' stiffness holds the URDF's Coulomb friction.
+#: The tracking error [m] within which the tool rows' stiffness holds the URDF's Coulomb friction,
+#: and the orientation error [rad] for a pose task's orientation rows (about 0.2°).
 FRICTION_ERROR = 1e-3
+ANGULAR_FRICTION_ERROR = 3.5e-3
 #: Learning rate β of the output layers against the feedback [1/s], and of the hidden layers.
 LEARNING_RATE = 3.0
 HIDDEN_LEARNING_RATE = 1.0
@@ -97,6 +103,19 @@ def task_inertia(robot, jacobian: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.linalg.inv(0.5 * (mobility + mobility.T))
 
 
+def row_inertia(robot, inertia: np.ndarray) -> np.ndarray:
+    """The inertia each tool row's feedback is designed for, (m,) [kg, or kg·m² on orientation rows].
+
+    Λ_x,ii for a position task. A pose task couples its position and orientation rows through the
+    tool's offset from the wrist, and there Λ_x,ii (the row's inertia with every other row held)
+    is many times 1/(J M⁻¹ Jᵀ)_ii (with the other rows free): gains on Λ_x,ii make the whole loop
+    several times stiffer than each row's design. A pose task takes 1/(J M⁻¹ Jᵀ)_ii.
+    """
+    if robot.m == robot.position_rows:
+        return np.diag(inertia).copy()
+    return 1.0 / np.diag(np.linalg.inv(inertia))
+
+
 def path_scales(desired) -> tuple[float, float, float]:
     """The extent [m] (farthest point from the start), largest speed [m/s] and acceleration [m/s²]
     of a sampled desired path (:class:`nnac.trajectories.DesiredSamples`)."""
@@ -129,13 +148,16 @@ class _Arm:
     input_size: float  # max(‖q₀‖², 1) [rad²]
     theta0: float  # ‖θ̂‖ of the initial weights
     h_rows: np.ndarray | None  # the scaled h rows' inertia [kg]
+    tolerance: np.ndarray  # per tool row, the friction error allowed [m or rad]
+    period: float  # the control period dt [s]
 
 
 def _design(arm: _Arm, cut: float, h_cut: float, shape: NetworkShape, h_scale) -> Tuning:
     """Every gain for the bandwidths :data:`BANDWIDTH` (friction-raised per row) times ``cut``,
     the h rows' further times ``h_cut``."""
-    friction = np.sqrt(arm.friction / (arm.rows * FRICTION_ERROR))  # [rad/s]
-    omega_rows = cut * np.maximum(BANDWIDTH, friction)
+    friction = np.sqrt(arm.friction / (arm.rows * arm.tolerance))  # [rad/s]
+    one_row = LOOP_MARGIN / (4 * DAMPING_RATIO * arm.period)  # 2ζω·dt = LOOP_MARGIN / 2
+    omega_rows = cut * np.maximum(BANDWIDTH, np.minimum(friction, one_row))
     omega_h = h_cut * H_BANDWIDTH_SHARE * cut * BANDWIDTH
     return _gains(arm, cut * BANDWIDTH, omega_rows, omega_h, DAMPING_RATIO, shape, h_scale)
 
@@ -163,7 +185,7 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
     gains = NeuralGains(
         kv=tuple(float(k) for k in kv),
         lam=lam if np.all(lam_rows == lam) else tuple(float(v) for v in lam_rows),
-        kappa=LEAK / (LEARNING_RATE * k_min),
+        kappa=tuple(float(LEAK / (LEARNING_RATE * k)) for k in all_kv),
         k_theta=ROBUST_SHARE * k_min / (arm.theta0 + THETA_MAX),
         theta_max=THETA_MAX,
         gamma_m_hidden=gamma_hidden,
@@ -223,7 +245,7 @@ def tune(
         raise ConfigurationError(
             "gains", f"J is singular at q0 = {np.round(q0, 4).tolist()}: no task inertia to tune to"
         ) from None
-    rows = np.diag(inertia).copy()
+    rows = row_inertia(robot, inertia)
     stacked, h_scale, h_rows = jacobian, None, None
     if augmented_task is not None:
         augmented_task.reset(q0)
@@ -246,6 +268,10 @@ def tune(
         input_size=max(float(q0 @ q0), 1.0),
         theta0=NetworkWeights.initial(robot.n, stacked.shape[0], shape).norm(),
         h_rows=h_rows,
+        tolerance=np.where(
+            np.arange(robot.m) < robot.position_rows, FRICTION_ERROR, ANGULAR_FRICTION_ERROR
+        ),
+        period=period,
     )
 
     def stiffness(tuning: Tuning):

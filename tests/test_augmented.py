@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from conftest import load_robot, random_configuration
 
-from nnac import ConfigurationError
+from nnac import ConfigurationError, Robot
 from nnac.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
 from nnac.criteria import JointDisplacement, RestPosture
 from nnac.scenario import default_scenario
@@ -51,10 +51,15 @@ def _aligned_h(robot, criterion, q, reference_basis):
 @pytest.mark.parametrize(
     ("name", "criterion"),
     [("planar3r", JointDisplacement()), ("panda", JointDisplacement()),
-     ("panda", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7)))],
+     ("panda", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
+     # pose tasks: the angular rows' ∂J/∂q enter J_h too
+     ("panda:pose", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
+     ("xarm7:pose", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7)))],
 )  # fmt: skip
 def test_h_jacobian_matches_central_differences_with_aligned_bases(name, criterion, rng):
-    robot = load_robot(name)
+    name, _, task = name.partition(":")
+    robot = Robot.load(name, orientation="full") if task == "pose" else load_robot(name)
+    assert robot.m == (6 if task == "pose" else robot.m)
     step = 1e-6
     for _ in range(5):
         q = random_configuration(robot, rng)

@@ -40,8 +40,7 @@ class Trajectory(ABC):
 
     def at(self, time: float) -> DesiredSamples:
         """The trajectory at one time [s]: a :class:`DesiredSamples` of (m,) arrays."""
-        samples = self.sample(np.array([float(time)]))
-        return DesiredSamples(*(array[0] for array in samples))
+        return sample_once(self.sample, time)
 
     def to_dict(self) -> dict:
         """A JSON-serialisable description (kind and parameters), for logs and summaries."""
@@ -57,3 +56,20 @@ def as_vector(value, name: str, dimension: int | None = None) -> np.ndarray:
     if not np.all(np.isfinite(array)):
         raise ConfigurationError(name, f"has a non-finite entry: {array}")
     return array
+
+
+def sample_once(sample, time: float) -> DesiredSamples:
+    """``sample`` (a ``times → DesiredSamples`` function) at one time [s], as (m,) arrays."""
+    samples = sample(np.array([float(time)]))
+    return DesiredSamples(*(array[0] for array in samples))
+
+
+def minimum_jerk(times: np.ndarray, delay: float, duration: float) -> tuple[np.ndarray, ...]:
+    """Flash and Hogan's profile s = 10τ³ − 15τ⁴ + 6τ⁵, τ = (t − delay)/T clipped to [0, 1], with
+    ṡ [1/s] and s̈ [1/s²]: each (N,), zero rate and acceleration at both ends and outside."""
+    tau = np.clip((np.asarray(times, dtype=float) - delay) / duration, 0.0, 1.0)
+    moving = (tau > 0.0) & (tau < 1.0)
+    profile = tau**3 * (10 - 15 * tau + 6 * tau**2)
+    rate = np.where(moving, 30 * tau**2 * (1 - tau) ** 2 / duration, 0.0)
+    curvature = np.where(moving, 60 * tau * (1 - tau) * (1 - 2 * tau) / duration**2, 0.0)
+    return profile, rate, curvature

@@ -6,7 +6,7 @@ import numpy as np
 
 from nnac.checks import positive
 from nnac.exceptions import ConfigurationError
-from nnac.trajectories.base import DesiredSamples, Trajectory, as_vector
+from nnac.trajectories.base import DesiredSamples, Trajectory, as_vector, minimum_jerk
 
 
 class MinimumJerkLine(Trajectory):
@@ -31,12 +31,9 @@ class MinimumJerkLine(Trajectory):
         self.delay = float(delay)
 
     def sample(self, times: np.ndarray) -> DesiredSamples:
-        duration = self.duration
-        tau = np.clip((np.asarray(times, dtype=float) - self.delay) / duration, 0.0, 1.0)[:, None]
-        moving = (tau > 0.0) & (tau < 1.0)
-        profile = tau**3 * (10 - 15 * tau + 6 * tau**2)
-        rate = np.where(moving, 30 * tau**2 * (1 - tau) ** 2 / duration, 0.0)
-        curvature = np.where(moving, 60 * tau * (1 - tau) * (1 - 2 * tau) / duration**2, 0.0)
+        profile, rate, curvature = (
+            column[:, None] for column in minimum_jerk(times, self.delay, self.duration)
+        )
         delta = self.goal - self.start
         return DesiredSamples(self.start + profile * delta, rate * delta, curvature * delta)
 
