@@ -1,8 +1,9 @@
-"""Make the README's viewer screenshots: planar3r and the Panda in Meshcat, after 5 s of strategy 2.
+"""Make the README's viewer screenshots: planar3r and the Panda in Meshcat, after 5 s of strategy 2,
+and the Panda on a pose task (its tool and desired frames drawn).
 
     python docs/screenshots.py        # needs Debian's chromium
 
-Writes docs/viewer_planar3r.png and docs/viewer_panda.png.
+Writes docs/viewer_planar3r.png, docs/viewer_panda.png and docs/viewer_panda_pose.png.
 """
 
 from __future__ import annotations
@@ -19,15 +20,18 @@ HERE = Path(__file__).resolve().parent
 
 
 def main() -> None:
-    for name in ("planar3r", "panda"):
-        scenario = replace(scenario_for(name), duration=5.0).with_strategy("augmented")
+    for name, task in (("planar3r", "position"), ("panda", "position"), ("panda", "pose")):
+        scenario = replace(scenario_for(name), task_kind=task, duration=5.0)
+        scenario = scenario.with_strategy("augmented")
         prepared = scenario.prepare()
         robot = prepared.robot
         with Viewer(robot) as viewer:
             viewer.show_desired_path(prepared.trajectory, prepared.q0, scenario.duration)
             prepared.run(observer=viewer.observer(math.inf))
             path = screenshot(
-                viewer.url, HERE / f"viewer_{name}.png", robot.visual_geometry().ngeoms
+                viewer.url,
+                HERE / f"viewer_{name}{'_pose' if task == 'pose' else ''}.png",
+                robot.visual_geometry().ngeoms,
             )
         print(f"wrote {path}")
 

@@ -33,3 +33,9 @@ def rotation_difference(target: np.ndarray, current: np.ndarray) -> np.ndarray:
     """log₃(exp₃(target) exp₃(current)ᵀ) [rad], (3,): the world-axes rotation vector that turns the
     rotation written ``current`` into the one written ``target`` (both rotation vectors)."""
     return pin.log3(pin.exp3(np.asarray(target, float)) @ pin.exp3(np.asarray(current, float)).T)
+
+
+def desired_rotation(error: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    """R_d from the orientation error e_o = log₃(R R_dᵀ) [rad], (3,), and R, (3, 3):
+    R_d = exp₃(e_o)ᵀ R (what a log keeps is enough to draw the desired frame)."""
+    return pin.exp3(np.asarray(error, float)).T @ np.asarray(rotation, float)

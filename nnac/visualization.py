@@ -4,7 +4,9 @@ The viewer is the last stage of the data flow (robot → task signals → contro
 viewer): it only reads joint positions and logged values. It draws the arm from its URDF visuals
 (meshes where the URDF has them, the URDF's boxes, cylinders and spheres otherwise), the desired path,
 the tool's actual trace, and for strategy 2 two bars beside the base: Ω (grey, its height) and |h|
-(orange, its height), so that the optimisation can be watched.
+(orange, its height), so that the optimisation can be watched. For a pose task it also draws the
+tool's frame and the desired frame as triads (x red, y green, z blue; the desired one half as long)
+and a red bar of the orientation error's angle (5 cm per degree).
 
 The geometry of each link hangs under one Meshcat node per joint, so one update sends one transform per
 joint rather than one per visual.
@@ -29,6 +31,7 @@ from nnac.exceptions import ViewerError
 from nnac.log import SimulationLog
 from nnac.meshcat_process import LOOPBACK, MeshcatServer, server_errors
 from nnac.observer import Observer
+from nnac.orientation import desired_rotation
 from nnac.robot import Robot
 
 #: Frames per second of simulated time sent to the viewer (live) or to an exported animation.
@@ -39,6 +42,9 @@ TRACE_CHUNK = 100
 TRACE_EVERY = 3
 #: Seconds a Meshcat request may take before the server counts as gone.
 REQUEST_TIMEOUT = 5.0
+#: Length of the tool frame's triad as a share of the arm's reach, and the error bar's scale.
+TRIAD_SHARE = 0.15
+ERROR_BAR_PER_DEGREE = 0.05  # [m/°]
 _ROOT = "nnac"
 
 
@@ -89,6 +95,10 @@ class Viewer:
         self._trace: list[np.ndarray] = []
         self._pace_start: float | None = None
         self._bars: set[str] = set()
+        self._pose_path = None  # a pose task's desired trajectory, for the desired frame live
+        self.pose = robot.m > robot.position_rows
+        if self.pose:
+            self._draw_triads()
 
     @property
     def url(self) -> str:
@@ -153,6 +163,15 @@ class Viewer:
                 mg.Sphere(0.03), mg.MeshPhongMaterial(color=0x3366CC)
             )
 
+    def _draw_triads(self) -> None:
+        import meshcat.geometry as mg
+
+        from nnac.tasks import reach
+
+        size = TRIAD_SHARE * reach(self.robot)[1]
+        self.meshcat[f"{_ROOT}/frames/tool"].set_object(mg.triad(size))
+        self.meshcat[f"{_ROOT}/frames/desired"].set_object(mg.triad(0.5 * size))
+
     # ------------------------------------------------------------------ drawing
 
     def _full_positions(self, log: SimulationLog, rows: np.ndarray) -> np.ndarray:
@@ -173,6 +192,7 @@ class Viewer:
         """
         times = np.arange(0.0, duration + 1e-9, 0.01)
         desired = trajectory.sample(times).position
+        self._pose_path = trajectory if self.pose else None
         start = self.robot.tool_position(q0)
         points = np.tile(start, (times.size, 1))
         for column, axis in enumerate(self.robot.axes):
@@ -192,14 +212,27 @@ class Viewer:
                     mg.LineBasicMaterial(color=colour, linewidth=2))
         )  # fmt: skip
 
-    def show(self, q: np.ndarray, h: np.ndarray | None = None, omega: float | None = None) -> None:
-        """Place the arm at q [rad], extend the tool's trace, and update the h and Ω bars."""
+    def show(
+        self,
+        q: np.ndarray,
+        h: np.ndarray | None = None,
+        omega: float | None = None,
+        desired: np.ndarray | None = None,
+    ) -> None:
+        """Place the arm at q [rad], extend the tool's trace, and update the h and Ω bars.
+
+        Args:
+            desired: For a pose task, the desired tool pose as a (4, 4) homogeneous transform
+                (world, [m]): its triad and the orientation error's bar are drawn.
+        """
         model, data = self.robot.model, self._data
         pin.forwardKinematics(model, data, q)
         for joint in self._joints:
             self.meshcat[f"{_ROOT}/robot/joint{joint}"].set_transform(data.oMi[joint].homogeneous)
-        pin.updateFramePlacement(model, data, self.robot.tool_frame_id)
-        self._trace.append(data.oMf[self.robot.tool_frame_id].translation.copy())
+        tool = pin.updateFramePlacement(model, data, self.robot.tool_frame_id)
+        self._trace.append(tool.translation.copy())
+        if self.pose:
+            self._show_frames(tool, desired)
         count = len(self._trace)
         if count > 1 and count % TRACE_EVERY == 0:
             chunk = (count - 2) // TRACE_CHUNK  # chunks overlap by one point, so the line is whole
@@ -209,6 +242,22 @@ class Viewer:
             self._bar("omega", float(omega), 0xAAAAAA, offset=-0.25)
         if h is not None:
             self._bar("h", float(np.linalg.norm(h)) * 20.0, 0xFF7F0E, offset=-0.35)
+
+    def _show_frames(self, tool: pin.SE3, desired: np.ndarray | None) -> None:
+        self.meshcat[f"{_ROOT}/frames/tool"].set_transform(tool.homogeneous)
+        if desired is None:
+            return
+        self.meshcat[f"{_ROOT}/frames/desired"].set_transform(desired)
+        angle = np.degrees(np.linalg.norm(pin.log3(tool.rotation @ desired[:3, :3].T)))
+        self._bar("orientation", ERROR_BAR_PER_DEGREE * angle, 0xD62728, offset=-0.45)
+
+    def desired_pose(self, t: float) -> np.ndarray | None:
+        """The desired tool pose at t [s] of the trajectory :meth:`show_desired_path` drew, as a
+        (4, 4) transform; None for a position task or before a path is drawn."""
+        if self._pose_path is None:
+            return None
+        target = self._pose_path.at(t).position
+        return pin.SE3(pin.exp3(target[3:]), target[:3]).homogeneous
 
     def _bar(self, name: str, height: float, colour: int, offset: float) -> None:
         import meshcat.geometry as mg
@@ -237,7 +286,7 @@ class Viewer:
         self._pace_start = None
 
         def callback(t: float, q: np.ndarray, task_values: dict[str, np.ndarray | float]) -> None:
-            self.show(q, task_values.get("h"), task_values.get("criterion"))
+            self.show(q, task_values.get("h"), task_values.get("criterion"), self.desired_pose(t))
             self._pace(t, speed)
 
         return Observer(callback, FRAME_RATE, errors)
@@ -292,10 +341,17 @@ class Viewer:
         h = log.h
         criterion = log.task_values.get("criterion")
         for k in rows:
-            self.show(
-                log.q[k], None if h is None else h[k], None if criterion is None else criterion[k]
-            )
+            self.show(log.q[k], None if h is None else h[k],
+                      None if criterion is None else criterion[k], self._logged_pose(log, k))  # fmt: skip
             self._pace(float(log.t[k]), speed)
+
+    def _logged_pose(self, log: SimulationLog, k: int) -> np.ndarray | None:
+        """Row k's desired tool pose, rebuilt from what the log keeps (x_d and e_o), or None."""
+        error = log.e_orientation
+        if error is None:
+            return None
+        rotation = desired_rotation(error[k], self.robot.tool_rotation(log.q[k]))
+        return pin.SE3(rotation, log.xd[k, :3].copy()).homogeneous
 
     def export_html(self, log: SimulationLog, path: str | Path) -> Path:
         """Write the run as a self-contained HTML page with a Meshcat animation that plays offline.
@@ -319,6 +375,12 @@ class Viewer:
             with animation.at_frame(self.meshcat, frame) as at:
                 for joint in self._joints:
                     at[f"{_ROOT}/robot/joint{joint}"].set_transform(data.oMi[joint].homogeneous)
+                if self.pose:
+                    tool = pin.updateFramePlacement(
+                        self.robot.model, data, self.robot.tool_frame_id
+                    )
+                    at[f"{_ROOT}/frames/tool"].set_transform(tool.homogeneous)
+                    at[f"{_ROOT}/frames/desired"].set_transform(self._logged_pose(log, k))
         self.meshcat.set_animation(animation, play=True, repetitions=1000)
         html = self.meshcat.static_html()
         path = Path(path)

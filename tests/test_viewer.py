@@ -205,3 +205,49 @@ def test_meshcat_absent_is_a_clear_error(monkeypatch):
     monkeypatch.setitem(sys.modules, "meshcat", None)  # import meshcat now fails
     with pytest.raises(ViewerError, match=r"the viewer needs meshcat"):
         Viewer(load_robot("planar3r"))
+
+
+def test_a_pose_task_shows_the_tool_and_desired_frames(tmp_path):
+    """The triads are drawn where the tool and the desired pose are (rebuilt from the log alone)."""
+    import pinocchio as pin
+
+    from nnac import Robot
+    from nnac.visualization import Viewer
+
+    robot = Robot.load("ur5", orientation="full")
+    start = robot.position(robot.start_posture)[3:]
+    goal = pin.log3(pin.exp3(np.array([0.0, 0.4, 0.0])) @ pin.exp3(start))
+    from nnac.scenario_file import apply_overrides
+
+    scenario = apply_overrides(
+        replace(scenario_for("ur5"), task_kind="pose", duration=1.0),
+        {"trajectory": {"orientation_goal": goal.tolist(), "orientation_duration": 0.8}},
+    )
+    prepared = scenario.prepare()
+    log = prepared.run()
+    desired = prepared.trajectory.sample(log.t)
+    meshes = robot.visual_geometry().ngeoms
+    with Viewer(robot) as viewer:
+        assert viewer.pose
+        for k in (0, 400, log.t.size - 1):  # the desired pose from the log is the trajectory's
+            pose = viewer._logged_pose(log, k)
+            np.testing.assert_allclose(pose[:3, 3], desired.position[k, :3], atol=1e-12)
+            np.testing.assert_allclose(pose[:3, :3], pin.exp3(desired.position[k, 3:]), atol=1e-9)
+        viewer.show_desired_path(prepared.trajectory, prepared.q0, 1.0)
+        live = viewer.desired_pose(0.5)
+        np.testing.assert_allclose(live[:3, :3], pin.exp3(prepared.trajectory.at(0.5).position[3:]),
+                                   atol=1e-12)  # fmt: skip
+        viewer.play(log, speed=math.inf)
+        for name in ("robot", "trace", "desired", "indicators"):
+            viewer.meshcat[f"nnac/{name}"].set_property("visible", False)
+        viewer.meshcat["nnac/frames"].set_property("visible", False)
+        empty = read_png(screenshot(viewer.url, tmp_path / "empty.png", min_meshes=meshes))
+        viewer.meshcat["nnac/frames"].set_property("visible", True)
+        shots = {}
+        for shown, hidden in (("tool", "desired"), ("desired", "tool")):
+            viewer.meshcat[f"nnac/frames/{shown}"].set_property("visible", True)
+            viewer.meshcat[f"nnac/frames/{hidden}"].set_property("visible", False)
+            shots[shown] = read_png(screenshot(viewer.url, tmp_path / f"{shown}.png",
+                                               min_meshes=meshes))  # fmt: skip
+    for name, shot in shots.items():
+        assert changed(shot, empty).sum() > 50, f"the {name} frame's triad is not drawn"
