@@ -3,12 +3,13 @@
     python benchmarks/pose_table.py [--duration 20] [--out docs/pose_table.md]
                                     [--figure docs/pose_errors.png]
 
-Panda and xArm7 (7 joints: one redundant for a 6-row pose task) under both strategies, UR5 (6
-joints: none) under strategy 1, each on its preset (``nnac run --robot NAME --task pose``): the
-vertical circle of radius 0.1 m and period 5 s at the start orientation, 20 s, gains derived from the
-URDF. For each run: the verdict, the RMS position and orientation errors over the last 5 s, the
-clipped steps and the steps held at a joint limit. Writes the markdown table and a figure of the
-position and orientation errors over time.
+The full pose (``--task pose``, 6 rows): Panda and xArm7 (7 joints: one redundant) under both
+strategies, UR5 (6 joints: none) under strategy 1. The axis task (``--task pose5``, 5 rows: the
+rotation about the tool's approach axis left free): the three arms under both strategies. Each on
+its preset: the vertical circle of radius 0.1 m and period 5 s at the start orientation, 20 s, gains
+derived from the URDF. For each run: the verdict, the RMS position and orientation (for pose5: the
+approach axis's) errors over the last 5 s, the clipped steps and the steps held at a joint limit.
+Writes the markdown table and a figure of the full pose's position and orientation errors.
 """
 
 from __future__ import annotations
@@ -24,20 +25,22 @@ from matplotlib.figure import Figure
 from nnac.plots import save_figure
 from nnac.presets import scenario_for
 
-RUNS = (("panda", "cartesian"), ("panda", "augmented"), ("xarm7", "cartesian"),
-        ("xarm7", "augmented"), ("ur5", "cartesian"))  # fmt: skip
+RUNS = tuple((name, strategy, "pose") for name, strategy in (
+    ("panda", "cartesian"), ("panda", "augmented"), ("xarm7", "cartesian"), ("xarm7", "augmented"),
+    ("ur5", "cartesian"))) + tuple((name, strategy, "pose5") for name in ("panda", "xarm7", "ur5")
+                                   for strategy in ("cartesian", "augmented"))  # fmt: skip
 
 
-def run(name: str, strategy: str, duration: float):
-    scenario = replace(scenario_for(name), task_kind="pose", duration=duration)
+def run(name: str, strategy: str, task: str, duration: float):
+    scenario = replace(scenario_for(name), task_kind=task, duration=duration)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # strategy 1's self-motion warning: the table shows it
         return scenario.with_strategy(strategy).prepare().run()
 
 
-def row(name: str, strategy: str, log) -> str:
+def row(name: str, strategy: str, task: str, log) -> str:
     return (
-        f"| {name} | {strategy} | {log.status} | {log.rms_error() * 1e3:.2f} | "
+        f"| {name} | {task} | {strategy} | {log.status} | {log.rms_error() * 1e3:.2f} | "
         f"{np.degrees(log.rms_orientation_error()):.3f} | {int(log.saturated.sum())} | "
         f"{int(log.stopped.sum())} |"
     )
@@ -46,7 +49,9 @@ def row(name: str, strategy: str, log) -> str:
 def figure(logs: dict, path: Path) -> None:
     plot = Figure(figsize=(11, 4))
     axes = plot.subplots(1, 2)
-    for (name, strategy), log in logs.items():
+    for (name, strategy, task), log in logs.items():
+        if task != "pose":
+            continue
         label = f"{name}, strategy {1 if strategy == 'cartesian' else 2}"
         style = "--" if strategy == "cartesian" else "-"
         axes[0].semilogy(log.t, np.maximum(np.linalg.norm(log.e, axis=1) * 1e3, 1e-4), style,
@@ -72,14 +77,14 @@ def main() -> None:
     parser.add_argument("--figure", type=Path, default=Path("docs/pose_errors.png"))
     args = parser.parse_args()
     lines = [
-        "| arm | strategy | verdict | RMS position error, last 5 s [mm] | "
+        "| arm | task | strategy | verdict | RMS position error, last 5 s [mm] | "
         "RMS orientation error, last 5 s [°] | clipped steps | steps at a joint limit |",
-        "|---|---|---|---|---|---|---|",
+        "|---|---|---|---|---|---|---|---|",
     ]
     logs = {}
-    for name, strategy in RUNS:
-        logs[name, strategy] = log = run(name, strategy, args.duration)
-        lines.append(row(name, strategy, log))
+    for name, strategy, task in RUNS:
+        logs[name, strategy, task] = log = run(name, strategy, task, args.duration)
+        lines.append(row(name, strategy, task, log))
         print(lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")

@@ -70,7 +70,8 @@ def _run_parser(commands) -> None:
     where.add_argument("--axes", help="task axes, e.g. xz or xyz")
     where.add_argument("--task", choices=list(TASKS),
                        help="position (default): the tool's position along the axes; pose: its "
-                       "position and orientation, 6 rows (needs 6 joints)")  # fmt: skip
+                       "position and orientation, 6 rows (needs 6 joints); pose5: its position "
+                       "and approach axis, 5 rows, the turn about the axis free")  # fmt: skip
     where.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE",
                        help="lock a joint at a value [rad or m]; repeatable (joints off the "
                        "base→tool chain are locked at their neutral value anyway)")  # fmt: skip
@@ -155,7 +156,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     compare.add_argument("--scenario", type=Path, help="a TOML scenario file")
     compare.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
-    compare.add_argument("--task", choices=list(TASKS), help="position (default) or pose")
+    compare.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
     compare.add_argument("--disturbance", action="store_true",
                          help="a 1 kg payload on the tool at t = 10 s and noise on the measured q̇")  # fmt: skip
     compare.add_argument("--learned-model", action="store_true",
@@ -166,7 +167,7 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
     info.add_argument("--tool", help="tool frame")
     info.add_argument("--axes", help="task axes")
-    info.add_argument("--task", choices=list(TASKS), help="position (default) or pose")
+    info.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
     info.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE")
     return parser
 

@@ -299,9 +299,8 @@ def command_info(args: argparse.Namespace) -> int:
     prepared = scenario.prepare()
     robot, start, path = prepared.robot, prepared.start, prepared.path
     print(f"{robot.name}: {robot.urdf_path}")
-    rows = f"position {robot.axes!r}" + (
-        ", orientation (3 rows)" if robot.m > len(robot.axes) else ""
-    )
+    turn = {"none": "", "full": ", orientation (3 rows)", "axis": ", approach axis (2 rows)"}
+    rows = f"position {robot.axes!r}{turn[robot.orientation]}"
     print(f"  tool frame {robot.tool_frame!r}, task rows: {rows} (m = {robot.m}), n = {robot.n}")
     if robot.auto_locked:
         print(f"  locked off the chain: {robot.auto_locked}")

@@ -100,7 +100,9 @@ class SimulationLog:
 
     @property
     def e_orientation(self) -> np.ndarray | None:
-        """A pose task's orientation error log₃(R R_dᵀ) [rad], (N, 3); None for a position task."""
+        """A pose task's orientation error log₃(R R_dᵀ) [rad], (N, 3), or an axis task's approach-
+        axis error in its chart (≈ the angle between the axes for small errors), (N, 2); None for
+        a position task."""
         p = self.position_rows
         if p == self.x.shape[1]:
             return None

@@ -12,8 +12,9 @@ import pinocchio as pin
 
 from nnac.exceptions import ConfigurationError
 
-#: What a task controls of the tool's orientation: nothing, or all of it (a pose task).
-ORIENTATIONS = ("none", "full")
+#: What a task controls of the tool's orientation: nothing, all of it (a pose task, 3 rows), or its
+#: approach axis (2 rows, the rotation about the axis left free: :mod:`nnac.approach_axis`).
+ORIENTATIONS = {"none": 0, "full": 3, "axis": 2}
 
 
 def check_orientation(orientation) -> str:

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from itertools import permutations
 
 import numpy as np
+import pinocchio as pin
 
 from nnac.exceptions import TrajectoryError
 from nnac.trajectories import Circle, ConstantOrientation, PoseTrajectory, Trajectory
@@ -117,7 +118,7 @@ def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -
     )
     span = min(duration, circle.period) if periodic else duration
     times = np.linspace(0.0, span, SAMPLES + 1)
-    positions = trajectory.sample(times).position
+    positions = robot.task_samples(trajectory.sample(times)).position
     path, misses = follow(robot, q0, positions)
     centre, radius = reach(robot)
     rows = [{"x": 0, "y": 1, "z": 2}[axis] for axis in robot.axes]
@@ -156,9 +157,7 @@ def with_orientation(robot, trajectory: Trajectory, q0: np.ndarray) -> Trajector
     for a position task, ``trajectory`` itself."""
     if robot.m == robot.position_rows:
         return trajectory
-    return PoseTrajectory(
-        trajectory, ConstantOrientation(robot.position(q0)[robot.position_rows :])
-    )
+    return PoseTrajectory(trajectory, ConstantOrientation(pin.log3(robot.tool_rotation(q0))))
 
 
 def default_radius(robot) -> float:

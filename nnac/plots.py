@@ -96,7 +96,7 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
         turn = ax.twinx()
         angle = np.degrees(np.linalg.norm(log.e_orientation, axis=1))
         turn.semilogy(log.t, np.maximum(angle, 1e-7), lw=0.8, color="tab:orange")
-        turn.set_ylabel("‖log₃(R R_dᵀ)‖ [°]", color="tab:orange")
+        turn.set_ylabel("orientation error [°]", color="tab:orange")
         ax.set_title(title or (
             f"Tracking error (RMS over the last 5 s: {log.rms_error() * 1e3:.2f} mm, "
             f"{np.degrees(log.rms_orientation_error()):.3f}°)"

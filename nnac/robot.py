@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from nnac import catalog
+from nnac import approach_axis, catalog
 from nnac.exceptions import (
     ConfigurationError,
     JointNotFoundError,
@@ -32,15 +32,16 @@ from nnac.exceptions import (
 from nnac.ground_truth import GroundTruth
 from nnac.jacobian_derivatives import HessianLayout
 from nnac.meshes import visual_meshes
-from nnac.orientation import check_orientation, rotation_difference
+from nnac.orientation import ORIENTATIONS, check_orientation
 from nnac.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
+from nnac.task_kinematics import TaskKinematics
 from nnac.urdf import UrdfDescription, read_urdf
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class Robot(GroundTruth):
+class Robot(TaskKinematics, GroundTruth):
     """A fixed-base serial arm loaded from URDF, with a tool frame and task axes.
 
     Args:
@@ -48,12 +49,14 @@ class Robot(GroundTruth):
         tool_frame: The frame (link or joint name) whose position is the task. Default: the single
             leaf link of an unbranched chain.
         axes: The world axes of the tool position that form the task, e.g. ``"xz"`` or ``"xyz"``.
-        orientation: ``"none"`` (a position task, the default) or ``"full"``: three more task rows
-            for the tool's orientation (a pose task; needs ``axes="xyz"`` and at least 6 joints).
-            Their coordinates are the rotation vector log₃(R) of the tool's rotation R in world
-            axes [rad], their Jacobian the angular rows of the ``LOCAL_WORLD_ALIGNED`` frame
-            Jacobian (ω = J_ω q̇); differences of orientation rows are taken on SO(3)
-            (:meth:`task_difference`), never as plain differences of rotation vectors.
+        orientation: ``"none"`` (a position task, the default), ``"full"``: three more task rows
+            for the tool's orientation (a pose task; needs ``axes="xyz"`` and at least 6 joints),
+            or ``"axis"``: two more rows that hold the tool's approach axis, its z axis, and leave
+            the rotation about it free (needs ``axes="xyz"`` and at least 5 joints;
+            :mod:`nnac.approach_axis`). A full pose's coordinates are the rotation vector log₃(R)
+            of the tool's rotation R in world axes [rad], their Jacobian the angular rows of the
+            ``LOCAL_WORLD_ALIGNED`` frame Jacobian (ω = J_ω q̇); differences of them are taken on
+            SO(3) (:meth:`task_difference`), never as plain differences of rotation vectors.
         locked_joints: Joints to remove from the model, with their fixed positions [rad or m]. Movable
             joints off the path from the base to the tool frame that are not listed are locked at
             their neutral value (0, or the nearer limit where 0 is outside the range); see
@@ -143,8 +146,11 @@ class Robot(GroundTruth):
         self.orientation = check_orientation(orientation)
         self.axes = self._check_axes(axes)
         self.position_rows = len(self.axes)
-        self.m = self.position_rows + (3 if self.orientation == "full" else 0)
-        self._rows = [_AXIS_ROWS[a] for a in self.axes] + ([3, 4, 5] if self.m > len(axes) else [])
+        self.m = self.position_rows + ORIENTATIONS[self.orientation]
+        full = self.orientation == "full"
+        self._rows = [_AXIS_ROWS[a] for a in self.axes] + ([3, 4, 5] if full else [])
+        self._axis_frame: np.ndarray | None = None  # the approach axis's chart (axis tasks)
+        self._choosing = False
 
         joints = description.joints
         self.effort_limits = np.array([joints[j].effort for j in self.joint_names])  # [N·m]
@@ -179,6 +185,9 @@ class Robot(GroundTruth):
         """
         if self._start_posture is None:
             self._start_posture = self.start_report().q
+        if self.orientation == "axis" and self._axis_frame is None:
+            rotation = self.tool_rotation(self._start_posture)
+            self._axis_frame = approach_axis.chart(rotation[:, approach_axis.APPROACH])
         return self._start_posture.copy()
 
     def start_report(self):
@@ -186,10 +195,14 @@ class Robot(GroundTruth):
         from nnac import posture
 
         if self._start_report is None:
-            if self._start_posture is None:
-                self._start_report = posture.choose_start_posture(self)
-            else:
-                self._start_report = posture.describe_posture(self, self._start_posture)
+            self._choosing = True  # an axis task's chart follows the axis meanwhile
+            try:
+                if self._start_posture is None:
+                    self._start_report = posture.choose_start_posture(self)
+                else:
+                    self._start_report = posture.describe_posture(self, self._start_posture)
+            finally:
+                self._choosing = False
         return self._start_report
 
     # ------------------------------------------------------------------ construction
@@ -243,14 +256,16 @@ class Robot(GroundTruth):
             raise TaskAxesError(axes, f"unknown axis {unknown[0]!r}")
         if len(set(axes)) != len(axes):
             raise TaskAxesError(axes, "an axis is repeated")
-        if self.orientation == "full" and axes != "xyz":
+        if self.orientation != "none" and axes != "xyz":
             raise TaskAxesError(
                 axes, "a pose task controls the whole position: give axes 'xyz' with it"
             )
-        if self.orientation == "full" and self.n < 6:
+        rows = 3 + ORIENTATIONS[self.orientation]
+        if self.orientation != "none" and self.n < rows:
+            what = "orientation" if self.orientation == "full" else "approach axis"
             raise ConfigurationError(
                 "task",
-                f"a pose task has 6 rows (position and orientation) but only {self.n} joints lie "
+                f"a pose task has {rows} rows (position and {what}) but only {self.n} joints lie "
                 f"between the base and {self.tool_frame!r}: the task cannot be tracked",
             )
         if len(axes) > self.n:
@@ -311,76 +326,8 @@ class Robot(GroundTruth):
             raise ConfigurationError(name, f"has a non-finite entry: {array}")
         return array
 
-    # ------------------------------------------------------------------ kinematics
-
-    def position(self, q: np.ndarray) -> np.ndarray:
-        """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
-        then for a pose task the rotation vector log₃(R) of its orientation [rad]."""
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self._coordinates(self.data.oMf[self.tool_frame_id])
-
-    def _coordinates(self, placement: pin.SE3) -> np.ndarray:
-        position = placement.translation[self._rows[: self.position_rows]]
-        if self.m == self.position_rows:
-            return position
-        return np.concatenate([position, pin.log3(placement.rotation)])
-
-    def tool_rotation(self, q: np.ndarray) -> np.ndarray:
-        """The tool frame's rotation R in world axes, shape (3, 3)."""
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.tool_frame_id].rotation.copy()
-
-    def task_difference(self, target: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """target − x for task coordinates, (m,) or (N, m): position rows subtracted [m]; orientation
-        rows as the rotation vector log₃(R_target Rᵀ) [rad] that turns x's rotation into the
-        target's (world axes), continuous however the two rotation vectors were written."""
-        difference = np.array(target, dtype=float) - x
-        if self.m == self.position_rows:
-            return difference
-        p = self.position_rows
-        rows = difference.reshape(-1, self.m)
-        targets, xs = np.reshape(target, (-1, self.m)), np.reshape(x, (-1, self.m))
-        for k in range(rows.shape[0]):
-            rows[k, p:] = rotation_difference(targets[k, p:], xs[k, p:])
-        return rows.reshape(difference.shape)
-
-    def tool_position(self, q: np.ndarray) -> np.ndarray:
-        """The tool frame's full position in the base frame [m], shape (3,)."""
-        pin.framesForwardKinematics(self.model, self.data, q)
-        return self.data.oMf[self.tool_frame_id].translation.copy()
-
-    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n), in one pass (the control hot path)."""
-        jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
-        # (6, n) even for n = 1, where Pinocchio hands back a vector
-        jacobian = jacobian.reshape(6, self.n)
-        placement = self.data.oMf[self.tool_frame_id]
-        if self.m == self.position_rows:
-            return placement.translation[self._rows], jacobian[self._rows]
-        return self._coordinates(placement), jacobian[self._rows]
-
-    def jacobian(self, q: np.ndarray) -> np.ndarray:
-        """Task Jacobian J = ∂x/∂q [m/rad], shape (m, n)."""
-        return self.kinematics(q)[1]
-
-    def jacobian_time_derivative(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        """J̇(q, q̇) = Σ_k ∂J/∂q_k q̇_k [m/(rad·s)], shape (m, n)."""
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
-        pin.updateFramePlacements(self.model, self.data)
-        dj = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame_id, _LWA)
-        return dj.reshape(6, self.n)[self._rows]
-
-    def jacobian_derivatives(self, q: np.ndarray) -> np.ndarray:
-        """All partial derivatives ∂J/∂q_k [m/rad²], shape (n, m, n); entry k is ∂J/∂q_k.
-
-        Exact, in one pass of the kinematics (:mod:`nnac.jacobian_derivatives`).
-        """
-        if self._hessians is None:
-            self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
-        return self._hessians.derivatives(q)[:, self._rows, :]
-
     def __repr__(self) -> str:
-        pose = ", orientation='full'" if self.orientation == "full" else ""
+        pose = f", orientation={self.orientation!r}" if self.orientation != "none" else ""
         return (
             f"Robot({self.name!r}, n={self.n}, tool_frame={self.tool_frame!r}, axes={self.axes!r}"
             f"{pose})"

@@ -13,7 +13,8 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     name = "planar3r"          # or: urdf = "path/to/arm.urdf"
     tool = "tool"              # tool frame
     axes = "xz"                # task axes
-    task = "position"          # or "pose": the tool's position (axes "xyz") and orientation
+    task = "position"          # or "pose": the tool's position (axes "xyz") and orientation;
+                               # "pose5": position and approach axis (turn about it free)
     lock = { }                 # joints to lock: { joint_name = value }; joints off the
                                # base→tool chain are locked at their neutral value anyway
     q0 = [0.3, 0.9, 0.9]       # [rad]; default: the catalog's, or chosen from the URDF
@@ -75,6 +76,7 @@ import functools
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+import pinocchio as pin
 
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
 from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
@@ -101,7 +103,8 @@ TRAJECTORY_KEYS = {
     "circle": {"radius", "period", "plane", "centre", "u", "v", "clockwise", *ORIENTATION_KEYS},
     "line": {"goal", "offset", "start", "duration", "delay", *ORIENTATION_KEYS},
 }
-TASKS = {"position": "none", "pose": "full"}  # the task's name → the robot's orientation rows
+#: The task's name → the robot's orientation rows: none, all three, or the approach axis's two.
+TASKS = {"position": "none", "pose": "full", "pose5": "axis"}
 STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "kv", "lam"}
 AUTO = "auto"
 
@@ -125,8 +128,8 @@ class Scenario:
     Attributes:
         robot_name: Catalog name or URDF path of the arm.
         tool_frame, axes, locked_joints: Overrides of the catalog's choices (None: keep them).
-        task_kind: ``"position"`` (the tool's position along the axes) or ``"pose"`` (position and
-            orientation, 6 rows).
+        task_kind: ``"position"`` (the tool's position along the axes), ``"pose"`` (position and
+            orientation, 6 rows) or ``"pose5"`` (position and approach axis, 5 rows).
         q0: Initial joint positions [rad], (n,); None: the robot's start posture (for planar3r the
             paper's (0.3, 0.9, 0.9), for a URDF one chosen from it).
         trajectory: The ``[trajectory]`` table (see the module docstring).
@@ -203,7 +206,7 @@ class Scenario:
         return PoseTrajectory(trajectory, self._orientation(robot, turn))
 
     def _orientation(self, robot: Robot, turn: dict) -> OrientationProfile:
-        start = robot.position(self.initial_configuration(robot))[robot.position_rows :]
+        start = pin.log3(robot.tool_rotation(self.initial_configuration(robot)))
         if "orientation_goal" not in turn:
             if turn:
                 raise ConfigurationError(

@@ -109,6 +109,10 @@ class CartesianTask(Task):
     one, in world axes, continuous through any wrap of the rotation vectors; their rate is ω − ω_d
     to first order in e_o, with ω = J_ω q̇ from the angular rows of the world-aligned Jacobian.
 
+    An axis task (``orientation="axis"``) holds the tool's approach axis with two rows of plain
+    differences in its chart (:mod:`nnac.approach_axis`); its trajectory is a pose trajectory
+    whose orientation columns :meth:`~nnac.robot.Robot.task_samples` turns into the axis rows.
+
     Args:
         robot: The arm; its ``axes`` (and ``orientation``) define the task coordinates x ∈ Rᵐ.
         trajectory: The desired x_d(t), of dimension m (a
@@ -121,7 +125,7 @@ class CartesianTask(Task):
     def __init__(self, robot: Robot, trajectory: Trajectory):
         self.robot = robot
         self.dimension = self.tool_dimension = robot.m
-        self.relative_rows = robot.m > robot.position_rows
+        self.relative_rows = robot.orientation == "full"
         self.replace_trajectory(trajectory)
 
     def replace_trajectory(self, trajectory: Trajectory) -> None:
@@ -130,11 +134,12 @@ class CartesianTask(Task):
         Raises:
             ConfigurationError: for a trajectory of another dimension.
         """
-        if trajectory.dimension != self.robot.m:
+        expected = 6 if self.robot.orientation == "axis" else self.robot.m  # a pose trajectory
+        if trajectory.dimension != expected:
             raise ConfigurationError(
                 "trajectory",
-                f"has {trajectory.dimension} coordinates but the task {self.robot.axes!r} has "
-                f"{self.robot.m}",
+                f"has {trajectory.dimension} coordinates but the task {self.robot.axes!r} takes "
+                f"{expected}",
             )
         self.trajectory = trajectory
 
@@ -160,7 +165,7 @@ class CartesianTask(Task):
         Raises:
             TrajectoryError: if a desired point lies beyond the arm's reach.
         """
-        samples = self.trajectory.sample(times)
+        samples = self.robot.task_samples(self.trajectory.sample(times))
         check_reachable(self.robot, samples.position, times)
         return samples
 

@@ -96,7 +96,7 @@ class Viewer:
         self._pace_start: float | None = None
         self._bars: set[str] = set()
         self._pose_path = None  # a pose task's desired trajectory, for the desired frame live
-        self.pose = robot.m > robot.position_rows
+        self.pose = robot.orientation == "full"
         if self.pose:
             self._draw_triads()
 

@@ -54,15 +54,21 @@ def _aligned_h(robot, criterion, q, reference_basis):
      ("panda", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
      # pose tasks: the angular rows' ∂J/∂q enter J_h too
      ("panda:pose", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
-     ("xarm7:pose", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7)))],
+     ("xarm7:pose", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
+     # the axis task: its chart rows' ∂J/∂q are built from the angular rows'
+     ("panda:pose5", RestPosture(np.linspace(-0.5, 0.5, 7), np.linspace(1, 2, 7))),
+     ("ur5:pose5", RestPosture(np.linspace(-0.5, 0.5, 6), np.linspace(1, 2, 6)))],
 )  # fmt: skip
 def test_h_jacobian_matches_central_differences_with_aligned_bases(name, criterion, rng):
     name, _, task = name.partition(":")
-    robot = Robot.load(name, orientation="full") if task == "pose" else load_robot(name)
-    assert robot.m == (6 if task == "pose" else robot.m)
+    orientation = {"pose": "full", "pose5": "axis"}.get(task)
+    robot = Robot.load(name, orientation=orientation) if orientation else load_robot(name)
+    assert robot.m == {"pose": 6, "pose5": 5}.get(task, robot.m)
     step = 1e-6
     for _ in range(5):
         q = random_configuration(robot, rng)
+        if task == "pose5":  # inside the axis rows' chart (60° about the start posture's axis)
+            q = robot.start_posture + 0.3 * rng.normal(size=robot.n)
         null_space = NullSpace(robot.jacobian(q))
         exact = h_jacobian(criterion, null_space, robot.jacobian_derivatives(q), q)
         numeric = np.empty_like(exact)

@@ -242,7 +242,7 @@ def test_trajectory_out_of_reach(planar3r):
 
 def test_trajectory_dimension_must_match_the_task(planar3r):
     with pytest.raises(
-        ConfigurationError, match=r"trajectory: has 3 coordinates but the task 'xz' has 2"
+        ConfigurationError, match=r"trajectory: has 3 coordinates but the task 'xz' takes 2"
     ):
         CartesianTask(planar3r, Circle([0.5, 0.0, 0.5], 0.1, 5.0))
 

@@ -16,7 +16,7 @@ import pytest
 from conftest import random_configuration
 
 from nnac import Robot
-from nnac.augmented import AugmentedTask
+from nnac.augmented import AugmentedTask, NullSpace
 from nnac.cli import main
 from nnac.controllers.base import TaskSignals
 from nnac.criteria import RestPosture
@@ -307,3 +307,83 @@ def test_the_pd_baseline_is_softer_on_orientation_rows():
     tau = pd.compute(TaskSignals(q, np.zeros(6), signals_e, jacobian, zeros, zeros, zeros))
     force = np.array([-2.0, 0.0, 0.0, -2.0 * ROTATION_SHARE, 0.0, 0.0])  # −K_p e per row
     np.testing.assert_allclose(tau, jacobian.T @ force, atol=1e-12)
+
+
+# ---------------------------------------------------------------- the axis task (pose5)
+
+
+@functools.cache
+def axis_robot(name: str) -> Robot:
+    return Robot.load(name, orientation="axis")
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_the_axis_rows_are_an_exact_chart(name, rng):
+    robot = axis_robot(name)
+    assert robot.m == 5
+    step = 1e-6
+    for _ in range(4):
+        q = robot.start_posture + 0.3 * rng.normal(size=robot.n)
+        qd = rng.normal(size=robot.n)
+        _, jacobian = robot.kinematics(q)
+        rate = (robot.position(q + step * qd) - robot.position(q - step * qd)) / (2 * step)
+        assert np.linalg.norm(jacobian @ qd - rate) <= 1e-6 * np.linalg.norm(rate)
+        # J̇ and every ∂J/∂q_k against differences of J
+        j_dot = (robot.jacobian(q + step * qd) - robot.jacobian(q - step * qd)) / (2 * step)
+        exact = robot.jacobian_time_derivative(q, qd)
+        assert np.linalg.norm(exact - j_dot) <= 1e-6 * np.linalg.norm(j_dot)
+        np.testing.assert_allclose(np.einsum("kin,k->in", robot.jacobian_derivatives(q), qd),
+                                   exact, atol=1e-9 * np.abs(exact).max())  # fmt: skip
+
+
+def test_the_axis_task_leaves_the_rotation_about_the_axis_free(rng):
+    full, axis = pose_robot("panda"), axis_robot("panda")
+    q = axis.start_posture + 0.2 * rng.normal(size=axis.n)
+    free = NullSpace(axis.jacobian(q)).basis  # (7, 2): one more direction than the full pose's
+    pinned = NullSpace(full.jacobian(q)).basis  # (7, 1)
+    assert free.shape[1] == 2 and pinned.shape[1] == 1
+    extra = free @ np.linalg.svd(pinned.T @ free)[2][-1]  # the free direction the full pose pins
+    _, frame = full.kinematics(q)
+    twist = frame @ extra
+    approach = full.tool_rotation(q)[:, 2]
+    np.testing.assert_allclose(twist[:3], 0.0, atol=1e-10)  # the tool stays put …
+    np.testing.assert_allclose(
+        np.cross(twist[3:], approach), 0.0, atol=1e-10
+    )  # … and turns about a
+    assert np.linalg.norm(twist[3:]) > 0.1
+
+
+def test_the_axis_rows_follow_a_slerp_exactly_and_refuse_a_turn_out_of_their_chart():
+    from nnac.exceptions import TrajectoryError
+
+    robot = axis_robot("ur5")
+    q0 = robot.start_posture
+    start = pin.log3(robot.tool_rotation(q0))
+    goal = pin.log3(pin.exp3(np.array([0.5, 0.0, 0.3])) @ pin.exp3(start))
+    line = MinimumJerkLine(robot.position(q0)[:3], robot.position(q0)[:3], 1.0)
+    task = CartesianTask(robot, PoseTrajectory(line, MinimumJerkSlerp(start, goal, 2.0)))
+    times = np.linspace(0.0, 2.0, 2001)
+    samples = task.desired(times)
+    assert samples.position.shape == (2001, 5)
+    np.testing.assert_allclose(samples.position[0], robot.position(q0), atol=1e-12)
+    dt = times[1] - times[0]
+    np.testing.assert_allclose(samples.velocity[1:-1, 3:],
+                               (samples.position[2:, 3:] - samples.position[:-2, 3:]) / (2 * dt),
+                               atol=1e-5)  # fmt: skip
+    np.testing.assert_allclose(samples.acceleration[2:-2, 3:],
+                               (samples.velocity[3:-1, 3:] - samples.velocity[1:-3, 3:]) / (2 * dt),
+                               atol=1e-4)  # fmt: skip
+    far = pin.log3(pin.exp3(np.array([1.3, 0.0, 0.0])) @ pin.exp3(start))  # 74° from the start axis
+    task.replace_trajectory(PoseTrajectory(line, MinimumJerkSlerp(start, far, 2.0)))
+    with pytest.raises(TrajectoryError, match=r"approach axis turns 6[0-9]° from the start"):
+        task.desired(times)
+
+
+def test_nnac_runs_an_axis_task(tmp_path, capsys):
+    code = main(["run", "--robot", "ur5", "--task", "pose5", "--strategy", "augmented",
+                 "--duration", "0.3", "--quiet", "--out", str(tmp_path / "run")])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    log = json.loads((tmp_path / "run" / "log.json").read_text())
+    assert log["summary"]["rms_orientation_error_last_5s_rad"] >= 0.0
+    assert main(["info", "ur5", "--task", "pose5"]) == 0
+    assert "position 'xyz', approach axis (2 rows) (m = 5), n = 6" in capsys.readouterr().out
