@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from nnac.augmented import SINGULAR_TOLERANCE, AugmentedTask
-from nnac.checks import positive
+from nnac.checks import non_negative, positive
 from nnac.controllers import NeuralAdaptiveController
 from nnac.exceptions import (
     ConfigurationError,
@@ -37,6 +37,7 @@ from nnac.placement import PathCheck, check_path
 from nnac.plant import Plant
 from nnac.posture import StartPosture, describe_posture
 from nnac.robot import Robot
+from nnac.sensors import Sensor, VelocityNoise
 from nnac.simulation import check_log_memory, run_steps, simulate
 from nnac.tasks import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
@@ -79,7 +80,14 @@ class PreparedRun:
         """The simulated arm for this run."""
         scenario = self.scenario
         return Plant(self.robot, scenario.period, integrator=self.integrator,
-                     substeps=scenario.substeps, joint_stops=scenario.joint_stops)  # fmt: skip
+                     substeps=scenario.substeps, joint_stops=scenario.joint_stops,
+                     payload_mass=scenario.payload_kg,
+                     payload_time=scenario.payload_time)  # fmt: skip
+
+    def sensor(self) -> Sensor:
+        """What the controller measures: the true state, or q̇ with the scenario's noise."""
+        noise = self.scenario.velocity_noise
+        return VelocityNoise(noise) if noise else Sensor()
 
     def loop(self, *, limit_effort: bool = True) -> ClosedLoop:
         """The prepared task and controller as a :class:`~nnac.loop.ClosedLoop` at the scenario's
@@ -129,7 +137,8 @@ class PreparedRun:
         try:
             log = simulate(
                 self.task, self.controller, self.q0, duration=scenario.duration,
-                period=scenario.period, plant=self.plant(), observer=observer,
+                period=scenario.period, plant=self.plant(), sensor=self.sensor(),
+                observer=observer,
                 limit_effort=limit_effort, progress=progress, metadata=self.metadata(),
                 log_budget=scenario.max_log_gb * 2**30,
             )  # fmt: skip
@@ -274,6 +283,8 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     """
     kind = scenario.strategy_kind
     check_run_size(scenario, robot)
+    for name, unit in (("payload_kg", "kg"), ("payload_time", "s"), ("velocity_noise", "rad/s")):
+        non_negative(getattr(scenario, name), f"disturbance.{name}", unit)
     _warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
     start = robot.start_report() if scenario.q0 is None else describe_posture(robot, q0)

@@ -7,7 +7,7 @@ that starts at the tool's initial position, centre 0.2 m in −x from it, counte
 start posture, a path and gains derived from its URDF (:mod:`nnac.posture`, :mod:`nnac.placement`,
 :mod:`nnac.tuning`), unless the scenario says otherwise.
 
-A scenario file has up to five tables, every key optional (the defaults fill the rest)::
+A scenario file has up to six tables, every key optional (the defaults fill the rest)::
 
     [robot]
     name = "planar3r"          # or: urdf = "path/to/arm.urdf"
@@ -43,6 +43,11 @@ A scenario file has up to five tables, every key optional (the defaults fill the
     substeps = 1
     joint_stops = true         # the plant stops the joints at the URDF's position limits
     max_log_gb = 4.0           # a run whose log would need more memory is refused
+
+    [disturbance]              # what the plant does that the controller is not told about
+    payload_kg = 0.0           # a point mass on the tool frame [kg] …
+    payload_time = 0.0         # … attached at this time [s]
+    velocity_noise = 0.0       # white noise on the measured q̇, standard deviation [rad/s]
 
     [strategy]
     kind = "cartesian"         # strategy 1; "augmented" is strategy 2 (h = Nᵀ∇Ω driven to 0)
@@ -138,6 +143,9 @@ class Scenario:
         joint_stops: The plant holds the joints inside the URDF's position limits (inelastic
             stops, counted in the log); False lets them pass.
         max_log_gb: The most memory the run's log may take [GiB]; a longer run is refused.
+        payload_kg, payload_time: A point mass [kg] on the tool frame from ``payload_time`` [s]
+            on, in the plant only (the controller is not told).
+        velocity_noise: White noise on the measured q̇ [rad/s] (standard deviation; seed 0).
         strategy: The ``[strategy]`` table: ``kind`` (``"cartesian"`` or ``"augmented"``), the
             criterion and the h rows' gains.
         gain_mode: ``"paper"`` (:attr:`gains` as they are) or ``"auto"`` (derived by
@@ -164,6 +172,9 @@ class Scenario:
     substeps: int = 1
     joint_stops: bool = True
     max_log_gb: float = 4.0
+    payload_kg: float = 0.0
+    payload_time: float = 0.0
+    velocity_noise: float = 0.0
     strategy: dict = field(default_factory=lambda: {"kind": "cartesian"})
     gain_mode: str = "paper"
     gains: NeuralGains = field(default_factory=NeuralGains)
@@ -346,6 +357,9 @@ class Scenario:
             "substeps": self.substeps,
             "joint_stops": self.joint_stops,
             "max_log_gb": self.max_log_gb,
+            "payload_kg": self.payload_kg,
+            "payload_time": self.payload_time,
+            "velocity_noise": self.velocity_noise,
             "gain_mode": self.gain_mode,
             "gains": self.gains.to_dict(),
             "gain_overrides": self.gain_overrides,

@@ -28,7 +28,7 @@ _GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)}
 #: A scenario file is a few hundred bytes; anything this large is not one.
 MAX_FILE_BYTES = 1_000_000
-_TABLES = {"robot", "trajectory", "strategy", "simulation", "controller"}
+_TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance"}
 
 
 def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
@@ -120,6 +120,9 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     _check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
                              "max_log_gb"}, "[simulation]")  # fmt: skip
     changes.update(simulation)
+    disturbance = table.get("disturbance", {})
+    _check_keys(disturbance, {"payload_kg", "payload_time", "velocity_noise"}, "[disturbance]")
+    changes.update(disturbance)
     changes.update(_controller_changes(scenario, table.get("controller", {})))
     return replace(scenario, **changes)
 
@@ -132,8 +135,15 @@ def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     Raises:
         ConfigurationError: a missing file, invalid TOML, or an unknown or invalid entry.
     """
-    from nnac.presets import scenario_for
+    return validated(scenario_from_table(read_table(path), base))
 
+
+def read_table(path: str | Path) -> dict:
+    """A TOML scenario file as a dict of tables, a relative ``urdf`` made absolute.
+
+    Raises:
+        ConfigurationError: a missing, oversized, non-UTF-8 or invalid TOML file.
+    """
     path = Path(path)
     if not path.is_file():
         raise ConfigurationError("scenario", f"{path}: no such file")
@@ -157,10 +167,23 @@ def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     robot = table.get("robot", {})
     if isinstance(robot, dict) and "urdf" in robot and not Path(str(robot["urdf"])).is_absolute():
         robot["urdf"] = str((path.parent / str(robot["urdf"])).resolve())
-    if base is None:  # a named arm starts from its preset, as `nnac run --robot NAME` does
+    return table
+
+
+def scenario_from_table(table: dict, base: Scenario | None = None) -> Scenario:
+    """The scenario a file's tables describe, on top of ``base`` (for a named arm, its preset, as
+    ``nnac run --robot NAME`` starts from; else the default scenario). Not yet prepared.
+
+    Raises:
+        ConfigurationError: an unknown or invalid entry.
+    """
+    from nnac.presets import scenario_for
+
+    robot = table.get("robot", {})
+    if base is None:
         name = (robot.get("name") or robot.get("urdf")) if isinstance(robot, dict) else None
         base = scenario_for(str(name)) if name else default_scenario()
-    return validated(apply_overrides(base, table))
+    return apply_overrides(base, table)
 
 
 def validated(scenario: Scenario) -> Scenario:

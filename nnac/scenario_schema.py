@@ -26,6 +26,7 @@ SCHEMA: dict[str, dict[str, str]] = {
                    "orientation_duration": "number", "orientation_delay": "number"},
     "strategy": {"kind": "text", "criterion": "text", "rest": "list",
                  "weights": "numbers|auto", "kv": "numbers", "lam": "numbers"},
+    "disturbance": {"payload_kg": "number", "payload_time": "number", "velocity_noise": "number"},
     "simulation": {"duration": "number", "period": "number", "integrator": "text",
                    "substeps": "count", "joint_stops": "bool", "max_log_gb": "number"},
     "controller": {

@@ -151,7 +151,7 @@ adaptation = true
     [
         (
             "[controler]\nkv = 1",
-            r"scenario: unknown key 'controler'; valid keys: controller, robot, simulation, strategy, trajectory",
+            r"scenario: unknown key 'controler'; valid keys: controller, disturbance, robot, simulation, strategy, trajectory",
         ),
         ("[controller]\nkw = 1", r"\[controller\]: unknown key 'kw'"),
         ("[simulation]\nduration = ", r"invalid TOML"),
@@ -363,3 +363,21 @@ def test_a_damaged_log_is_a_clear_error(tmp_path):
     (tmp_path / "log.npz").write_bytes(b"PK\x03\x04 not really a zip")
     with pytest.raises(NnacError, match=r"not a readable nnac log"):
         SimulationLog.load(tmp_path / "log.npz")
+
+
+def test_the_disturbance_table_reaches_the_plant_and_is_checked():
+    from nnac.presets import scenario_for
+    from nnac.scenario_file import apply_overrides
+
+    base = apply_overrides(scenario_for("planar3r"), {"simulation": {"duration": 1.0}})
+    plain = base.run()
+    heavy = apply_overrides(base, {"disturbance": {"payload_kg": 0.5, "payload_time": 0.5}}).run()
+    noisy = apply_overrides(base, {"disturbance": {"velocity_noise": 0.01}}).run()
+    half = plain.t <= 0.5
+    assert np.array_equal(heavy.q[half], plain.q[half])  # nothing before the payload comes
+    assert not np.array_equal(heavy.q, plain.q) and not np.array_equal(noisy.q, plain.q)
+    for key, value, message in (("payload_kg", -0.5, "must be >= 0 kg"),
+                                ("velocity_noise", float("nan"), "must be >= 0 rad/s")):  # fmt: skip
+        scenario = apply_overrides(base, {"disturbance": {key: value}})
+        with pytest.raises(ConfigurationError, match=f"disturbance.{key}: {message}"):
+            scenario.prepare()
