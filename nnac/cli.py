@@ -163,6 +163,20 @@ def _parser() -> argparse.ArgumentParser:
                          help="also plot what the networks learned against the true model")  # fmt: skip
     compare.add_argument("--out", type=Path, help="results folder (default results/compare-<time>)")
 
+    sweep = commands.add_parser(
+        "sweep", help="run a scenario over lists of values (seeds, gains, payloads, arms) on Dask"
+    )
+    sweep.add_argument("spec", type=Path, help="a scenario file with a [sweep] table")
+    sweep.add_argument("--out", type=Path, help="results folder (default results/sweep-<time>); "
+                       "a rerun into it skips the cases already done")  # fmt: skip
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int,
+                       help="worker processes of the local cluster (default: one per core)")  # fmt: skip
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on an existing Dask cluster, e.g. tcp://host:8786")  # fmt: skip
+    sweep.add_argument("--keep-logs", action="store_true", help="keep each case's log")
+    sweep.add_argument("--quiet", action="store_true", help="no count of finished cases")
+
     info = commands.add_parser("info", help="describe a robot")
     info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
     info.add_argument("--tool", help="tool frame")
@@ -272,6 +286,8 @@ def _dispatch(commands, args: argparse.Namespace) -> int:
         return commands.command_replay(args)
     if args.command == "compare":
         return commands.command_compare(args)
+    if args.command == "sweep":
+        return commands.command_sweep(args)
     return commands.command_info(args)
 
 

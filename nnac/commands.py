@@ -284,6 +284,27 @@ def command_compare(args: argparse.Namespace) -> int:
     return 0
 
 
+def command_sweep(args: argparse.Namespace) -> int:
+    """``nnac sweep``: every case of a SPEC; 0 if all complete, 3 if any did not, 128 + N on a
+    signal (the finished cases kept)."""
+    from nnac.sweep import run_sweep
+    from nnac.sweep_spec import load_spec
+
+    spec = load_spec(args.spec)  # every key, type and list checked before any case runs
+    folder = args.out or Path("results") / f"sweep-{time.strftime('%Y%m%d-%H%M%S')}"
+    result = run_sweep(spec, folder, workers=args.workers, scheduler=args.scheduler,
+                       keep_logs=args.keep_logs, progress=not args.quiet)  # fmt: skip
+    counts = ", ".join(f"{n} {status}" for status, n in sorted(result.statuses.items()))
+    print(f"nnac: {len(result.rows)} of {len(spec.cases)} cases finished ({counts}); "
+          f"{result.ran} run now, {result.skipped} done before")  # fmt: skip
+    print(f"nnac: results in {folder}/ (results.csv, summary.md, figure.png)")
+    if result.interrupted:
+        print(f"nnac: interrupted ({signal_name()}); a rerun into {folder} goes on from here",
+              file=sys.stderr)  # fmt: skip
+        return exit_status()
+    return 0 if result.statuses.get("complete", 0) == len(spec.cases) else DEGRADED_EXIT
+
+
 def command_info(args: argparse.Namespace) -> int:
     """``nnac info``: the joints, the start posture and its figures, the default path's margins."""
     robot_table = {"name": args.robot}

@@ -1,0 +1,174 @@
+"""``nnac sweep``: every case of a SPEC on Dask distributed, local by default, resumable.
+
+:func:`run_sweep` takes a :class:`~nnac.sweep_spec.SweepSpec` and a results folder. It submits
+every case not already in the folder's ``results.csv`` (keyed by the hash of its scenario) to a
+Dask cluster: by default an embedded ``LocalCluster`` of worker processes (one thread each, one per
+core unless ``workers`` says otherwise) bound to 127.0.0.1 with no dashboard; or, with
+``scheduler``, an existing cluster at that address. Each case runs in a worker
+(:func:`nnac.sweep_case.run_case`); its row is written as soon as it arrives. A case that fails is a
+row, and the sweep goes on. Ctrl-C, SIGTERM and SIGHUP cancel what has not finished, keep every
+finished row, and close the local cluster; its processes also end at once if nnac is killed
+(Dask's nannies are children of nnac that end with their parent; a test kills nnac to check).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from nnac.exceptions import ConfigurationError
+from nnac.results import ResultsFolder
+from nnac.sweep_case import run_case
+from nnac.sweep_report import done_keys, read_rows, write_figure, write_rows, write_summary
+from nnac.sweep_spec import SweepSpec
+
+#: Seconds to wait for a given scheduler to answer.
+CONNECT_TIMEOUT = 10.0
+#: Dask settings of the local cluster's workers. A case is a Python loop of tens of microseconds a
+#: step, which the statistical profiler's stack sample every 10 ms, the event loop's 20 ms tick and
+#: the monitors' wake-ups interrupt (benchmarks/bench_sweep.py: 1.44-1.50x over one process with them,
+#: 1.55-1.7x without). Cases are alike and independent, so work stealing only moves them about. (For a cluster of your own, the same settings go into its
+#: workers' environment: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False, and so on.)
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "2s",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+}
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        rows: Every finished case's row (this run's and the earlier ones kept), by case.
+        ran: Cases this run ran.  skipped: cases an earlier run had finished.
+        interrupted: Whether a signal stopped it before every case finished.
+        folder: The results folder.
+    """
+
+    rows: list[dict]
+    ran: int
+    skipped: int
+    interrupted: bool
+    folder: Path
+
+    @property
+    def statuses(self) -> dict[str, int]:
+        """Finished cases by status."""
+        counts: dict[str, int] = {}
+        for row in self.rows:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+        return counts
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep_logs: bool = False,
+    progress: bool = True,
+) -> SweepResult:
+    """Run the cases of ``spec`` not yet in ``out``; write results.csv, summary.md, figure.png.
+
+    Args:
+        workers: Worker processes of the local cluster (default: one per core). Not with
+            ``scheduler``.
+        scheduler: The address of an existing Dask scheduler, e.g. ``tcp://host:8786``.
+        keep_logs: Also keep each case's log in ``out/cases/<case key>/``.
+        progress: A count of finished cases on stderr.
+
+    Raises:
+        ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
+            that does not answer, or a results folder another nnac uses.
+    """
+    if workers is not None and scheduler is not None:
+        raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
+        raise ConfigurationError("--workers", f"must be a whole number 1–1024, got {workers!r}")
+    with ResultsFolder(out) as folder:
+        earlier = read_rows(folder / "results.csv")
+        finished = done_keys(earlier)
+        index = {case.key: case.index for case in spec.cases}
+        rows = [{**row, "case": index[row["case_key"]]} for row in earlier
+                if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
+        todo = [case for case in spec.cases if case.key not in finished]
+        interrupted = False
+        if todo:
+            interrupted = _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs,
+                                     progress)  # fmt: skip
+        _write(spec, rows, folder)
+        return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
+
+
+def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress) -> bool:
+    """Submit ``todo``, collect rows as they come; True if a signal stopped it."""
+    from distributed import as_completed
+
+    client, cluster = _connect(workers, scheduler)
+    futures = {}
+    try:
+        for case in todo:
+            logs = str(folder / "cases" / case.key) if keep_logs else None
+            future = client.submit(run_case, case.table, logs, key=f"nnac-case-{case.key}",
+                                   pure=False)  # fmt: skip
+            futures[future] = case
+        for count, future in enumerate(as_completed(futures), start=1):
+            case = futures[future]
+            rows.append(_row(case, future))
+            write_rows(folder / "results.csv", spec.keys, rows)
+            if progress:
+                print(f"\rnnac: {count}/{len(todo)} cases", end="", file=sys.stderr, flush=True)
+        return False
+    except KeyboardInterrupt:
+        client.cancel(list(futures))
+        return True
+    finally:
+        if progress:
+            print(file=sys.stderr)
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+
+def _row(case, future) -> dict:
+    try:
+        result = future.result()
+    except Exception as error:  # the worker died, or the task could not be run at all
+        result = {"status": "error", "message": f"{type(error).__name__}: {error}"[:500]}
+    return {"case": case.index, "case_key": case.key, **case.values, **result}
+
+
+def _connect(workers: int | None, scheduler: str | None):
+    """A Dask client, and the local cluster it owns (None for a given scheduler)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
+        except (OSError, TimeoutError) as error:
+            raise ConfigurationError(
+                "--scheduler", f"no Dask scheduler answers at {scheduler}: {error}"
+            ) from None
+    import dask
+
+    with dask.config.set(WORKER_CONFIG):  # the nannies hand it to the worker processes
+        cluster = LocalCluster(
+            n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+            host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+        )  # fmt: skip
+    return Client(cluster), cluster
+
+
+def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> None:
+    write_rows(folder / "results.csv", spec.keys, rows)
+    write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases))
+    if rows:
+        write_figure(folder / "figure.png", spec.keys, rows)

@@ -1,0 +1,124 @@
+"""A sweep's results: ``results.csv`` (one row per case), ``summary.md`` and ``figure.png``.
+
+The CSV is rewritten whole (atomically) after every case, so that a sweep stopped at any moment
+leaves every finished case on disk and a rerun can skip them (:func:`done_keys`).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from nnac.atomic import AtomicFile
+from nnac.plots import save_figure
+from nnac.sweep_case import FIGURES
+
+#: The results table's columns besides the swept keys.
+LEADING = ("case", "case_key")
+TRAILING = (*FIGURES, "message", "warnings", "wall_time_s")
+RMS = "rms_error_last_5s_m"
+
+
+def columns(keys: tuple[str, ...]) -> list[str]:
+    """The CSV's header for a sweep over ``keys``."""
+    return [*LEADING, *keys, *TRAILING]
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of an earlier ``results.csv`` ([] if there is none)."""
+    if not path.is_file():
+        return []
+    with open(path, newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def done_keys(rows: list[dict]) -> set[str]:
+    """The case keys an earlier run finished (a failed case is finished: it is recorded)."""
+    return {row["case_key"] for row in rows if row.get("status")}
+
+
+def write_rows(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
+    """Write ``rows`` (sorted by case) as ``results.csv``, atomically."""
+    header = columns(keys)
+    with AtomicFile(path, "w", encoding="utf-8") as handle:
+        writer = csv.DictWriter(
+            handle, fieldnames=header, extrasaction="ignore", lineterminator="\n"
+        )
+        writer.writeheader()
+        for row in sorted(rows, key=lambda r: int(r["case"])):
+            writer.writerow({key: _cell(row.get(key)) for key in header})
+
+
+def _cell(value) -> str:
+    if value is None:
+        return ""
+    if isinstance(value, float):
+        return repr(value)  # every digit: a rerun elsewhere compares exactly
+    if isinstance(value, (list, tuple)):
+        return " ".join(str(v) for v in value)
+    return str(value)
+
+
+def _number(value) -> float:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def write_summary(path: Path, keys: tuple[str, ...], rows: list[dict], total: int) -> None:
+    """``summary.md``: the cases by status, and per swept value the RMS error's median and max."""
+    statuses = Counter(row.get("status") or "not run" for row in rows)
+    lines = [f"# Sweep: {len(rows)} of {total} cases finished", "",
+             "| status | cases |", "|---|---|"]  # fmt: skip
+    lines += [f"| {status} | {count} |" for status, count in sorted(statuses.items())]
+    for key in keys:
+        lines += ["", f"## {key}", "",
+                  "| value | cases | complete | median RMS, last 5 s [mm] | max RMS [mm] |",
+                  "|---|---|---|---|---|"]  # fmt: skip
+        for value in sorted({str(row.get(key)) for row in rows}, key=_order):
+            group = [row for row in rows if str(row.get(key)) == value]
+            rms = np.array([_number(row.get(RMS)) for row in group]) * 1e3
+            finite = rms[np.isfinite(rms)]
+            complete = sum(row.get("status") == "complete" for row in group)
+            median = f"{np.median(finite):.3g}" if finite.size else "—"
+            peak = f"{finite.max():.3g}" if finite.size else "—"
+            lines.append(f"| {value} | {len(group)} | {complete} | {median} | {peak} |")
+    failed = [row for row in rows if row.get("status") not in ("complete", "degraded")]
+    if failed:
+        lines += ["", "## Cases that did not run to the end", ""]
+        lines += [f"- case {row['case']}: {row.get('status')}: {row.get('message', '')}"[:400]
+                  for row in sorted(failed, key=lambda r: int(r["case"]))]  # fmt: skip
+    with AtomicFile(path, "w", encoding="utf-8") as handle:
+        handle.write("\n".join(lines) + "\n")
+
+
+def _order(text: str):
+    number = _number(text)
+    return (0, number, "") if math.isfinite(number) else (1, 0.0, text)
+
+
+def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
+    """``figure.png``: the RMS error of every case against each swept key's values."""
+    figure = Figure(figsize=(4.5 * len(keys), 3.6))
+    axes = np.atleast_1d(figure.subplots(1, len(keys)))
+    for ax, key in zip(axes, keys):
+        values = sorted({str(row.get(key)) for row in rows}, key=_order)
+        for position, value in enumerate(values):
+            rms = [_number(row.get(RMS)) * 1e3 for row in rows if str(row.get(key)) == value]
+            rms = [r for r in rms if math.isfinite(r) and r > 0]
+            jitter = np.linspace(-0.15, 0.15, len(rms)) if len(rms) > 1 else np.zeros(len(rms))
+            ax.semilogy(position + jitter, rms, "o", ms=3, alpha=0.6, color="tab:blue")
+            if rms:
+                ax.hlines(np.median(rms), position - 0.3, position + 0.3, color="k", lw=1.5)
+        ax.set_xticks(range(len(values)), values, rotation=30, fontsize=8)
+        ax.set_xlabel(key)
+        ax.set_ylabel("RMS error, last 5 s [mm]")
+        ax.grid(alpha=0.3, which="both")
+    figure.suptitle("Each case (dots) and the median (bar) per swept value")
+    save_figure(figure, path)

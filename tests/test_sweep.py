@@ -1,0 +1,259 @@
+"""`nnac sweep`: the SPEC's checks, Dask's results against direct runs, a separate scheduler and
+workers on loopback, failures recorded, resumption, and signals that keep the finished rows."""
+
+from __future__ import annotations
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from nnac.exceptions import ConfigurationError
+from nnac.screenshot import free_port
+from nnac.sweep import run_sweep
+from nnac.sweep_case import run_case
+from nnac.sweep_spec import load_spec, spec_from_tables
+
+NNAC = [sys.executable, "-m", "nnac.cli"]
+SHORT = {"simulation": {"duration": 0.3}}
+#: Columns that depend on the machine's load, not on the computation.
+TIMING = {"wall_time_s"}
+
+
+def _rows(folder: Path) -> list[dict]:
+    with open(folder / "results.csv", newline="", encoding="utf-8") as handle:
+        return list(csv.DictReader(handle))
+
+
+def _values(rows: list[dict]) -> dict[str, dict]:
+    return {row["case_key"]: {k: v for k, v in row.items() if k not in TIMING} for row in rows}
+
+
+def _spec(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "spec.toml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_a_grid_combines_every_value_and_zip_pairs_them():
+    grid = spec_from_tables(
+        SHORT, {"controller.seed": [0, 1, 2], "strategy.kind": ["cartesian", "augmented"]}
+    )
+    assert [case.values for case in grid.cases] == [
+        {"controller.seed": s, "strategy.kind": k}
+        for s in (0, 1, 2)
+        for k in ("cartesian", "augmented")
+    ]
+    assert len({case.key for case in grid.cases}) == 6  # a distinct scenario each
+    assert grid.cases[3].table["controller"]["seed"] == 1 and grid.cases[3].table["simulation"] == {
+        "duration": 0.3
+    }
+    zipped = spec_from_tables(
+        SHORT, {"mode": "zip", "controller.seed": [0, 1], "controller.kv": [10.0, 30.0]}
+    )
+    assert [case.values for case in zipped.cases] == [
+        {"controller.seed": 0, "controller.kv": 10.0},
+        {"controller.seed": 1, "controller.kv": 30.0},
+    ]
+    again = spec_from_tables(
+        SHORT, {"controller.seed": [0, 1, 2], "strategy.kind": ["cartesian", "augmented"]}
+    )
+    assert [c.key for c in again.cases] == [c.key for c in grid.cases]  # stable: reruns find them
+
+
+@pytest.mark.parametrize(
+    ("sweep", "message"),
+    [
+        ({"controller.sed": [0]}, r"^sweep.controller.sed: unknown key 'sed' of \[controller\]; valid: "),
+        ({"controler.seed": [0]}, r"^sweep.controler.seed: unknown table 'controler'; valid: "),
+        ({"seed": [0]}, r'^sweep.seed: a swept key is "table.key"'),
+        ({"controller.seed": []}, r"^sweep.controller.seed: must be a non-empty list of values, got \[\]$"),
+        ({"controller.seed": 3}, r"^sweep.controller.seed: must be a non-empty list of values, got 3$"),
+        ({"controller.kv": [20.0, "fast"]}, r"^sweep case 1 \(controller.kv = 'fast'\): controller.kv: must be"),
+        ({"mode": "zip", "controller.seed": [0, 1], "controller.kv": [1.0]},
+         r"^sweep: zipped lists must have one length, got controller.seed 2, controller.kv 1$"),
+        ({"mode": "cross", "controller.seed": [0]}, r"^sweep.mode: unknown 'cross'; valid: grid, zip$"),
+        ({}, r"^sweep: names no key to sweep"),
+        ({"robot.name": ["panda", "no_such_arm"]}, r"robot 'no_such_arm' is neither a catalog name"),
+        ({"controller.seed": list(range(400)), "controller.kv": list(range(1, 400))},
+         r"^sweep: 159600 cases, more than the 100000 a sweep takes$"),
+    ],
+)  # fmt: skip
+def test_a_bad_spec_is_one_error_before_any_case_runs(sweep, message):
+    with pytest.raises(ConfigurationError, match=message):
+        spec_from_tables(SHORT, sweep)
+
+
+def test_a_spec_file_needs_a_sweep_table_and_bad_ones_exit_2(tmp_path, capsys):
+    from nnac.cli import main
+
+    with pytest.raises(ConfigurationError, match=r"no \[sweep\] table"):
+        load_spec(_spec(tmp_path, "[simulation]\nduration = 1.0\n"))
+    code = main(["sweep", str(_spec(tmp_path, '[sweep]\n"controller.seed" = []\n')), "--out",
+                 str(tmp_path / "out")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "must be a non-empty list" in err
+    assert not (tmp_path / "out").exists()  # nothing ran, nothing written
+
+
+def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
+    spec = spec_from_tables(SHORT, {"controller.seed": [0, 1], "strategy.kind": ["cartesian", "augmented"],
+                                    "disturbance.payload_kg": [0.0, 0.5]})  # fmt: skip
+    result = run_sweep(spec, tmp_path / "out", workers=2, progress=False)
+    assert result.ran == 8 and not result.interrupted and result.statuses == {"complete": 8}
+    rows = _rows(tmp_path / "out")
+    assert [int(r["case"]) for r in rows] == list(range(8))
+    for case, row in zip(spec.cases, rows):
+        direct = run_case(case.table)  # the same case, in this process
+        assert row["case_key"] == case.key and row["controller.seed"] == str(
+            case.values["controller.seed"]
+        )
+        assert row["rms_error_last_5s_m"] == repr(direct["rms_error_last_5s_m"])  # every digit
+        assert row["theta_norm_final"] == repr(direct["theta_norm_final"])
+    # the payload reached the plant, not the controller: it changes the error
+    assert rows[0]["rms_error_last_5s_m"] != rows[1]["rms_error_last_5s_m"]
+    summary = (tmp_path / "out" / "summary.md").read_text()
+    assert "# Sweep: 8 of 8 cases finished" in summary and "## disturbance.payload_kg" in summary
+    assert (tmp_path / "out" / "figure.png").stat().st_size > 10_000
+
+
+def test_a_scheduler_and_two_workers_started_apart_give_the_same_results(tmp_path):
+    spec = spec_from_tables(
+        SHORT, {"controller.seed": [0, 1, 2], "strategy.kind": ["cartesian", "augmented"]}
+    )
+    port = free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "DASK_DISTRIBUTED__WORKER__DAEMON": "False"}
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    processes = [subprocess.Popen([*dask, "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                                  env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]  # fmt: skip
+    try:
+        for _ in range(2):
+            processes.append(subprocess.Popen(
+                [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+                 "--host", "127.0.0.1", "--no-dashboard"],
+                env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            ))  # fmt: skip
+        from distributed import Client
+
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+        remote = run_sweep(spec, tmp_path / "remote", scheduler=address, progress=False)
+    finally:
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.wait(timeout=30)
+    local = run_sweep(spec, tmp_path / "local", workers=2, progress=False)
+    assert remote.statuses == local.statuses == {"complete": 6}
+    assert _values(_rows(tmp_path / "remote")) == _values(_rows(tmp_path / "local"))
+
+
+def test_a_failing_case_is_recorded_and_a_rerun_skips_what_is_done(tmp_path):
+    # K_v = 1e9 makes the loop far too stiff for its period: nnac refuses that case, not the sweep
+    spec = spec_from_tables(SHORT, {"controller.kv": [20.0, 1e9, 30.0]})
+    first = run_sweep(spec, tmp_path / "out", workers=1, progress=False)
+    assert first.ran == 3 and first.statuses == {"complete": 2, "refused": 1}
+    rows = _rows(tmp_path / "out")
+    assert rows[1]["status"] == "refused" and "λ·dt" in rows[1]["message"]
+    before = _values(rows)
+    again = run_sweep(spec, tmp_path / "out", workers=1, progress=False)
+    assert again.ran == 0 and again.skipped == 3 and _values(_rows(tmp_path / "out")) == before
+    # a case whose row was lost is run again, and only that one
+    lines = (tmp_path / "out" / "results.csv").read_text().splitlines()
+    (tmp_path / "out" / "results.csv").write_text("\n".join([lines[0], lines[1], lines[3]]) + "\n")
+    third = run_sweep(spec, tmp_path / "out", workers=1, progress=False)
+    assert third.ran == 1 and _values(_rows(tmp_path / "out")) == before
+    # a wider sweep into the same folder runs only its new cases
+    wider = spec_from_tables(SHORT, {"controller.kv": [20.0, 1e9, 30.0, 40.0]})
+    assert run_sweep(wider, tmp_path / "out", workers=1, progress=False).ran == 1
+
+
+def _children(pid: int) -> list:
+    import psutil
+
+    try:
+        return psutil.Process(pid).children(recursive=True)
+    except psutil.NoSuchProcess:
+        return []
+
+
+def _wait_for_rows(folder: Path, process, count: int, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if (folder / "results.csv").is_file() and len(_rows(folder)) >= count:
+            return
+        assert process.poll() is None, process.stderr.read()
+        time.sleep(0.2)
+    raise AssertionError("no rows came")
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop):
+    spec = _spec(
+        tmp_path,
+        '[simulation]\nduration = 2.0\n[sweep]\n"controller.seed" = ' + str(list(range(40))) + "\n",
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen([*NNAC, "sweep", str(spec), "--out", str(out), "--workers", "2"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        _wait_for_rows(out, process, 2)
+        workers = _children(process.pid)
+        assert len(workers) >= 2
+        process.send_signal(stop)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            process.kill()
+    assert process.returncode == 128 + stop, err
+    assert "a rerun into" in err
+    rows = _rows(out)
+    assert 2 <= len(rows) < 40 and all(row["status"] == "complete" for row in rows)
+    time.sleep(1.0)
+    assert not [w for w in workers if w.is_running() and w.status() != "zombie"]
+    resumed = run_sweep(load_spec(spec), out, workers=2, progress=False)
+    assert resumed.skipped == len(rows) and len(resumed.rows) == 40
+
+
+def test_a_killed_nnac_leaves_no_worker_behind(tmp_path):
+    spec = _spec(
+        tmp_path,
+        '[simulation]\nduration = 2.0\n[sweep]\n"controller.seed" = ' + str(list(range(40))) + "\n",
+    )
+    out = tmp_path / "out"
+    process = subprocess.Popen([*NNAC, "sweep", str(spec), "--out", str(out), "--workers", "2"],
+                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    try:
+        _wait_for_rows(out, process, 1)
+        workers = _children(process.pid)
+        assert len(workers) >= 2
+        process.kill()  # SIGKILL: nnac cannot close its cluster
+        process.wait(timeout=30)
+        deadline = time.monotonic() + 15.0
+        while time.monotonic() < deadline and any(
+            w.is_running() and w.status() != "zombie" for w in workers
+        ):
+            time.sleep(0.2)
+        alive = [w for w in workers if w.is_running() and w.status() != "zombie"]
+        assert not alive, [w.cmdline() for w in alive]
+    finally:
+        if process.poll() is None:
+            process.kill()
+        for w in _children(process.pid):
+            w.kill()
+    assert _rows(out)  # the rows written before the kill are whole
+
+
+def test_the_example_sweeps_are_valid_specs():
+    root = Path(__file__).resolve().parents[1] / "examples"
+    seeds = load_spec(root / "sweep_seeds.toml")
+    assert len(seeds.cases) == 64 and seeds.keys == ("controller.seed", "strategy.kind")
+    payload = load_spec(root / "sweep_payload.toml")
+    assert len(payload.cases) == 36 and payload.base["robot"]["name"] == "panda"
+    assert {case.values["disturbance.payload_kg"] for case in payload.cases} >= {0.0, 2.0}
