@@ -193,15 +193,18 @@ def _wait_for_rows(folder: Path, process, count: int, timeout: float = 120.0) ->
     raise AssertionError("no rows came")
 
 
-@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop):
-    spec = _spec(
-        tmp_path,
-        '[simulation]\nduration = 2.0\n[sweep]\n"controller.seed" = ' + str(list(range(40))) + "\n",
-    )
-    out = tmp_path / "out"
+def _start_a_long_sweep(tmp_path: Path):
+    """``nnac sweep`` of 40 two-second cases as a child process: (spec, folder, process)."""
+    text = '[simulation]\nduration = 2.0\n[sweep]\n"controller.seed" = ' + str(list(range(40)))
+    spec, out = _spec(tmp_path, text + "\n"), tmp_path / "out"
     process = subprocess.Popen([*NNAC, "sweep", str(spec), "--out", str(out), "--workers", "2"],
                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    return spec, out, process
+
+
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop):
+    spec, out, process = _start_a_long_sweep(tmp_path)
     try:
         _wait_for_rows(out, process, 2)
         workers = _children(process.pid)
@@ -222,13 +225,7 @@ def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop)
 
 
 def test_a_killed_nnac_leaves_no_worker_behind(tmp_path):
-    spec = _spec(
-        tmp_path,
-        '[simulation]\nduration = 2.0\n[sweep]\n"controller.seed" = ' + str(list(range(40))) + "\n",
-    )
-    out = tmp_path / "out"
-    process = subprocess.Popen([*NNAC, "sweep", str(spec), "--out", str(out), "--workers", "2"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
+    _, out, process = _start_a_long_sweep(tmp_path)
     try:
         _wait_for_rows(out, process, 1)
         workers = _children(process.pid)
