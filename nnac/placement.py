@@ -54,7 +54,9 @@ class PathCheck:
         limit_joint: The joint of that closest approach.
         gravity_share: Largest |g_j| / effort limit along the path [-].
         gravity_joint: The joint of that largest load.
-        residual: Largest inverse-kinematics miss [m].
+        residual: Largest inverse-kinematics miss [m] (for a pose task, the larger of the position
+            miss and the orientation miss times the reach).
+        turn_residual: Largest orientation miss [rad] (0 for a position task).
     """
 
     sigma_min: float
@@ -65,10 +67,16 @@ class PathCheck:
     gravity_share: float
     gravity_joint: str
     residual: float
+    turn_residual: float = 0.0
 
     def problem(self, reach: float) -> str | None:
         """Why a run along this path should not start, or None."""
         if self.residual > RESIDUAL_SHARE * reach:
+            if self.turn_residual * reach >= self.residual:
+                return (
+                    "the arm cannot turn the tool as asked (inverse kinematics misses the "
+                    f"orientation by {np.degrees(self.turn_residual):.3g}°)"
+                )
             return f"the arm cannot follow it (inverse kinematics misses by {self.residual:.3g} m)"
         if self.limit_margin < 0:
             return f"following it takes joint {self.limit_joint!r} past its limit"
@@ -84,15 +92,16 @@ def follow(robot, q0: np.ndarray, positions: np.ndarray, iterations: int = 8) ->
     """Joint positions that put the tool at each of ``positions`` (N, m) [m], from q0 on.
 
     Damped least squares; on a redundant arm the self-motion is pulled back toward q0. For a pose
-    task the orientation rows are held too (errors on SO(3)). Returns the joint path (N, n) and the
+    task the orientation rows are held too (errors on SO(3)). Returns the joint path (N, n), the
     miss at each point (N,): of the position [m], or for a pose task the larger of the position
-    miss [m] and the orientation miss [rad] times the reach [m].
+    miss [m] and the orientation miss times the reach [m], and the orientation miss (N,) [rad].
     """
     from nnac.tasks import reach
 
     p, scale = robot.position_rows, reach(robot)[1]
     q = np.array(q0, dtype=float)
     path, misses = np.empty((len(positions), robot.n)), np.empty(len(positions))
+    turns = np.zeros(len(positions))
     for k, target in enumerate(positions):
         for _ in range(iterations):
             x, jacobian = robot.kinematics(q)
@@ -104,8 +113,9 @@ def follow(robot, q0: np.ndarray, positions: np.ndarray, iterations: int = 8) ->
             q = q + pseudo @ error + 0.2 * (q0 - q - pseudo @ (jacobian @ (q0 - q)))
         path[k] = q
         miss = robot.task_difference(target, robot.position(q))
-        misses[k] = max(np.linalg.norm(miss[:p]), scale * float(np.sqrt(np.sum(miss[p:] ** 2))))
-    return path, misses
+        turns[k] = float(np.sqrt(np.sum(miss[p:] ** 2)))
+        misses[k] = max(np.linalg.norm(miss[:p]), scale * turns[k])
+    return path, misses, turns
 
 
 def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -> PathCheck:
@@ -119,7 +129,7 @@ def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -
     span = min(duration, circle.period) if periodic else duration
     times = np.linspace(0.0, span, SAMPLES + 1)
     positions = robot.task_samples(trajectory.sample(times)).position
-    path, misses = follow(robot, q0, positions)
+    path, misses, turns = follow(robot, q0, positions)
     centre, radius = reach(robot)
     rows = [{"x": 0, "y": 1, "z": 2}[axis] for axis in robot.axes]
     farthest = float(
@@ -149,6 +159,7 @@ def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -
         gravity_share=float(loads.max()),
         gravity_joint=robot.joint_names[heaviest],
         residual=float(misses.max()),
+        turn_residual=float(turns.max()),
     )
 
 

@@ -387,3 +387,19 @@ def test_nnac_runs_an_axis_task(tmp_path, capsys):
     assert log["summary"]["rms_orientation_error_last_5s_rad"] >= 0.0
     assert main(["info", "ur5", "--task", "pose5"]) == 0
     assert "position 'xyz', approach axis (2 rows) (m = 5), n = 6" in capsys.readouterr().out
+
+
+def test_an_orientation_the_arm_cannot_take_is_refused_before_the_run():
+    from nnac.scenario_file import apply_overrides
+
+    robot = pose_robot("panda")
+    flipped = pin.log3(
+        pin.exp3(np.array([3.0, 0.0, 0.0])) @ robot.tool_rotation(robot.start_posture)
+    )
+    scenario = apply_overrides(scenario_for("panda"), {
+        "robot": {"task": "pose"},
+        "trajectory": {"orientation_goal": flipped.tolist(), "orientation_duration": 2.0},
+    })  # fmt: skip
+    with pytest.raises(ConfigurationError, match=r"cannot turn the tool as asked .* misses the "
+                                                 r"orientation by [0-9.]+°"):  # fmt: skip
+        scenario.prepare()
