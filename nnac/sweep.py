@@ -87,7 +87,8 @@ def run_sweep(
 
     Raises:
         ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
-            that does not answer, or a results folder another nnac uses.
+            that does not answer, a results folder another nnac uses, or one whose results.csv
+            holds cases this SPEC does not have (they would be lost).
     """
     if workers is not None and scheduler is not None:
         raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
@@ -97,6 +98,12 @@ def run_sweep(
         earlier = read_rows(folder / "results.csv")
         finished = done_keys(earlier)
         index = {case.key: case.index for case in spec.cases}
+        foreign = [row for row in earlier if row.get("case_key") not in index]
+        if foreign:  # rewriting results.csv for this spec would drop them
+            raise ConfigurationError(
+                "--out", f"{folder}/results.csv holds {len(foreign)} case(s) this SPEC does not "
+                "have: give the sweep its own folder, or a SPEC that includes them",
+            )  # fmt: skip
         rows = [{**row, "case": index[row["case_key"]]} for row in earlier
                 if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
         todo = [case for case in spec.cases if case.key not in finished]

@@ -172,6 +172,11 @@ def test_a_failing_case_is_recorded_and_a_rerun_skips_what_is_done(tmp_path):
     # a wider sweep into the same folder runs only its new cases
     wider = spec_from_tables(SHORT, {"controller.kv": [20.0, 1e9, 30.0, 40.0]})
     assert run_sweep(wider, tmp_path / "out", workers=1, progress=False).ran == 1
+    # a narrower one would drop finished rows: refused, the file untouched
+    kept = (tmp_path / "out" / "results.csv").read_text()
+    with pytest.raises(ConfigurationError, match=r"holds 2 case\(s\) this SPEC does not have"):
+        run_sweep(spec_from_tables(SHORT, {"controller.kv": [20.0, 30.0]}), tmp_path / "out")
+    assert (tmp_path / "out" / "results.csv").read_text() == kept
 
 
 def _children(pid: int) -> list:
