@@ -104,10 +104,11 @@ class TaskKinematics:
         rows = approach_axis.jacobian_rows(rotation, jacobian[3:], self._chart(rotation))
         return np.vstack([jacobian[:3], rows])
 
-    def _frame_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """R (3, 3) and the whole world-aligned frame Jacobian (6, n) at q."""
-        jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
-        return self.data.oMf[self.tool_frame_id].rotation.copy(), jacobian.reshape(6, self.n)
+    def _frame_state(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """R (3, 3) and the whole world-aligned frame Jacobian (6, n) from ``data``, whose joint
+        Jacobians and frame placements a pass at q has already computed (nothing is recomputed)."""
+        jacobian = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA)
+        return data.oMf[self.tool_frame_id].rotation.copy(), jacobian.reshape(6, self.n)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian J = ∂x/∂q [m/rad], shape (m, n)."""
@@ -121,7 +122,7 @@ class TaskKinematics:
         dj = dj.reshape(6, self.n)
         if self.orientation != "axis":
             return dj[self._rows]
-        rotation, jacobian = self._frame_jacobian(q)
+        rotation, jacobian = self._frame_state(self.data)  # the pass above computed both
         rows = approach_axis.time_derivative_rows(rotation, jacobian[3:], dj[3:], qd,
                                                   self._chart(rotation))  # fmt: skip
         return np.vstack([dj[:3], rows])
@@ -136,7 +137,7 @@ class TaskKinematics:
         derivatives = self._hessians.derivatives(q)
         if self.orientation != "axis":
             return derivatives[:, self._rows, :]
-        rotation, jacobian = self._frame_jacobian(q)
+        rotation, jacobian = self._frame_state(self._hessians.data)  # the Hessian's pass at q
         rows = approach_axis.derivative_rows(rotation, jacobian[3:], derivatives[:, 3:, :],
                                              self._chart(rotation))  # fmt: skip
         return np.concatenate([derivatives[:, :3, :], rows], axis=1)
