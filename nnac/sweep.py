@@ -5,8 +5,8 @@ every case not already in the folder's ``results.csv`` (keyed by the hash of its
 Dask cluster: by default an embedded ``LocalCluster`` of worker processes (one thread each, one per
 core unless ``workers`` says otherwise) bound to 127.0.0.1 with no dashboard; or, with
 ``scheduler``, an existing cluster at that address. Each case runs in a worker
-(:func:`nnac.sweep_case.run_case`); its row is written as soon as it arrives. A case that fails is a
-row, and the sweep goes on. Ctrl-C, SIGTERM and SIGHUP cancel what has not finished, keep every
+(:func:`nnac.sweep_case.run_case`); its row is on disk within :data:`WRITE_EVERY`. A case that
+fails is a row, and the sweep goes on. Ctrl-C, SIGTERM and SIGHUP cancel what has not finished, keep every
 finished row, and close the local cluster; its processes also end at once if nnac is killed
 (Dask's nannies are children of nnac that end with their parent; a test kills nnac to check).
 """
@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,9 @@ from nnac.sweep_spec import SweepSpec
 
 #: Seconds to wait for a given scheduler to answer.
 CONNECT_TIMEOUT = 10.0
+#: results.csv is rewritten whole, at most this often while cases come in [s], and at the end (a
+#: signal included): a SIGKILL loses at most this much of the finished cases, which a rerun redoes.
+WRITE_EVERY = 1.0
 #: Dask settings of the local cluster's workers. A case is a Python loop of tens of microseconds a
 #: step, which the statistical profiler's stack sample every 10 ms, the event loop's 20 ms tick and
 #: the monitors' wake-ups interrupt (benchmarks/bench_sweep.py: 1.44-1.50x over one process with them,
@@ -127,10 +131,13 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
             future = client.submit(run_case, case.table, logs, key=f"nnac-case-{case.key}",
                                    pure=False)  # fmt: skip
             futures[future] = case
+        written = time.monotonic()
         for count, future in enumerate(as_completed(futures), start=1):
             case = futures[future]
             rows.append(_row(case, future))
-            write_rows(folder / "results.csv", spec.keys, rows)
+            if time.monotonic() - written >= WRITE_EVERY:  # the whole table: not per case
+                write_rows(folder / "results.csv", spec.keys, rows)
+                written = time.monotonic()
             if progress:
                 print(f"\rnnac: {count}/{len(todo)} cases", end="", file=sys.stderr, flush=True)
         return False

@@ -1,7 +1,8 @@
 """A sweep's results: ``results.csv`` (one row per case), ``summary.md`` and ``figure.png``.
 
-The CSV is rewritten whole (atomically) after every case, so that a sweep stopped at any moment
-leaves every finished case on disk and a rerun can skip them (:func:`done_keys`).
+The CSV is rewritten whole (atomically) as rows arrive, at most once a second, and at the end, so
+that a sweep stopped at any moment leaves its finished cases on disk and a rerun can skip them
+(:func:`done_keys`).
 """
 
 from __future__ import annotations
