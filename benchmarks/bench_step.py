@@ -72,7 +72,7 @@ def call_costs(scenario, calls: int) -> dict[str, float]:
     signals = TaskSignals(q, qd, x, jacobian, *desired)
     g, c = controller.gains, controller
     arguments = (c.weights.theta, c.weights.offsets, c._hidden, c.n, c.m, *signals, c.lam, c.kv,
-                 c._gamma_hidden, c._gamma_output, g.k_theta, g.theta_max, g.kappa, c._sign,
+                 c._gamma_hidden, c._gamma_output, g.k_theta, g.theta_max, c._kappa, c._sign,
                  c.period, c._tau, c._diag)  # fmt: skip
     kernel = controller._kernel
     times = {}

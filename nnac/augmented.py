@@ -9,7 +9,9 @@ Two details decide whether this works:
 
 * **Continuity.** An SVD gives the null space up to sign (and up to a rotation when n − m > 1). Each
   new basis is aligned with the previous one by orthogonal Procrustes, N ← N·U Wᵀ with
-  U Σ Wᵀ = svd(Nᵀ N_prev), so h is continuous in time.
+  U Σ Wᵀ = svd(Nᵀ N_prev), so h is continuous in time. The result is polar(P N_prev), P the
+  null-space projector, whichever basis the SVD gave; the control loop computes it that way, compiled
+  (:mod:`nnac._null_space`), and :class:`NullSpace` remains the reference and the first step.
 * **The exact J_h.** ∂N/∂q is not zero. For the aligned basis ∂N/∂q_k = −J⁺ (∂J/∂q_k) N, hence
   J_h e_k = Nᵀ ∇²Ω e_k − Nᵀ (∂J/∂q_k)ᵀ (J⁺)ᵀ ∇Ω, with ∂J/∂q_k exact from Pinocchio and J⁺ from the
   same SVD (no matrix is inverted).
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnac._null_space import ALIGNED, augmented_signals
 from nnac.checks import positive
 from nnac.criteria import RedundancyCriterion
 from nnac.exceptions import ConfigurationError
@@ -79,19 +82,21 @@ def h_jacobian(
     jacobian_derivatives: np.ndarray,
     q: np.ndarray,
     gradient: np.ndarray | None = None,
+    hessian: np.ndarray | None = None,
 ) -> np.ndarray:
     """J_h = ∂h/∂q for the aligned basis, shape (n − m, n).
 
     Args:
         jacobian_derivatives: ∂J/∂q_k for every k, shape (n, m, n).
-        gradient: ∇Ω(q) if already computed.
+        gradient, hessian: ∇Ω(q) and ∇²Ω(q) if already computed.
     """
     basis = null_space.basis
     gradient = criterion.gradient(q) if gradient is None else gradient
     w = null_space.pseudo_inverse.T @ gradient  # (J⁺)ᵀ∇Ω, (m,)
     # column k of the second term is Nᵀ (∂J/∂q_k)ᵀ w; (w @ ∂J)[k] = (∂J/∂q_k)ᵀ w
     transport = (w @ jacobian_derivatives).T
-    return basis.T @ (criterion.hessian(q) - transport)
+    hessian = criterion.hessian(q) if hessian is None else hessian
+    return basis.T @ (hessian - transport)
 
 
 class AugmentedTask(Task):
@@ -179,15 +184,41 @@ class AugmentedTask(Task):
         return x_e, j_e
 
     def _evaluate(self, q: np.ndarray):
-        x, jacobian = self.robot.kinematics(q)
-        null_space = NullSpace(jacobian, self._previous, q)
-        gradient = self.criterion.gradient(q)
+        """X, J_e, the aligned basis and h at q: compiled once a previous basis exists
+        (:mod:`nnac._null_space`), the numpy SVD for the first basis and where the compiled
+        path declines (a singular J, raised from here with the figures; a basis that lost rank)."""
+        x, jacobian, derivatives = self.robot.kinematics_and_derivatives(q)
+        gradient, hessian = self._criterion_terms(q)
+        if self._previous is not None:
+            status, x_e, j_e, basis, h = augmented_signals(
+                np.ascontiguousarray(x), np.ascontiguousarray(jacobian),
+                np.ascontiguousarray(derivatives), gradient, hessian, self._previous,
+                self.scale, SINGULAR_TOLERANCE,
+            )  # fmt: skip
+            if status == ALIGNED:
+                return x_e, j_e, basis, h
+        null_space = NullSpace(jacobian, self._previous, q)  # raises for a singular J
         h = null_space.basis.T @ gradient
-        j_h = h_jacobian(
-            self.criterion, null_space, self.robot.jacobian_derivatives(q), q, gradient
-        )
+        j_h = h_jacobian(self.criterion, null_space, derivatives, q, gradient, hessian)
         x_e = np.concatenate([x, self.scale * h])
         return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
+
+    def _criterion_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """∇Ω(q) (n,) and ∇²Ω(q) (n, n) as C-contiguous float64.
+
+        Raises:
+            ConfigurationError: a criterion whose gradient or Hessian has the wrong shape.
+        """
+        n = self.dimension
+        gradient = np.ascontiguousarray(self.criterion.gradient(q), dtype=np.float64)
+        hessian = np.ascontiguousarray(self.criterion.hessian(q), dtype=np.float64)
+        if gradient.shape != (n,) or hessian.shape != (n, n):
+            raise ConfigurationError(
+                type(self.criterion).__name__,
+                f"gave a gradient of shape {gradient.shape} and a Hessian of shape "
+                f"{hessian.shape} at q = {np.round(q, 4).tolist()}, expected {(n,)} and {(n, n)}",
+            )
+        return gradient, hessian
 
     def relative(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The tool rows as the Cartesian task relates them (a pose task's orientation error);

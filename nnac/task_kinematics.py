@@ -92,8 +92,10 @@ class TaskKinematics:
         """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n), in one pass (the control hot path)."""
         jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
         # (6, n) even for n = 1, where Pinocchio hands back a vector
-        jacobian = jacobian.reshape(6, self.n)
-        placement = self.data.oMf[self.tool_frame_id]
+        return self._task_rows(self.data.oMf[self.tool_frame_id], jacobian.reshape(6, self.n))
+
+    def _task_rows(self, placement: pin.SE3, jacobian: np.ndarray):
+        """x and J from the tool frame's placement and its whole world-aligned Jacobian (6, n)."""
         if self.orientation == "none":
             return placement.translation[self._rows], jacobian[self._rows]
         if self.orientation == "axis":
@@ -134,7 +136,22 @@ class TaskKinematics:
         """
         if self._hessians is None:
             self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
-        derivatives = self._hessians.derivatives(q)
+        return self._task_derivatives(self._hessians.derivatives(q))
+
+    def kinematics_and_derivatives(self, q: np.ndarray):
+        """x(q) (m,), J(q) (m, n) and every ∂J/∂q_k (n, m, n), as :meth:`kinematics` and
+        :meth:`jacobian_derivatives` give them, from the one pass of the kinematics the derivatives
+        need (strategy 2's hot path)."""
+        derivatives = self.jacobian_derivatives(q)
+        if self._hessians.layout == "n-pass":  # its passes leave no Jacobian at q behind
+            return (*self.kinematics(q), derivatives)
+        data = self._hessians.data
+        jacobian = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA)
+        x, jacobian = self._task_rows(data.oMf[self.tool_frame_id], jacobian.reshape(6, self.n))
+        return x, jacobian, derivatives
+
+    def _task_derivatives(self, derivatives: np.ndarray) -> np.ndarray:
+        """The task rows of the frame's ∂J/∂q (n, 6, n) from the Hessian's pass."""
         if self.orientation != "axis":
             return derivatives[:, self._rows, :]
         rotation, jacobian = self._frame_state(self._hessians.data)  # the Hessian's pass at q
