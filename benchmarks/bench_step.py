@@ -111,8 +111,9 @@ def per_arm(duration: float, repeats: int) -> list[str]:
     from nnac.presets import scenario_for
 
     rows = [
-        "| arm | strategy | closed loop [us/step] | / bare | control step p50 [us] | p99 [us] |",
-        "|---|---|---|---|---|---|",
+        "| arm | strategy | closed loop [us/step] | / bare | / strategy 1 | control step p50 [us] "
+        "| p99 [us] |",
+        "|---|---|---|---|---|---|---|",
     ]
     print("\n".join(rows), flush=True)
     for name in robot_names():
@@ -130,9 +131,14 @@ def per_arm(duration: float, repeats: int) -> list[str]:
                     closed.append(time.perf_counter() - start)
                 step = control_steps(prepared, log) * 1e6
                 ratio = statistics.median(c / b for b, c in zip(bare, closed))
+                if kind == "cartesian":
+                    first, versus = closed, "1"
+                else:
+                    versus = f"{statistics.median(c / f for f, c in zip(first, closed)):.2f}x"
                 rows.append(
                     f"| {name} | {kind} | {statistics.median(closed) / steps * 1e6:.1f} | "
-                    f"{ratio:.2f}x | {np.percentile(step, 50):.1f} | {np.percentile(step, 99):.1f} |"
+                    f"{ratio:.2f}x | {versus} | {np.percentile(step, 50):.1f} | "
+                    f"{np.percentile(step, 99):.1f} |"
                 )
                 print(rows[-1], flush=True)
     return rows
@@ -163,8 +169,9 @@ def main() -> None:
     print(f"  bare loop (kinematics + Cartesian PD + ABA/RK4):   {per_step['bare']:6.2f} us/step")
     print(f"  strategy 1 closed loop (neural controller):        {per_step['1']:6.2f} us/step")
     print(f"  strategy 2 closed loop (augmented task, ½qᵀq):      {per_step['2']:6.2f} us/step")
-    print(f"  ratio strategy 1 / bare: {ratio_1:.2f}x, strategy 2 / bare: {ratio_2:.2f}x "
-          "(medians of per-run ratios)")  # fmt: skip
+    ratio_21 = statistics.median(c2 / c1 for c1, c2 in zip(closed, closed_2))
+    print(f"  ratio strategy 1 / bare: {ratio_1:.2f}x, strategy 2 / bare: {ratio_2:.2f}x, "
+          f"strategy 2 / strategy 1: {ratio_21:.2f}x (medians of per-run ratios)")  # fmt: skip
     print(f"  {args.duration:g} s default run: strategy 1 {statistics.median(closed):.3f} s wall, "
           f"strategy 2 {statistics.median(closed_2):.3f} s wall")  # fmt: skip
     call = {name: statistics.median(c[name] for c in calls) / steps * 1e6 for name in calls[0]}

@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from nnac._fast import hessian_rows
+
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Agreement asked of the one-pass tensor against the n-pass one when the layout is found.
 LAYOUT_TOLERANCE = 1e-9
@@ -73,11 +75,16 @@ class HessianLayout:
                 self.layout = layout
                 return
 
-    def derivatives(self, q: np.ndarray) -> np.ndarray:
-        """∂J/∂q_k of the frame's ``LOCAL_WORLD_ALIGNED`` Jacobian for every k, (n, 6, n)."""
+    def derivatives(self, q: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+        """∂J/∂q_k of the frame's ``LOCAL_WORLD_ALIGNED`` Jacobian for every k, (n, 6, n), or only
+        its ``rows`` (an index array), (n, len(rows), n)."""
         if self.layout is None:
             self._find(q)
         if self.layout == "n-pass":
-            return derivatives_by_velocity(self.model, self.data, self.frame, q)
+            tensor = derivatives_by_velocity(self.model, self.data, self.frame, q)
+            return tensor if rows is None else tensor[:, rows, :]
         buffer = _hessian_buffer(self.model, self.data, self.frame, q)
-        return _arranged(buffer, self.layout, self.model.nv)
+        if self.layout == "column-major" and rows is not None:  # the usual case, one compiled copy
+            return hessian_rows(buffer.ravel(order="C"), self.model.nv, rows)
+        tensor = _arranged(buffer, self.layout, self.model.nv)
+        return tensor if rows is None else tensor[:, rows, :]

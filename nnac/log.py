@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac._fast import log_row
 from nnac.atomic import AtomicFile
 from nnac.exceptions import NnacError
 
@@ -299,6 +300,10 @@ def _stem(path: str | Path) -> Path:
     return base.with_suffix("") if base.suffix in (".npz", ".json") else base
 
 
+#: The per-step vector of a task or controller that logs nothing.
+NOTHING = np.zeros(0)
+
+
 class LogRecorder:
     """Preallocated rows for a run of ``steps`` control periods (``steps + 1`` rows).
 
@@ -324,6 +329,24 @@ class LogRecorder:
         self.stopped = np.zeros(rows, dtype=bool)
         self.snapshot_t: list[float] = []
         self.snapshot_state: list[np.ndarray] = []
+
+    def record(self, k: int, q, qd, x, xd, tau, saturated: bool, task=NOTHING, diagnostics=NOTHING):
+        """Write row k: the joint state, the task's x and x_d (their tool rows), τ, whether τ was
+        clipped, the task's and the controller's per-step vectors (empty when they log none).
+
+        One compiled call when every vector is a contiguous float64 array, numpy otherwise.
+        """
+        self.saturated[k] = saturated
+        try:
+            if log_row(k, q, qd, x, xd, tau, task, diagnostics, self.q, self.qd, self.x, self.xd,
+                       self.tau, self.task, self.diagnostics):  # fmt: skip
+                return
+        except TypeError:  # a vector of another type or layout: numpy converts it
+            pass
+        tool = self.x.shape[1]
+        self.q[k], self.qd[k], self.tau[k] = q, qd, tau
+        self.x[k], self.xd[k] = x[:tool], xd[:tool]
+        self.task[k], self.diagnostics[k] = task, diagnostics
 
     def task_values(self, k: int) -> dict[str, np.ndarray | float]:
         """The task's quantities of row k by name (a scalar for a size-None field)."""

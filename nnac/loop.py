@@ -9,13 +9,12 @@ simulation (:func:`nnac.simulation.simulate`) is this loop with a plant behind i
 from __future__ import annotations
 
 import json
-import math
 import warnings
 from pathlib import Path
 
 import numpy as np
 
-from nnac._fast import clip_in_place
+from nnac._fast import settle_torque
 from nnac.atomic import AtomicFile
 from nnac.checks import positive
 from nnac.controllers.base import (
@@ -25,7 +24,7 @@ from nnac.controllers.base import (
     JointDamped,
     TaskDamped,
     TaskSignals,
-    checked_array,
+    checked_state,
 )
 from nnac.exceptions import (
     ConfigurationError,
@@ -41,6 +40,7 @@ from nnac.trajectories import Trajectory, Transition
 #: Steps of desired motion sampled at once beyond a reset's horizon (a trajectory costs nothing
 #: per step).
 BLOCK = 1000
+_FLOAT = np.dtype(np.float64)
 
 
 class ClosedLoop:
@@ -121,7 +121,7 @@ class ClosedLoop:
         """
         if self._k is None:
             raise ConfigurationError("ClosedLoop", "call reset(q0) before step")
-        q, qd = checked_array("q", q, self._shape), checked_array("qd", qd, self._shape)
+        q, qd = checked_state(q, qd, self._shape)
         k = self._k
         row = k - self._first
         if row >= self._xd.shape[0]:
@@ -142,26 +142,29 @@ class ClosedLoop:
         except NnacError as error:  # the task or controller refused mid-run
             raise ControlLoopError(k * self.period, str(error)) from None
         tau = self._torque(tau, k)
-        if self.limit_effort:
-            self.saturated = clip_in_place(tau, self._lower, self._upper)
         self._k = k + 1
         return tau
 
     def _torque(self, tau, k: int) -> np.ndarray:
         """The controller's τ as the loop's own float64 copy (clipping must not touch the
-        controller's buffer), checked for shape and finiteness."""
-        try:
-            tau = np.array(tau, dtype=np.float64)
-        except (TypeError, ValueError):
-            tau = None
-        if tau is None or tau.shape != self._shape:
-            shape = "not numbers" if tau is None else f"shape {tau.shape}"
-            raise ControlLoopError(
-                k * self.period, f"the controller returned a torque of {shape}, not {self._shape}"
-            )
-        if not math.isfinite(tau.sum()):
+        controller's buffer), checked for shape and finiteness, clipped if the loop limits effort
+        (:attr:`saturated`)."""
+        if type(tau) is np.ndarray and tau.dtype == _FLOAT and tau.shape == self._shape:
+            tau = tau.copy()  # C-contiguous, as the compiled check needs
+        else:
+            try:
+                tau = np.array(tau, dtype=np.float64)
+            except (TypeError, ValueError):
+                tau = None
+            if tau is None or tau.shape != self._shape:
+                shape = "not numbers" if tau is None else f"shape {tau.shape}"
+                raise ControlLoopError(k * self.period, f"the controller returned a torque of "
+                                                        f"{shape}, not {self._shape}")  # fmt: skip
+        status = settle_torque(tau, self._lower, self._upper, self.limit_effort)
+        if status < 0:
             raise ControlLoopError(k * self.period, self.diagnose("the controller returned a "
                                                                  "non-finite torque"))  # fmt: skip
+        self.saturated = status == 1
         return tau
 
     @property

@@ -22,7 +22,7 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
-from nnac.log import LogRecorder, SimulationLog, field_width
+from nnac.log import NOTHING, LogRecorder, SimulationLog, field_width
 from nnac.loop import ClosedLoop
 from nnac.observer import Observer
 from nnac.plant import Plant
@@ -144,7 +144,7 @@ def check_log_memory(steps, n, tool, fields, task_fields, budget: float) -> None
 
 def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
     """The loop itself: returns (complete rows, status, SimulationDivergedError or None)."""
-    period, tool = loop.period, loop.task.tool_dimension
+    period = loop.period
     task, controller = loop.task, loop.controller
     diagnosed, logged = bool(record.diagnostic_fields), bool(record.task_fields)
     done, k = 0, 0
@@ -155,13 +155,9 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
                 record.snapshot_state.append(controller.state())
             tau = loop.step(*sensor.read(q, qd))
             signals = loop.signals
-            record.x[k], record.xd[k] = signals.x[:tool], signals.xd[:tool]
-            if logged:
-                record.task[k] = task.log_vector
-            if diagnosed:
-                record.diagnostics[k] = controller.diagnostic_vector
-            record.tau[k], record.saturated[k] = tau, loop.saturated
-            record.q[k], record.qd[k] = q, qd
+            record.record(k, q, qd, signals.x, signals.xd, tau, loop.saturated,
+                          task.log_vector if logged else NOTHING,
+                          controller.diagnostic_vector if diagnosed else NOTHING)  # fmt: skip
             done = k + 1
             shown = observer is None or not observer.due(k)
             if not (shown or observer.notify(k * period, q, record.task_values(k))):

@@ -381,3 +381,29 @@ def test_the_disturbance_table_reaches_the_plant_and_is_checked():
         scenario = apply_overrides(base, {"disturbance": {key: value}})
         with pytest.raises(ConfigurationError, match=f"disturbance.{key}: {message}"):
             scenario.prepare()
+
+
+def test_log_rows_are_written_alike_compiled_or_not():
+    """LogRecorder.record writes a row of arrays in one compiled call, and vectors of other types
+    (a list, a strided view) through numpy: the rows are the same; a vector of the wrong
+    size is refused, not written past."""
+    from nnac.log import NOTHING, LogRecorder
+
+    rng = np.random.default_rng(3)
+    fields = {"e": 2, "norm": None}
+    compiled, converted = (LogRecorder(4, 3, 2, fields, {"h": 1}) for _ in range(2))
+    q, qd, tau = rng.normal(size=(3, 3))
+    x, xd = rng.normal(size=(2, 3))  # three rows, of which the log keeps the tool's two
+    diagnostics, task = rng.normal(size=3), rng.normal(size=1)
+    compiled.record(2, q, qd, x, xd, tau, True, task, diagnostics)
+    strided = np.repeat(qd, 2)[::2]  # float64, not contiguous
+    converted.record(2, list(q), strided, x, xd, tau, True,
+                     list(task), list(diagnostics))  # fmt: skip
+    for name in ("q", "qd", "x", "xd", "tau", "task", "diagnostics", "saturated"):
+        np.testing.assert_array_equal(getattr(compiled, name)[2], getattr(converted, name)[2])
+    np.testing.assert_array_equal(compiled.x[2], x[:2])
+    np.testing.assert_array_equal(compiled.diagnostics[2], diagnostics)
+    with pytest.raises(ValueError):
+        compiled.record(3, q[:2], qd, x, xd, tau, False, task, diagnostics)
+    with pytest.raises(ValueError):
+        LogRecorder(4, 3, 2, {}, {}).record(1, q, qd, x, xd, tau, False, NOTHING, diagnostics)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from conftest import load_robot, random_configuration
 
+from nnac import Robot
 from nnac.catalog import robot_names
 from nnac.urdf import yourdfpy_tool_position
 
@@ -149,6 +150,27 @@ def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, 
     assert _relative_error(exact, numeric) < 1e-6
 
 
+def test_a_kinematic_hessian_with_honest_strides_is_read_as_given(monkeypatch, rng):
+    """A binding that hands over the tensor with strides that say its layout ("strided") gives the
+    same task rows of ∂J/∂q as the column-major reading does on this one."""
+    from nnac import jacobian_derivatives
+
+    buffer_of = jacobian_derivatives._hessian_buffer
+
+    def strided(model, data, frame, q):
+        return buffer_of(model, data, frame, q).ravel(order="C").reshape((6, model.nv, -1),
+                                                                        order="F")  # fmt: skip
+
+    monkeypatch.setattr(jacobian_derivatives, "_hessian_buffer", strided)
+    for orientation in ("none", "full"):
+        robot = Robot.load("panda", orientation=orientation)
+        q = random_configuration(robot, rng)
+        exact = robot.jacobian_derivatives(q)
+        assert robot._hessians.layout == "strided"
+        numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
+        assert _relative_error(exact, numeric) < 1e-6
+
+
 @pytest.mark.parametrize("name", robot_names())
 def test_mdot_minus_two_c_is_skew(name, rng):
     robot = load_robot(name)
@@ -246,3 +268,18 @@ def test_continuous_joints_become_one_angle(tmp_path):
     np.testing.assert_allclose(robot.position(np.array([2 * np.pi + 0.3])), 0.5 * np.cos(0.3))
     np.testing.assert_allclose(robot.position(np.array([-7.0])), 0.5 * np.cos(-7.0))
     assert np.isinf(robot.upper_limits[0]) or robot.upper_limits[0] > 1e9
+
+
+@pytest.mark.parametrize("orientation", ["none", "full", "axis"])
+def test_kinematics_results_are_not_overwritten_by_the_next_call(orientation):
+    """x, J, J̇ and ∂J/∂q are the caller's arrays, not views of Pinocchio's data."""
+    robot = Robot.load("panda", orientation=orientation)
+    q1 = robot.start_posture
+    first = [*robot.kinematics(q1), robot.jacobian_time_derivative(q1, np.ones(7)),
+             *robot.kinematics_and_derivatives(q1)]  # fmt: skip
+    kept = [a.copy() for a in first]
+    robot.kinematics(q1 + 0.3)
+    robot.jacobian_time_derivative(q1 + 0.3, np.ones(7))
+    robot.kinematics_and_derivatives(q1 + 0.3)
+    for array, copy in zip(first, kept):
+        np.testing.assert_array_equal(array, copy)

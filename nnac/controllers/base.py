@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from nnac._fast import state_health
 from nnac.exceptions import SignalError
 
 if TYPE_CHECKING:
@@ -71,22 +72,61 @@ def checked_signals(
         SignalError: naming the first signal of the wrong shape, of a non-numeric type, or with a
             non-finite entry.
     """
-    for value, shape in zip(signals, shapes):
-        if not (
-            type(value) is np.ndarray
-            and value.dtype is _FLOAT  # an equal dtype that is another object takes the slow path
-            and value.flags.c_contiguous
-            and value.shape == shape
-        ):
-            signals = TaskSignals(
-                *(_converted(n, v, s) for n, v, s in zip(TaskSignals._fields, signals, shapes))
-            )
-            break
+    if not _ready(signals, shapes):
+        signals = TaskSignals(
+            *(_converted(n, v, s) for n, v, s in zip(TaskSignals._fields, signals, shapes))
+        )
     if finite:
         for name, value in zip(TaskSignals._fields, signals):
             if not np.isfinite(value).all():
                 raise SignalError(name, f"has a non-finite entry: {np.round(value, 6).tolist()}")
     return signals
+
+
+def _ready(signals: TaskSignals, shapes: tuple[tuple[int, ...], ...]) -> bool:
+    """Whether every signal is already a C-contiguous float64 array of its shape: written out
+    rather than looped, since the loop pays this every step. Dtypes compare equal, not identical:
+    arrays from numba's on-disk cache carry their own float64 dtype object."""
+    q, qd, x, jacobian, xd, xd_dot, xd_ddot = signals
+    return (
+        type(q) is type(qd) is type(x) is type(jacobian) is np.ndarray
+        and type(xd) is type(xd_dot) is type(xd_ddot) is np.ndarray
+        and q.dtype == _FLOAT
+        and qd.dtype == _FLOAT
+        and x.dtype == _FLOAT
+        and jacobian.dtype == _FLOAT
+        and xd.dtype == _FLOAT
+        and xd_dot.dtype == _FLOAT
+        and xd_ddot.dtype == _FLOAT
+        and (q.shape, qd.shape, x.shape, jacobian.shape, xd.shape, xd_dot.shape, xd_ddot.shape)
+        == shapes
+        and q.flags.c_contiguous
+        and qd.flags.c_contiguous
+        and x.flags.c_contiguous
+        and jacobian.flags.c_contiguous
+        and xd.flags.c_contiguous
+        and xd_dot.flags.c_contiguous
+        and xd_ddot.flags.c_contiguous
+    )
+
+
+def checked_state(q, qd, shape: tuple[int]) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`checked_array` of q and q̇, with one compiled pass for both in the usual case.
+
+    Raises:
+        SignalError: naming ``q`` or ``qd``, as :func:`checked_array`.
+    """
+    if (
+        type(q) is type(qd) is np.ndarray
+        and q.dtype == _FLOAT
+        and qd.dtype == _FLOAT
+        and q.shape == qd.shape == shape
+        and q.flags.c_contiguous
+        and qd.flags.c_contiguous
+        and state_health(q, qd, math.inf) == 0  # 0: finite (no speed is above infinity)
+    ):
+        return q, qd
+    return checked_array("q", q, shape), checked_array("qd", qd, shape)
 
 
 def checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
@@ -95,7 +135,7 @@ def checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
     Raises:
         SignalError: naming ``name``, for the wrong shape, a non-numeric type or a non-finite entry.
     """
-    if not (type(value) is np.ndarray and value.dtype is _FLOAT and value.flags.c_contiguous
+    if not (type(value) is np.ndarray and value.dtype == _FLOAT and value.flags.c_contiguous
             and value.shape == shape):  # fmt: skip
         value = _converted(name, value, shape)
     # one reduction in the usual case; an overflowing sum of finite entries is looked at again
