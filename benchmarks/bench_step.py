@@ -1,9 +1,11 @@
 """Cost of one closed-loop control step of the default scenario, against a bare loop of the same plant.
 
 The bare loop is what any simulated controller pays: the tool's kinematics, a Cartesian PD
-(τ = Jᵀ(−K_p e − K_d ė)), and the same plant step (ABA, RK4, torque held). The closed loop is
-``nnac.simulation.simulate`` with the neural adaptive controller, logging included. Both are timed in
-this process, alternately, several times; the script prints medians and their ratio.
+(τ = Jᵀ(−K_p e − K_d ė)), and the same plant step (ABA, RK4, torque held). The closed loop is a
+prepared scenario's run (``nnac.simulation.simulate`` with the neural adaptive controller, logging,
+the log's Ω and verdict); the preparation before it (start posture, gains, path check, once per
+run) is timed apart. Both loops are timed in this process, alternately, several times; the script
+prints medians and their ratio.
 
 It also times what the input checks cost (strategy 1, one state, calls in a row): the compiled
 kernel called bare, ``controller.compute`` (the signals' shape, dtype and finiteness checked, then
@@ -13,7 +15,9 @@ read, the controller, the effort clip).
 Then, per catalog arm (planar3r, Panda, UR5, xArm7, each on its preset scenario) and strategy: the
 closed loop per step against the bare loop of the same arm, and the control step alone, what a real
 arm pays each period (``ClosedLoop.step``: state checks, the task's kinematics, for strategy 2 the
-null space, h and J_h, the controller, the clip), timed call by call along a simulated run: p50, p99.
+null space, h and J_h, the controller, the clip), timed call by call along a simulated run: p50, p99;
+next to it, the same for a bare Cartesian PD step (kinematics and two products), whose p99 against
+its p50 shows what the machine's jitter adds.
 
     python benchmarks/bench_step.py [--repeats 7] [--duration 20] [--arm-duration 5]
 """
@@ -50,12 +54,15 @@ def bare_loop(scenario, duration: float) -> float:
     return time.perf_counter() - start
 
 
-def closed_loop(scenario, duration: float) -> float:
-    """Wall time [s] of ``scenario.run()`` for ``duration`` simulated seconds (logging included)."""
-    scenario = replace(scenario, duration=duration)
+def closed_loop(scenario, duration: float) -> tuple[float, float]:
+    """Wall times [s] of preparing ``scenario`` (start posture, tuning, path check: once per run)
+    and of running it for ``duration`` simulated seconds (the loop, logging, the log's Ω and
+    verdict)."""
     start = time.perf_counter()
-    scenario.run()
-    return time.perf_counter() - start
+    prepared = replace(scenario, duration=duration).prepare()
+    ready = time.perf_counter()
+    prepared.run()
+    return ready - start, time.perf_counter() - ready
 
 
 def call_costs(scenario, calls: int) -> dict[str, float]:
@@ -105,6 +112,22 @@ def control_steps(prepared, log) -> np.ndarray:
     return times
 
 
+def pd_steps(prepared, log) -> np.ndarray:
+    """Wall time [s] of each bare control step (the task's kinematics and a Cartesian PD) along
+    the states of ``log``: what the machine's jitter does to the cheapest step there is."""
+    task = prepared.task
+    xd, xd_dot, _ = task.desired(log.t)
+    times = np.empty(log.t.size)
+    clock = time.perf_counter
+    for k in range(log.t.size):
+        q, qd = log.q[k], log.qd[k]
+        start = clock()
+        x, jacobian = task.measure(q)
+        jacobian.T @ (-200.0 * (x - xd[k]) - 20.0 * (jacobian @ qd - xd_dot[k]))
+        times[k] = clock() - start
+    return times
+
+
 def per_arm(duration: float, repeats: int) -> list[str]:
     """The per-arm markdown table (rows as strings)."""
     from nnac.catalog import robot_names
@@ -112,8 +135,8 @@ def per_arm(duration: float, repeats: int) -> list[str]:
 
     rows = [
         "| arm | strategy | closed loop [us/step] | / bare | / strategy 1 | control step p50 [us] "
-        "| p99 [us] |",
-        "|---|---|---|---|---|---|---|",
+        "| p99 [us] | PD step p50 [us] | p99 [us] |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(rows), flush=True)
     for name in robot_names():
@@ -133,12 +156,15 @@ def per_arm(duration: float, repeats: int) -> list[str]:
                 ratio = statistics.median(c / b for b, c in zip(bare, closed))
                 if kind == "cartesian":
                     first, versus = closed, "1"
+                    pd = pd_steps(prepared, log) * 1e6
+                    reference = f"{np.percentile(pd, 50):.1f} | {np.percentile(pd, 99):.1f}"
                 else:
                     versus = f"{statistics.median(c / f for f, c in zip(first, closed)):.2f}x"
+                    reference = " | "
                 rows.append(
                     f"| {name} | {kind} | {statistics.median(closed) / steps * 1e6:.1f} | "
                     f"{ratio:.2f}x | {versus} | {np.percentile(step, 50):.1f} | "
-                    f"{np.percentile(step, 99):.1f} |"
+                    f"{np.percentile(step, 99):.1f} | {reference} |"
                 )
                 print(rows[-1], flush=True)
     return rows
@@ -155,11 +181,14 @@ def main() -> None:
     steps = round(args.duration / scenario.period)
     augmented = scenario.with_strategy("augmented")
     closed_loop(scenario, 0.05)  # load the compiled kernel before timing
-    bare, closed, closed_2, calls = [], [], [], []
+    bare, closed, closed_2, calls, preparing = [], [], [], [], []
     for _ in range(args.repeats):
         bare.append(bare_loop(scenario, args.duration))
-        closed.append(closed_loop(scenario, args.duration))
-        closed_2.append(closed_loop(augmented, args.duration))
+        prepare, run = closed_loop(scenario, args.duration)
+        closed.append(run)
+        prepare_2, run = closed_loop(augmented, args.duration)
+        closed_2.append(run)
+        preparing.append(prepare + prepare_2)
         calls.append(call_costs(scenario, steps))
     per_step = {name: statistics.median(times) / steps * 1e6 for name, times in
                 (("bare", bare), ("1", closed), ("2", closed_2))}  # fmt: skip
@@ -173,7 +202,8 @@ def main() -> None:
     print(f"  ratio strategy 1 / bare: {ratio_1:.2f}x, strategy 2 / bare: {ratio_2:.2f}x, "
           f"strategy 2 / strategy 1: {ratio_21:.2f}x (medians of per-run ratios)")  # fmt: skip
     print(f"  {args.duration:g} s default run: strategy 1 {statistics.median(closed):.3f} s wall, "
-          f"strategy 2 {statistics.median(closed_2):.3f} s wall")  # fmt: skip
+          f"strategy 2 {statistics.median(closed_2):.3f} s wall, after preparing both in "
+          f"{statistics.median(preparing) * 1e3:.0f} ms")  # fmt: skip
     call = {name: statistics.median(c[name] for c in calls) / steps * 1e6 for name in calls[0]}
     checks = statistics.median((c["compute"] - c["kernel"]) / steps * 1e6 for c in calls)
     print(f"strategy 1, one state, {steps} calls in a row, medians:")

@@ -74,7 +74,7 @@ class SimulationLog:
         """
         if self.omega is not None:
             return
-        self.omega = np.array([criterion.value(q) for q in self.q])
+        self.omega = criterion.values(self.q)
         self.metadata["criterion"] = criterion.to_dict()
 
     @property

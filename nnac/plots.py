@@ -188,4 +188,4 @@ def _criterion_of(reference: SimulationLog, log: SimulationLog) -> np.ndarray:
         raise ConfigurationError(
             "log", f"cannot evaluate Ω along the strategy-1 run: {error}"
         ) from None
-    return np.array([criterion.value(q) for q in log.q])
+    return criterion.values(log.q)

@@ -144,3 +144,20 @@ def test_shipped_criteria_rebuild_from_their_description(criterion, rng):
     assert rebuilt.value(q) == pytest.approx(criterion.value(q), rel=1e-12)
     with pytest.raises(ConfigurationError, match=r"cannot rebuild criterion 'ElbowUp'"):
         from_dict(ElbowUp().to_dict())
+
+
+@pytest.mark.parametrize("criterion", criteria_for(7), ids=lambda c: type(c).__name__)
+def test_values_along_a_run_are_each_rows_value(criterion, rng):
+    """values(qs) is value(q) row by row, including rows outside a barrier's range (+inf) and a
+    joint without limits."""
+    qs = rng.uniform(-2.4, 1.9, size=(50, 7))
+    qs[3, 2], qs[7, 0] = 2.2, -3.0  # outside JointLimits' range: Ω = +inf there
+    expected = np.array([criterion.value(q) for q in qs])
+    np.testing.assert_allclose(criterion.values(qs), expected, rtol=1e-13, atol=0)
+    assert criterion.values(qs).shape == (50,)
+    if isinstance(criterion, JointLimits):
+        assert np.isinf(expected[3]) and np.isinf(expected[7])
+        partly = JointLimits([-1.0, -np.inf, -2.0], [1.0, np.inf, 2.0])
+        rows = rng.uniform(-0.9, 0.9, size=(20, 3)) * [1.0, 50.0, 1.0]
+        np.testing.assert_allclose(partly.values(rows), [partly.value(q) for q in rows],
+                                   rtol=1e-13, atol=0)  # fmt: skip

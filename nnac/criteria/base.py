@@ -37,6 +37,11 @@ class RedundancyCriterion(ABC):
     def gradient(self, q: np.ndarray) -> np.ndarray:
         """∇Ω(q), shape (n,)."""
 
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        """Ω at each row of ``qs`` (N, n) [rad], shape (N,): :meth:`value` row by row unless
+        overridden (a criterion that can evaluate a whole run at once overrides it)."""
+        return np.array([self.value(q) for q in np.asarray(qs, dtype=float)], dtype=float)
+
     def hessian(self, q: np.ndarray) -> np.ndarray:
         """∇²Ω(q), shape (n, n): central differences of :meth:`gradient` unless overridden."""
         q = np.asarray(q, dtype=float)

@@ -13,6 +13,10 @@ class JointDisplacement(RedundancyCriterion):
     def value(self, q: np.ndarray) -> float:
         return 0.5 * float(q @ q)
 
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        qs = np.asarray(qs, dtype=float)
+        return 0.5 * np.einsum("ij,ij->i", qs, qs)
+
     def gradient(self, q: np.ndarray) -> np.ndarray:
         return np.array(q, dtype=float)
 

@@ -55,6 +55,12 @@ class JointLimits(RedundancyCriterion):
             return float("inf")
         return float(np.sum(np.where(self.active, self._span2 / g - 1.0, 0.0)) / self.n)
 
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        g, _ = self._terms(np.asarray(qs, dtype=float))  # rows broadcast against the limits
+        outside = np.any((g <= 0) & self.active, axis=1)
+        terms = np.where(self.active, self._span2 / np.where(g > 0, g, 1.0) - 1.0, 0.0)
+        return np.where(outside, np.inf, terms.sum(axis=1) / self.n)
+
     def gradient(self, q: np.ndarray) -> np.ndarray:
         g, dg = self._terms(q)
         if np.any(g[self.active] <= 0):

@@ -39,6 +39,10 @@ class RestPosture(RedundancyCriterion):
         d = q - self.rest
         return 0.5 * float(d @ (self.weights * d))
 
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        d = np.asarray(qs, dtype=float) - self.rest
+        return 0.5 * np.einsum("ij,ij->i", d, self.weights * d)
+
     def gradient(self, q: np.ndarray) -> np.ndarray:
         return self.weights * (q - self.rest)
 
