@@ -161,3 +161,12 @@ def test_values_along_a_run_are_each_rows_value(criterion, rng):
         rows = rng.uniform(-0.9, 0.9, size=(20, 3)) * [1.0, 50.0, 1.0]
         np.testing.assert_allclose(partly.values(rows), [partly.value(q) for q in rows],
                                    rtol=1e-13, atol=0)  # fmt: skip
+
+
+@pytest.mark.parametrize("criterion", criteria_for(7), ids=lambda c: type(c).__name__)
+def test_a_returned_hessian_is_the_callers_to_change(criterion, rng):
+    q = rng.uniform(-1.0, 1.0, 7)
+    first = criterion.hessian(q)
+    expected = first.copy()
+    first += 1.0
+    np.testing.assert_array_equal(criterion.hessian(q), expected)

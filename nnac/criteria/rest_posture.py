@@ -34,6 +34,7 @@ class RestPosture(RedundancyCriterion):
         if not (np.all(np.isfinite(weights)) and np.all(weights > 0)):
             raise ConfigurationError("RestPosture.weights", f"must all be > 0, got {weights}")
         self.weights = np.array(weights)
+        self._hessian = np.diag(self.weights)  # constant: copied out, not rebuilt, each step
 
     def value(self, q: np.ndarray) -> float:
         d = q - self.rest
@@ -47,7 +48,7 @@ class RestPosture(RedundancyCriterion):
         return self.weights * (q - self.rest)
 
     def hessian(self, q: np.ndarray) -> np.ndarray:
-        return np.diag(self.weights)
+        return self._hessian.copy()
 
     def to_dict(self) -> dict:
         return {
