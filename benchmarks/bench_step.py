@@ -16,8 +16,8 @@ Then, per catalog arm (planar3r, Panda, UR5, xArm7, each on its preset scenario)
 closed loop per step against the bare loop of the same arm, and the control step alone, what a real
 arm pays each period (``ClosedLoop.step``: state checks, the task's kinematics, for strategy 2 the
 null space, h and J_h, the controller, the clip), timed call by call along a simulated run: p50, p99;
-next to it, the same for a bare Cartesian PD step (kinematics and two products), whose p99 against
-its p50 shows what the machine's jitter adds.
+next to it, a compiled busy loop calibrated to the same p50, whose p99 is what the machine's own
+interruptions do to a step of that length (the same work every call).
 
     python benchmarks/bench_step.py [--repeats 7] [--duration 20] [--arm-duration 5]
 """
@@ -31,6 +31,7 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+from numba import njit
 
 from nnac.scenario import default_scenario
 
@@ -112,20 +113,32 @@ def control_steps(prepared, log) -> np.ndarray:
     return times
 
 
-def pd_steps(prepared, log) -> np.ndarray:
-    """Wall time [s] of each bare control step (the task's kinematics and a Cartesian PD) along
-    the states of ``log``: what the machine's jitter does to the cheapest step there is."""
-    task = prepared.task
-    xd, xd_dot, _ = task.desired(log.t)
-    times = np.empty(log.t.size)
-    clock = time.perf_counter
-    for k in range(log.t.size):
-        q, qd = log.q[k], log.qd[k]
-        start = clock()
-        x, jacobian = task.measure(q)
-        jacobian.T @ (-200.0 * (x - xd[k]) - 20.0 * (jacobian @ qd - xd_dot[k]))
-        times[k] = clock() - start
-    return times
+@njit(cache=True)
+def _busy(iterations: int) -> float:
+    total = 0.0
+    for i in range(iterations):
+        total += (i % 7) * 1e-9
+    return total
+
+
+def jitter_reference(p50_us: float, calls: int = 5000) -> tuple[float, float]:
+    """p50 and p99 [us] of a compiled busy loop calibrated to last ``p50_us``: the same work every
+    call, so its p99 is what this machine's interruptions alone do to a step of that length."""
+    _busy(10)
+    iterations = 10000
+    for _ in range(3):  # calibrate on medians
+        times = []
+        for _ in range(200):
+            start = time.perf_counter()
+            _busy(iterations)
+            times.append(time.perf_counter() - start)
+        iterations = max(1, round(iterations * p50_us * 1e-6 / statistics.median(times)))
+    times = np.empty(calls)
+    for k in range(calls):
+        start = time.perf_counter()
+        _busy(iterations)
+        times[k] = time.perf_counter() - start
+    return float(np.percentile(times, 50) * 1e6), float(np.percentile(times, 99) * 1e6)
 
 
 def per_arm(duration: float, repeats: int) -> list[str]:
@@ -135,7 +148,7 @@ def per_arm(duration: float, repeats: int) -> list[str]:
 
     rows = [
         "| arm | strategy | closed loop [us/step] | / bare | / strategy 1 | control step p50 [us] "
-        "| p99 [us] | PD step p50 [us] | p99 [us] |",
+        "| p99 [us] | busy loop p50 [us] | p99 [us] |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(rows), flush=True)
@@ -156,11 +169,10 @@ def per_arm(duration: float, repeats: int) -> list[str]:
                 ratio = statistics.median(c / b for b, c in zip(bare, closed))
                 if kind == "cartesian":
                     first, versus = closed, "1"
-                    pd = pd_steps(prepared, log) * 1e6
-                    reference = f"{np.percentile(pd, 50):.1f} | {np.percentile(pd, 99):.1f}"
                 else:
                     versus = f"{statistics.median(c / f for f, c in zip(first, closed)):.2f}x"
-                    reference = " | "
+                busy = jitter_reference(float(np.percentile(step, 50)))
+                reference = f"{busy[0]:.1f} | {busy[1]:.1f}"
                 rows.append(
                     f"| {name} | {kind} | {statistics.median(closed) / steps * 1e6:.1f} | "
                     f"{ratio:.2f}x | {versus} | {np.percentile(step, 50):.1f} | "

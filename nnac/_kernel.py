@@ -6,8 +6,8 @@ kernel computes exactly the same equations with plain loops; a test holds it to 
 
 Nothing about the layout is decided here: where each weight array lives in θ̂ comes from
 :attr:`nnac.networks.NetworkWeights.offsets`, and every gain arrives as its own argument (the three
-networks in :data:`nnac.networks.NETWORKS` order: M̂*, Ĉ*, Ĥ*). It first checks that every input is
-finite and returns the index of the first that is not (0 when all are), before touching θ̂.
+networks in :data:`nnac.networks.NETWORKS` order: M̂*, Ĉ*, Ĥ*). It first checks every input's size
+and finiteness and returns a code for the first that is wrong (0 when all are), before touching θ̂.
 Diagnostics written to ``diag``: e (m), s (m), u (m), ‖θ̂‖_F before the update.
 """
 
@@ -82,7 +82,16 @@ def _first_non_finite(inputs):
     return 0
 
 
-@njit(cache=True)
+_V, _M, _I = "float64[::1]", "float64[:, ::1]", "int64[::1]"
+#: The kernel's one signature: any other argument type, dtype or layout is a TypeError at the call
+#: (the caller converts and calls again) instead of a new compilation in the middle of a run.
+SIGNATURE = (
+    f"int64({_V}, {_I}, {_I}, int64, int64, {_V}, {_V}, {_V}, {_M}, {_V}, {_V}, {_V}, "
+    f"{_V}, {_V}, {_V}, {_M}, float64, float64, {_V}, float64, float64, {_V}, {_V})"
+)
+
+
+@njit(SIGNATURE, cache=True)
 def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
                 lam, kv, gamma_hidden, gamma_output, k_theta, theta_max, kappa, sign, dt,
                 tau, diag):  # fmt: skip
@@ -97,9 +106,17 @@ def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd
         dt: The Euler step of the weights [s] (0 freezes them).
 
     Returns:
-        0, or 1 + the position of the first non-finite input among (q, qd, x, jacobian, xd,
-        xd_dot, xd_ddot); then nothing is written.
+        0; −1 if a signal or buffer does not have the shape n and m say; or 1 + the position of
+        the first non-finite input among (q, qd, x, jacobian, xd, xd_dot, xd_ddot). Nothing is
+        written unless it returns 0.
     """
+    if not (
+        q.size == n and qd.size == n and tau.size == n and jacobian.shape[1] == n
+        and x.size == m and jacobian.shape[0] == m and xd.size == m and xd_dot.size == m
+        and xd_ddot.size == m and lam.size == m and kv.size == m and kappa.size == m
+        and gamma_output.shape[0] == 3 and gamma_output.shape[1] == m and diag.size == 3 * m + 1
+    ):  # fmt: skip
+        return -1
     bad = _first_non_finite((q, qd, x, jacobian.ravel(), xd, xd_dot, xd_ddot))
     if bad:
         return bad

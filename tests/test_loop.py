@@ -100,6 +100,35 @@ def test_both_backends_refuse_a_bad_signal_and_keep_their_weights(planar3r, back
         np.testing.assert_array_equal(controller.state(), before, err_msg=what)
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_each_signal_of_the_wrong_size_is_named_and_nothing_learns(planar3r, backend):
+    task, controller = _neural(planar3r, backend)
+    good = _signals(task, planar3r.start_posture, np.zeros(3))
+    controller.compute(good)
+    before = controller.state().copy()
+    for name, value in good._asdict().items():
+        short = value[:, :-1] if value.ndim == 2 else value[:-1]
+        with pytest.raises(SignalError) as error:
+            controller.compute(good._replace(**{name: np.ascontiguousarray(short)}))
+        assert error.value.signal == name
+        np.testing.assert_array_equal(controller.state(), before, err_msg=name)
+
+
+def test_signals_of_other_types_give_the_torque_arrays_give(planar3r, rng):
+    """Lists, float32 and strided views are converted (the compiled kernel takes only C-contiguous
+    float64): τ and the learning equal those of the same values as arrays."""
+    task, reference = _neural(planar3r, "compiled")
+    _, other = _neural(planar3r, "compiled")
+    qd = rng.normal(size=3).astype(np.float32)  # values that float32 holds exactly
+    good = _signals(task, planar3r.start_posture, qd.astype(np.float64))
+    strided = np.repeat(good.xd, 2)[::2]
+    converted = good._replace(q=list(good.q), qd=qd, jacobian=np.asfortranarray(good.jacobian),
+                              xd=strided)  # fmt: skip
+    for _ in range(3):
+        np.testing.assert_array_equal(other.compute(converted), reference.compute(good))
+    np.testing.assert_array_equal(other.state(), reference.state())
+
+
 def test_both_backends_name_the_same_signal(planar3r):
     messages = []
     for backend in ("compiled", "numpy"):

@@ -65,7 +65,7 @@ class NeuralAdaptiveController(Controller):
         self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
-        self._gamma_hidden = self.gains.hidden_gammas()
+        self._gamma_hidden = np.ascontiguousarray(self.gains.hidden_gammas(), dtype=np.float64)
         self._gamma_output = np.ascontiguousarray(self.gains.output_gammas(m))
         self._kappa = self.gains.kappa_rows(m)
         self._sign = self.gains.regressor_sign_value
@@ -102,19 +102,29 @@ class NeuralAdaptiveController(Controller):
             raise ConfigurationError("controller", "call reset(task, period) before compute")
         if self.backend == "numpy":
             return self._compute_reference(checked_signals(signals, self._shapes))
-        signals = checked_signals(signals, self._shapes, finite=False)  # the kernel checks that
-        g = self.gains
-        bad = self._kernel(
-            self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
-            self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
-            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
-        )  # fmt: skip
+        try:  # the kernel's signature takes only C-contiguous float64 signals; it checks the rest
+            bad = self._step(signals)
+        except TypeError:  # another type, dtype or layout: converted (or refused), then again
+            signals = checked_signals(signals, self._shapes, finite=False)
+            bad = self._step(signals)
+        if bad < 0:  # a shape that n and m do not allow: named by the conversion's checks
+            checked_signals(signals, self._shapes, finite=False)
+            raise SignalError("signals", f"do not have the shapes {self._shapes}")
         if bad:
             name = TaskSignals._fields[bad - 1]
             raise SignalError(
                 name, f"has a non-finite entry: {np.round(signals[bad - 1], 6).tolist()}"
             )
         return self._tau.copy()
+
+    def _step(self, signals: TaskSignals) -> int:
+        """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
+        g = self.gains
+        return self._kernel(
+            self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
+            self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
+            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
+        )  # fmt: skip
 
     def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
         x_dot = signals.jacobian @ signals.qd
