@@ -156,6 +156,17 @@ class AugmentedTask(Task):
                 f"{self.redundancy}; start from another posture",
             )
         self._previous = None
+        self._warm_up(q0)
+
+    def _warm_up(self, q0: np.ndarray) -> None:
+        """One compiled step at q0 on scratch results, so that compiling or loading it happens here
+        and not in the second step of a real-time loop (seconds on a fresh install)."""
+        x, jacobian, derivatives = self.robot.kinematics_and_derivatives(q0)
+        gradient, hessian = self._criterion_terms(q0)
+        basis = np.ascontiguousarray(NullSpace(jacobian, None, q0).basis)
+        augmented_signals(np.ascontiguousarray(x), np.ascontiguousarray(jacobian),
+                          np.ascontiguousarray(derivatives), gradient, hessian, basis, self.scale,
+                          SINGULAR_TOLERANCE)  # fmt: skip
 
     @property
     def trajectory(self):
@@ -192,8 +203,8 @@ class AugmentedTask(Task):
         if self._previous is not None:
             status, x_e, j_e, basis, h = augmented_signals(
                 np.ascontiguousarray(x), np.ascontiguousarray(jacobian),
-                np.ascontiguousarray(derivatives), gradient, hessian, self._previous,
-                self.scale, SINGULAR_TOLERANCE,
+                np.ascontiguousarray(derivatives), gradient, hessian,
+                np.ascontiguousarray(self._previous), self.scale, SINGULAR_TOLERANCE,
             )  # fmt: skip
             if status == ALIGNED:
                 return x_e, j_e, basis, h

@@ -99,6 +99,10 @@ class ClosedLoop:
         q0 = self.robot.check_configuration(q0, "q0")
         self.task.reset(q0)
         self.controller.reset(self.task, self.period)
+        # the compiled checks on scratch values: their compiling or loading happens here, not in
+        # the first step of a real-time loop
+        checked_state(q0.copy(), np.zeros(self.robot.n), self._shape)
+        settle_torque(np.zeros(self.robot.n), self._lower, self._upper, self.limit_effort)
         self.stiffness = check_loop(self.task, self.controller, q0, self.period)
         self._k, self._origin = 0, 0
         steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)

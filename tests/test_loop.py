@@ -404,3 +404,35 @@ def test_the_compiled_stop_clip_and_health_checks_match_numpy(rng):
     assert state_health(np.array([0.0, np.nan, 0.0]), np.zeros(3), 1e3) == 1
     assert state_health(np.zeros(3), np.array([0.0, np.inf, 0.0]), 1e3) == 1
     assert state_health(np.zeros(3), np.full(3, 999.0), 1e3) == 0
+
+
+WARM_CHECK = """
+import numpy as np, warnings
+warnings.simplefilter("ignore")
+from nnac import _fast, _kernel, _null_space
+from nnac.presets import scenario_for
+hot = [_fast.settle_torque, _fast.state_health, _fast.hessian_rows, _kernel.neural_step,
+       _null_space.augmented_signals]
+prepared = scenario_for("panda").with_strategy("augmented").prepare()
+loop = prepared.loop()
+loop.reset(prepared.q0)
+after_reset = [len(f.signatures) for f in hot]
+q, qd = prepared.q0.copy(), np.zeros(prepared.robot.n)
+for _ in range(3):
+    loop.step(q, qd)
+print(after_reset, [len(f.signatures) for f in hot])
+"""
+
+
+def test_no_compiled_function_is_first_compiled_or_loaded_mid_run():
+    """In a fresh process, every compiled function of the control step is ready after reset (a
+    compile there takes seconds on a fresh install, a cache load milliseconds): the first steps add
+    no signature."""
+    import subprocess
+    import sys
+
+    output = subprocess.run([sys.executable, "-c", WARM_CHECK], capture_output=True, text=True,
+                            check=True).stdout.strip().splitlines()[-1]  # fmt: skip
+    after_reset, after_steps = (s.strip("[] ").split(",") for s in output.split("] ["))
+    assert [int(v) for v in after_reset] == [int(v) for v in after_steps]
+    assert all(int(v) >= 1 for v in after_reset)
