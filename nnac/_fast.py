@@ -69,20 +69,16 @@ def state_health(q: np.ndarray, qd: np.ndarray, runaway: float) -> int:
 
 
 _VECTOR, _ROWS = "float64[::1]", "float64[:, ::1]"
-
-
-@njit(
+_LOG_ROW_SIGNATURE = (
     f"boolean(int64, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, {_VECTOR}, "
-    f"{_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS})",
-    cache=True,
+    f"{_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS}, {_ROWS})"
 )
-def log_row(k, q, qd, x, xd, tau, task, diagnostics,
-            log_q, log_qd, log_x, log_xd, log_tau, log_task, log_diagnostics):  # fmt: skip
-    """Row k of the run's log from one step's vectors (x and x_d: their first ``log_x.shape[1]``
-    entries, the tool rows), in one call; False (nothing written) if a size does not fit.
 
-    Typed explicitly, so that another argument type raises TypeError instead of compiling anew.
-    """
+
+def _log_row(k, q, qd, x, xd, tau, task, diagnostics,
+             log_q, log_qd, log_x, log_xd, log_tau, log_task, log_diagnostics):  # fmt: skip
+    """Row k of the run's log from one step's vectors (x and x_d: their first ``log_x.shape[1]``
+    entries, the tool rows), in one call; False (nothing written) if a size does not fit."""
     n, tool = log_q.shape[1], log_x.shape[1]
     if not (
         q.size == n and qd.size == n and tau.size == n and x.size >= tool and xd.size >= tool
@@ -99,6 +95,19 @@ def log_row(k, q, qd, x, xd, tau, task, diagnostics,
     for i in range(diagnostics.size):
         log_diagnostics[k, i] = diagnostics[i]
     return True
+
+
+_compiled_log_row = None
+
+
+def log_row():
+    """The compiled log-row writer (see ``_log_row``), typed explicitly so that another argument
+    type raises TypeError instead of compiling anew; compiled or loaded from numba's cache on first
+    call (a run's log, before its first step), not when nnac is imported."""
+    global _compiled_log_row
+    if _compiled_log_row is None:
+        _compiled_log_row = njit(_LOG_ROW_SIGNATURE, cache=True)(_log_row)
+    return _compiled_log_row
 
 
 @njit(cache=True)

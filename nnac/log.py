@@ -329,6 +329,7 @@ class LogRecorder:
         self.stopped = np.zeros(rows, dtype=bool)
         self.snapshot_t: list[float] = []
         self.snapshot_state: list[np.ndarray] = []
+        self._write_row = log_row()
 
     def record(self, k: int, q, qd, x, xd, tau, saturated: bool, task=NOTHING, diagnostics=NOTHING):
         """Write row k: the joint state, the task's x and x_d (their tool rows), τ, whether τ was
@@ -338,8 +339,8 @@ class LogRecorder:
         """
         self.saturated[k] = saturated
         try:
-            if log_row(k, q, qd, x, xd, tau, task, diagnostics, self.q, self.qd, self.x, self.xd,
-                       self.tau, self.task, self.diagnostics):  # fmt: skip
+            if self._write_row(k, q, qd, x, xd, tau, task, diagnostics, self.q, self.qd, self.x,
+                               self.xd, self.tau, self.task, self.diagnostics):  # fmt: skip
                 return
         except TypeError:  # a vector of another type or layout: numpy converts it
             pass
