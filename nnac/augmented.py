@@ -161,12 +161,12 @@ class AugmentedTask(Task):
     def _warm_up(self, q0: np.ndarray) -> None:
         """One compiled step at q0 on scratch results, so that compiling or loading it happens here
         and not in the second step of a real-time loop (seconds on a fresh install)."""
-        x, jacobian, derivatives = self.robot.kinematics_and_derivatives(q0)
-        gradient, hessian = self._criterion_terms(q0)
-        basis = np.ascontiguousarray(NullSpace(jacobian, None, q0).basis)
-        augmented_signals(np.ascontiguousarray(x), np.ascontiguousarray(jacobian),
-                          np.ascontiguousarray(derivatives), gradient, hessian, basis, self.scale,
-                          SINGULAR_TOLERANCE)  # fmt: skip
+        _, _, basis, _ = self._evaluate(q0)  # no previous basis: the numpy path
+        self._previous = basis
+        try:
+            self._evaluate(q0)  # the compiled path, aligned to that basis
+        finally:
+            self._previous = None
 
     @property
     def trajectory(self):
