@@ -18,6 +18,7 @@ from nnac._fast import settle_torque
 from nnac.atomic import AtomicFile
 from nnac.checks import positive
 from nnac.controllers.base import (
+    _FLOAT,
     Adaptive,
     Controller,
     Diagnosed,
@@ -40,7 +41,6 @@ from nnac.trajectories import Trajectory, Transition
 #: Steps of desired motion sampled at once beyond a reset's horizon (a trajectory costs nothing
 #: per step).
 BLOCK = 1000
-_FLOAT = np.dtype(np.float64)
 
 
 class ClosedLoop:

@@ -50,10 +50,7 @@ class JointLimits(RedundancyCriterion):
         return upper_gap * lower_gap, np.where(self.active, self._sum - 2 * q, 0.0)
 
     def value(self, q: np.ndarray) -> float:
-        g, _ = self._terms(q)
-        if np.any(g[self.active] <= 0):
-            return float("inf")
-        return float(np.sum(np.where(self.active, self._span2 / g - 1.0, 0.0)) / self.n)
+        return float(self.values(np.asarray(q, dtype=float)[None, :])[0])
 
     def values(self, qs: np.ndarray) -> np.ndarray:
         g, _ = self._terms(np.asarray(qs, dtype=float))  # rows broadcast against the limits
