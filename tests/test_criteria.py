@@ -159,8 +159,12 @@ def test_values_along_a_run_are_each_rows_value(criterion, rng):
         assert np.isinf(expected[3]) and np.isinf(expected[7])
         partly = JointLimits([-1.0, -np.inf, -2.0], [1.0, np.inf, 2.0])
         rows = rng.uniform(-0.9, 0.9, size=(20, 3)) * [1.0, 50.0, 1.0]
-        np.testing.assert_allclose(partly.values(rows), [partly.value(q) for q in rows],
-                                   rtol=1e-13, atol=0)  # fmt: skip
+        # the docstring's formula, written out: joint 2 has no limits and takes no part
+        span = np.array([2.0, 4.0])
+        bounded = rows[:, [0, 2]]
+        upper, lower = np.array([1.0, 2.0]), np.array([-1.0, -2.0])
+        terms = span**2 / (4 * (upper - bounded) * (bounded - lower)) - 1.0
+        np.testing.assert_allclose(partly.values(rows), terms.sum(axis=1) / 3, rtol=1e-13, atol=0)
 
 
 @pytest.mark.parametrize("criterion", criteria_for(7), ids=lambda c: type(c).__name__)
