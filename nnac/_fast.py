@@ -122,3 +122,23 @@ def hessian_rows(flat: np.ndarray, n: int, rows: np.ndarray) -> np.ndarray:
             for j in range(n):
                 out[k, r, j] = flat[base + 6 * j]
     return out
+
+
+@njit(cache=True)
+def guard_depths(
+    q: np.ndarray, middle: np.ndarray, threshold: np.ndarray, depth: np.ndarray, toward: np.ndarray
+) -> bool:
+    """A limit guard's zones at q: depth[i] = max(0, |qᵢ − middleᵢ| − thresholdᵢ) and toward[i] the
+    sign of qᵢ − middleᵢ, written in place; whether any joint is in its zone."""
+    inside = False
+    for i in range(q.size):
+        offset = q[i] - middle[i]
+        excess = abs(offset) - threshold[i]
+        if excess > 0.0:
+            depth[i] = excess
+            toward[i] = 1.0 if offset > 0.0 else -1.0
+            inside = True
+        else:
+            depth[i] = 0.0
+            toward[i] = 0.0
+    return inside

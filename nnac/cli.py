@@ -17,9 +17,10 @@ import sys
 from pathlib import Path
 
 from nnac.catalog import robot_names
+from nnac.criterion_choice import CRITERIA
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.presets import scenario_for
-from nnac.scenario import CRITERIA, GAIN_MODES, TASKS, Scenario, default_scenario
+from nnac.scenario import GAIN_MODES, TASKS, Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario, validated
 from nnac.stop_signals import exit_status, signal_name, stopping_on_signals
 
@@ -96,6 +97,9 @@ def _run_parser(commands) -> None:
     strategy.add_argument("--criterion", choices=list(CRITERIA), help="Ω for strategy 2")
     strategy.add_argument("--weights", type=_numbers,
                           help="rest_posture weights, one or one per joint")  # fmt: skip
+    strategy.add_argument("--limit-guard", type=float, metavar="SHARE",
+                          help="Ω rises in this share of each joint's range at its limits "
+                          "(0: off; default 0.1 with auto gains, off with the paper's)")  # fmt: skip
     strategy.add_argument("--h-kv", type=float, help="K_v of the h rows (paper: 10)")
     strategy.add_argument("--h-lam", type=float, help="Λ of the h rows (paper: 5)")
     sim = run.add_argument_group("simulation")
@@ -244,7 +248,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     )
     strategy = _given((("kind", args.strategy if args.strategy != "both" else None),
                        ("criterion", args.criterion), ("weights", weights),
-                       ("kv", args.h_kv), ("lam", args.h_lam)))  # fmt: skip
+                       ("limit_guard", args.limit_guard), ("kv", args.h_kv),
+                       ("lam", args.h_lam)))  # fmt: skip
     table = {"robot": robot, "trajectory": trajectory, "strategy": strategy,
              "simulation": simulation, "controller": controller}  # fmt: skip
     return validated(apply_overrides(scenario, {k: v for k, v in table.items() if v}))

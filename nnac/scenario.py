@@ -55,6 +55,8 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
     rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
     weights = 1.0              # rest_posture: diagonal of W (default with auto gains:
                                # √(M_jj/max M_kk) at the start, else 1)
+    limit_guard = 0.0          # Ω rises in this share of each joint's range at its limits
+                               # (0: no guard; default with auto gains: 0.1)
     kv = 10.0                  # K_v of the h rows, one or one per h row (paper: 10; auto
                                # gains derive it): the controller's h_kv
     lam = 5.0                  # Λ of the h rows (paper: 5; auto gains derive it): h_lam
@@ -84,7 +86,8 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
-from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.criteria import RedundancyCriterion
+from nnac.criterion_choice import AUTO, criterion_for
 from nnac.exceptions import ConfigurationError
 from nnac.robot import Robot
 from nnac.tasks import Task
@@ -100,7 +103,6 @@ from nnac.trajectories import (
 
 TRAJECTORY_KINDS = ("circle", "line")
 STRATEGIES = ("cartesian", "augmented")
-CRITERIA = ("joint_displacement", "rest_posture", "joint_limits")
 GAIN_MODES = ("paper", "auto")
 #: The keys of each trajectory kind.
 ORIENTATION_KEYS = {"orientation_goal", "orientation_duration", "orientation_delay"}
@@ -110,8 +112,7 @@ TRAJECTORY_KEYS = {
 }
 #: The task's name → the robot's orientation rows: none, all three, or the approach axis's two.
 TASKS = {"position": "none", "pose": "full", "pose5": "axis"}
-STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "kv", "lam"}
-AUTO = "auto"
+STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "limit_guard", "kv", "lam"}
 
 
 @functools.lru_cache(maxsize=16)
@@ -272,26 +273,10 @@ class Scenario:
         return MinimumJerkLine(line_start, goal, spec.get("duration", 2.0), spec.get("delay", 0.0))
 
     def criterion(self, robot: Robot, q0: np.ndarray | None = None) -> RedundancyCriterion:
-        """The strategy-2 criterion Ω for ``robot`` (the paper's ½qᵀq by default)."""
-        from nnac.tuning import inertia_weights
-
-        spec = dict(self.strategy)
-        kind = spec.get("criterion", "joint_displacement")
-        if kind == "joint_displacement":
-            return JointDisplacement()
-        if kind == "rest_posture":
-            q0 = self.initial_configuration(robot) if q0 is None else q0
-            rest = spec.get("rest")
-            rest = q0 if rest is None else rest
-            weights = spec.get("weights", AUTO if self.gain_mode == AUTO else 1.0)
-            if isinstance(weights, str) and weights == AUTO:
-                weights = inertia_weights(robot, q0)
-            return RestPosture(rest, weights)
-        if kind == "joint_limits":
-            return JointLimits.from_robot(robot)
-        raise ConfigurationError(
-            "strategy.criterion", f"unknown {kind!r}; valid: {', '.join(CRITERIA)}"
-        )
+        """The strategy-2 criterion Ω for ``robot`` at the start q0 [rad] (default: this scenario's
+        start): see :func:`nnac.criterion_choice.criterion_for`."""
+        q0 = self.initial_configuration(robot) if q0 is None else q0
+        return criterion_for(self.strategy, self.gain_mode == AUTO, robot, q0)
 
     @property
     def strategy_kind(self) -> str:

@@ -25,7 +25,7 @@ SCHEMA: dict[str, dict[str, str]] = {
                    "delay": "number", "orientation_goal": "list",
                    "orientation_duration": "number", "orientation_delay": "number"},
     "strategy": {"kind": "text", "criterion": "text", "rest": "list",
-                 "weights": "numbers|auto", "kv": "numbers", "lam": "numbers"},
+                 "weights": "numbers|auto", "limit_guard": "number|auto", "kv": "numbers", "lam": "numbers"},
     "disturbance": {"payload_kg": "number", "payload_time": "number", "velocity_noise": "number"},
     "simulation": {"duration": "number", "period": "number", "integrator": "text",
                    "substeps": "count", "joint_stops": "bool", "max_log_gb": "number"},

@@ -17,7 +17,8 @@ from a datasheet: the controller itself never sees M, C or g.
   (``h_scale``) until their mean inertia, the diagonal of (J_h M⁻¹ J_hᵀ)⁻¹, is the tool rows'; each
   then gets the same design at a bandwidth :data:`H_BANDWIDTH_SHARE` as high. The default criterion,
   a rest posture, weighs each joint by √(M_jj/max M_kk), so that light wrist joints do not make h
-  stiff.
+  stiff, and is guarded near the joint limits (:data:`LIMIT_GUARD_SHARE`), so that a light joint,
+  which the rest posture holds only weakly, does not drift to its limit while the others hold.
 * **Learning** (eq. 11). The output layer of the Ĥ* network integrates s: Ĥ*˙ ≈ Γ s, an integral
   action whose rate against the feedback is Γ/K_v. Each row's output layers get Γ = β K_v,i, so
   every row learns at the rate β (Γ as a diagonal matrix over the rows, ``gamma_rows``: the
@@ -50,6 +51,9 @@ BANDWIDTH = 28.0
 DAMPING_RATIO = 0.7
 #: Bandwidth of the h rows as a share of the tool rows' (the paper: h rows at about half).
 H_BANDWIDTH_SHARE = 0.5
+#: The criterion's guard near the joint limits (:class:`nnac.criteria.LimitGuard`): its zone, as a
+#: share of each joint's range. A rest posture alone let lightly weighted joints drift to a limit.
+LIMIT_GUARD_SHARE = 0.1
 #: The tracking error [m] within which the tool rows' stiffness holds the URDF's Coulomb friction,
 #: and the orientation error [rad] for a pose task's orientation rows (about 0.2°).
 FRICTION_ERROR = 1e-3

@@ -9,7 +9,14 @@ import pytest
 from conftest import load_robot
 
 from nnac import ConfigurationError
-from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.criteria import (
+    JointDisplacement,
+    JointLimits,
+    LimitGuard,
+    RedundancyCriterion,
+    RestPosture,
+)
+from nnac.criteria.limit_guard import STIFFNESS
 
 
 class ElbowUp(RedundancyCriterion):
@@ -30,6 +37,15 @@ def criteria_for(n: int):
         JointDisplacement(),
         RestPosture(rng.uniform(-1, 1, n), rng.uniform(0.5, 2.0, n)),
         JointLimits(-np.full(n, 2.5), np.full(n, 2.0)),
+        # zones 1.08 rad wide at both ends of [-2, 1.6] (a joint without limits last): the random
+        # postures below enter them
+        LimitGuard(
+            RestPosture(np.zeros(n), rng.uniform(0.5, 2.0, n)),
+            [-2.0] * (n - 1) + [-np.inf],
+            [1.6] * (n - 1) + [np.inf],
+            np.zeros(n),
+            0.3,
+        ),
         ElbowUp(),  # uses the finite-difference Hessian of the base class
     ]
 
@@ -55,7 +71,7 @@ def test_gradient_and_hessian_match_finite_differences(criterion, rng):
         criterion.check(q)
 
 
-@pytest.mark.parametrize("criterion", criteria_for(7)[:3], ids=lambda c: type(c).__name__)
+@pytest.mark.parametrize("criterion", criteria_for(7)[:4], ids=lambda c: type(c).__name__)
 def test_shipped_criteria_are_convex(criterion, rng):
     for _ in range(10):
         q = rng.uniform(-1.5, 1.5, 7)
@@ -135,7 +151,7 @@ def test_check_names_wrong_size_shape_and_non_finite_gradients():
         NotFinite().check(q)
 
 
-@pytest.mark.parametrize("criterion", criteria_for(7)[:3], ids=lambda c: type(c).__name__)
+@pytest.mark.parametrize("criterion", criteria_for(7)[:4], ids=lambda c: type(c).__name__)
 def test_shipped_criteria_rebuild_from_their_description(criterion, rng):
     from nnac.criteria import from_dict
 
@@ -174,3 +190,74 @@ def test_a_returned_hessian_is_the_callers_to_change(criterion, rng):
     expected = first.copy()
     first += 1.0
     np.testing.assert_array_equal(criterion.hessian(q), expected)
+
+
+def _guard_for(robot, start, share=0.1):
+    return LimitGuard(
+        RestPosture(start, np.linspace(0.2, 1.0, robot.n)),
+        robot.lower_limits, robot.upper_limits, start, share,
+    )  # fmt: skip
+
+
+def test_limit_guard_is_the_base_criterion_wherever_no_joint_is_in_a_zone(rng):
+    """Zero at the start and mid-range (h at the start is the base's), and each zone within its
+    share of the range and short of the start."""
+    robot = load_robot("panda")
+    low, high = robot.lower_limits, robot.upper_limits
+    for _ in range(20):
+        start = rng.uniform(low + 0.01 * (high - low), high - 0.01 * (high - low))
+        guard = _guard_for(robot, start)
+        gap = np.minimum(start - low, high - start)
+        assert np.all(guard.zones <= 0.1 * (high - low) + 1e-15)
+        assert np.all(guard.zones < gap)
+        for q in (start, 0.5 * (low + high)):
+            outside = np.all(np.minimum(q - low, high - q) >= guard.zones)
+            if outside:
+                assert guard.value(q) == guard.base.value(q)
+                np.testing.assert_array_equal(guard.gradient(q), guard.base.gradient(q))
+                np.testing.assert_array_equal(guard.hessian(q), guard.base.hessian(q))
+        np.testing.assert_array_equal(guard.gradient(start), 0.0)
+
+
+def test_limit_guard_pushes_back_from_each_limit_with_its_documented_curvature():
+    """Inside a zone the gradient points away from the limit; at the limit the guard's own
+    curvature is STIFFNESS times the joint's weight (finite differences of the gradient)."""
+    guard = LimitGuard(
+        RestPosture([0.0, 0.0], [2.0, 0.5]), [-1.0, -1.0], [1.0, 1.0], [0.0, 0.0], 0.2
+    )
+    np.testing.assert_allclose(guard.zones, 0.4)
+    base = guard.base
+    for joint, weight in ((0, 2.0), (1, 0.5)):
+        for limit, inward in ((1.0, -1.0), (-1.0, 1.0)):
+            q = np.zeros(2)
+            q[joint] = limit + inward * 1e-4  # just inside the limit
+            push = guard.gradient(q)[joint] - base.gradient(q)[joint]
+            assert push * inward < 0  # descending Ω moves the joint inward
+            curvature = _central(guard.gradient, q, step=1e-6)[joint, joint] - weight
+            assert curvature == pytest.approx(STIFFNESS * weight * (1 - 1e-4 / 0.4), rel=1e-6)
+            q[joint] = limit + inward * 0.45  # 0.05 short of the zone: no push
+            assert guard.gradient(q)[joint] == base.gradient(q)[joint]
+
+
+def test_limit_guard_leaves_unbounded_joints_and_a_start_at_a_limit_unguarded():
+    guard = LimitGuard(RestPosture([0.0, 1.0, 0.0]), [-np.inf, -1.0, -1.0], [np.inf, 1.0, 1.0],
+                       [0.0, 1.0, 0.0], 0.2)  # fmt: skip
+    np.testing.assert_array_equal(guard.active, [False, False, True])
+    q = np.array([1e6, 1.0, 0.0])
+    assert guard.value(q) == guard.base.value(q)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        ((np.zeros(2), np.ones(2), [0.5, 0.5], 0.0), r"LimitGuard.share: must be in \(0, 0.5\]"),
+        ((np.zeros(2), np.ones(2), [0.5, 0.5], 0.6), r"LimitGuard.share: must be in \(0, 0.5\]"),
+        ((np.zeros(2), np.ones(2), [0.5, 1.5], 0.1), r"LimitGuard.start: is outside the limits"),
+        ((np.zeros(2), np.ones(3), [0.5, 0.5], 0.1), r"LimitGuard: limits \(2,\), \(3,\)"),
+    ],
+)
+def test_bad_limit_guard_parameters(arguments, message):
+    with pytest.raises(ConfigurationError, match=message):
+        LimitGuard(JointDisplacement(), *arguments)
+    with pytest.raises(ConfigurationError, match=r"LimitGuard.weights: must be 2 numbers > 0"):
+        LimitGuard(JointDisplacement(), np.zeros(2), np.ones(2), [0.5, 0.5], 0.1, [1.0, -1.0])

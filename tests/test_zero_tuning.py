@@ -18,7 +18,7 @@ import pytest
 from nnac import ConfigurationError, Robot
 from nnac.cli import main
 from nnac.collection import example_robot_data_arms, random_arm_urdf, random_arms
-from nnac.exceptions import NnacWarning
+from nnac.exceptions import NnacWarning, SimulationDivergedError
 from nnac.presets import scenario_for
 from nnac.scenario_file import apply_overrides
 from nnac.simulation import SimulationLog
@@ -376,3 +376,48 @@ def test_an_arm_that_holds_itself_only_where_it_cannot_move_is_refused(tmp_path,
     found = re.search(r"joint '(\w+)' needs (\d+) % of its effort limit", err)
     assert "holds itself against gravity only in postures where its tool can hardly move" in err
     assert found is not None and int(found.group(2)) > 100
+
+
+def _augmented(entry, **strategy) -> object:
+    table = {"robot": {"tool": entry.tool, "axes": entry.axes}, "strategy": {"kind": "augmented"}}
+    table["strategy"].update(strategy)
+    return apply_overrides(scenario_for(str(entry.urdf)), table)
+
+
+def test_auto_gains_guard_the_rest_posture_at_the_limits_and_the_papers_do_not(random_collection):
+    from nnac.criteria import LimitGuard, RestPosture
+
+    entry = random_collection[1]
+    robot = load(entry)
+    guarded = _augmented(entry).criterion(robot)
+    assert isinstance(guarded, LimitGuard) and isinstance(guarded.base, RestPosture)
+    assert guarded.share == pytest.approx(0.1)
+    assert not isinstance(_augmented(entry, limit_guard=0.0).criterion(robot), LimitGuard)
+    paper = apply_overrides(_augmented(entry), {"controller": {"gains": "paper"}})
+    assert isinstance(paper.criterion(robot), RestPosture)
+    assert _augmented(entry, limit_guard=0.25).criterion(robot).share == 0.25
+
+
+def test_the_guard_keeps_a_light_joint_off_its_limit(tmp_path):
+    """random3's rest posture weighs its last joint at 0.1: without the guard that joint drifts to
+    its stop within 6 s and the run diverges; with the default guard it stays off every limit."""
+    entry = random_arms(tmp_path, 4)[3]
+    runs = {}
+    for guard in (0.0, "auto"):
+        prepared = replace(_augmented(entry, limit_guard=guard), duration=6.0).prepare()
+        try:
+            runs[guard] = prepared.run()
+        except SimulationDivergedError as error:  # the unguarded run diverges after the stop
+            runs[guard] = error.log
+    low, high = prepared.robot.lower_limits, prepared.robot.upper_limits
+    assert runs[0.0].stopped.any()
+    assert runs["auto"].status == "complete" and not runs["auto"].stopped.any()
+    assert np.min(np.minimum(runs["auto"].q - low, high - runs["auto"].q)) > 0.0
+
+
+def test_a_limit_guard_out_of_range_is_one_line(tmp_path, capsys):
+    code = main(["run", "--strategy", "augmented", "--limit-guard", "0.7", "--duration", "0.1",
+                 "--out", str(tmp_path / "o")])  # fmt: skip
+    assert code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "strategy.limit_guard: must be a share" in err[0], err

@@ -15,6 +15,7 @@ A new criterion subclasses :class:`RedundancyCriterion` and implements ``value``
 from nnac.criteria.base import RedundancyCriterion
 from nnac.criteria.joint_displacement import JointDisplacement
 from nnac.criteria.joint_limits import JointLimits
+from nnac.criteria.limit_guard import LimitGuard
 from nnac.criteria.rest_posture import RestPosture
 from nnac.exceptions import ConfigurationError
 
@@ -34,9 +35,20 @@ def from_dict(spec: dict) -> RedundancyCriterion:
             return RestPosture(spec["rest"], spec["weights"])
         if kind == "joint_limits":
             return JointLimits(spec["lower"], spec["upper"])
+        if kind == "limit_guard":
+            base = from_dict(spec["base"])
+            keys = ("lower", "upper", "start", "share", "weights")
+            return LimitGuard(base, *(spec[key] for key in keys))
     except KeyError as missing:
         raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
     raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
 
 
-__all__ = ["JointDisplacement", "JointLimits", "RedundancyCriterion", "RestPosture", "from_dict"]
+__all__ = [
+    "JointDisplacement",
+    "JointLimits",
+    "LimitGuard",
+    "RedundancyCriterion",
+    "RestPosture",
+    "from_dict",
+]

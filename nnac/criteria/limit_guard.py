@@ -1,0 +1,131 @@
+"""Any criterion with a guard near the joint limits: Ω = Ω_base + Σᵢ κ wᵢ zᵢ³ / (6 aᵢ)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nnac._fast import guard_depths
+from nnac.criteria.base import RedundancyCriterion
+from nnac.exceptions import ConfigurationError
+
+#: The guard's curvature at a limit, as a multiple κ of its joint's weight: ∂²/∂qᵢ² = κ wᵢ there.
+STIFFNESS = 6.0
+#: A zone never reaches the start posture: at most this share of its distance to the limit.
+START_CLEARANCE = 0.9
+
+
+class LimitGuard(RedundancyCriterion):
+    """Ω(q) = Ω_base(q) + Σᵢ κ wᵢ zᵢ³ / (6 aᵢ),  zᵢ = max(0, aᵢ − gᵢ),  gᵢ the distance to the
+    nearer of joint i's limits [rad].
+
+    A rest posture alone lets a lightly weighted joint drift to its limit while the others hold;
+    the guard adds nothing while every joint is more than its zone width aᵢ from its limits, then
+    rises as a cubic, so Ω stays twice continuously differentiable (the h rows' J_h is continuous)
+    and its curvature grows from 0 at the zone's edge to κ wᵢ at the limit: at most :data:`STIFFNESS`
+    times the joint's weight, which bounds how much stiffer the h rows become there. Each zone is
+    ``share`` of the joint's range, narrowed to keep :data:`START_CLEARANCE` of the start posture's
+    distance to the limit, so at the start the guard is zero and h is the base criterion's.
+    Joints with an infinite limit, or a start at a limit, are not guarded.
+
+    Args:
+        base: The criterion guarded.
+        lower, upper: The joint limits [rad], (n,) each (±inf where a joint has none).
+        start: The start posture q₀ [rad], (n,).
+        share: Each zone's width as a share of its joint's range, in (0, 0.5].
+        weights: wᵢ, (n,) or one number, > 0: the guard's weight per joint (a rest posture's own
+            weights by default, else 1).
+
+    Raises:
+        ConfigurationError: shapes that differ, a share outside (0, 0.5], weights not positive, a
+            start outside the limits.
+    """
+
+    def __init__(self, base: RedundancyCriterion, lower, upper, start, share: float, weights=None):
+        self.base = base
+        lower, upper, start = (np.asarray(v, dtype=float).ravel() for v in (lower, upper, start))
+        if not lower.shape == upper.shape == start.shape:
+            raise ConfigurationError(
+                "LimitGuard", f"limits {lower.shape}, {upper.shape} and start {start.shape} differ"
+            )
+        if base.n is not None and base.n != start.size:
+            raise ConfigurationError(
+                "LimitGuard", f"the base criterion has {base.n} joints, the limits {start.size}"
+            )
+        if not 0.0 < share <= 0.5:
+            raise ConfigurationError("LimitGuard.share", f"must be in (0, 0.5], got {share!r}")
+        if np.any((start < lower) | (start > upper)):
+            raise ConfigurationError("LimitGuard.start", f"is outside the limits: {start}")
+        self.n, self.share = start.size, float(share)
+        self.lower, self.upper, self.start = lower, upper, start
+        self.weights = self._weights(base, weights)
+        bounded = np.isfinite(lower) & np.isfinite(upper)
+        gap = np.where(bounded, np.minimum(start - lower, upper - start), 0.0)
+        span = np.where(bounded, upper - lower, 0.0)
+        self.zones = np.minimum(share * span, START_CLEARANCE * gap)
+        self.active = self.zones > 0
+        # joint i is in a zone where |qᵢ − midᵢ| > thresholdᵢ (share ≤ 0.5: never in both zones);
+        # inactive joints get a threshold no q passes, so the arithmetic needs no masks
+        self._middle = np.where(self.active, 0.5 * (lower + upper), 0.0)
+        self._threshold = np.where(self.active, 0.5 * span - self.zones, np.inf)
+        self._scale = STIFFNESS * self.weights / np.where(self.active, self.zones, 1.0)
+        self._depth, self._toward = np.zeros(self.n), np.zeros(self.n)
+
+    def _weights(self, base: RedundancyCriterion, weights) -> np.ndarray:
+        if weights is None:
+            weights = getattr(base, "weights", 1.0)
+        weights = np.asarray(weights, dtype=float)
+        if weights.ndim == 0:
+            weights = np.full(self.n, float(weights))
+        if weights.shape != (self.n,) or not (np.all(np.isfinite(weights)) and np.all(weights > 0)):
+            raise ConfigurationError(
+                "LimitGuard.weights", f"must be {self.n} numbers > 0, got {weights}"
+            )
+        return weights
+
+    def _depths(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """How far each joint is into its zone [rad] (≥ 0) and toward which limit (±1), or None
+        where no joint is in one (the common case; one compiled pass, as this runs twice per
+        control step). The arrays are scratch, overwritten by the next call."""
+        q = np.ascontiguousarray(q, dtype=np.float64)
+        if not guard_depths(q, self._middle, self._threshold, self._depth, self._toward):
+            return None
+        return self._depth, self._toward
+
+    def guard_values(self, qs: np.ndarray) -> np.ndarray:
+        """The guard's part of Ω at each row of ``qs`` (N, n) [rad], shape (N,)."""
+        excess = np.maximum(np.abs(np.asarray(qs, dtype=float) - self._middle) - self._threshold, 0)
+        return (self._scale / 6.0 * excess**3).sum(axis=-1)
+
+    def value(self, q: np.ndarray) -> float:
+        q = np.asarray(q, dtype=float)
+        return float(self.base.value(q) + self.guard_values(q))
+
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        qs = np.asarray(qs, dtype=float)
+        return self.base.values(qs) + self.guard_values(qs)
+
+    def gradient(self, q: np.ndarray) -> np.ndarray:
+        gradient = self.base.gradient(q)
+        depths = self._depths(q)
+        if depths is None:
+            return gradient
+        depth, toward = depths
+        return gradient + 0.5 * self._scale * depth**2 * toward
+
+    def hessian(self, q: np.ndarray) -> np.ndarray:
+        hessian = np.array(self.base.hessian(q), dtype=float)  # the base's own array is not ours
+        depths = self._depths(q)
+        if depths is not None:
+            hessian[np.diag_indices(self.n)] += self._scale * depths[0]
+        return hessian
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": "limit_guard",
+            "base": self.base.to_dict(),
+            "lower": self.lower.tolist(),
+            "upper": self.upper.tolist(),
+            "start": self.start.tolist(),
+            "share": self.share,
+            "weights": self.weights.tolist(),
+        }
