@@ -4,7 +4,8 @@
 
 The default scenario under both strategies (RMS tool error over the last 5 s, h at 20 s, the time
 mean of Ω = ½qᵀq), then the Panda preset under both, Ω its strategy-2 criterion (the rest posture at
-the start, each joint weighed by √(M_jj/max M)), evaluated along both runs.
+the start, each joint weighed by √(M_jj/max M), with its guard at the joint limits), evaluated
+along both runs.
 """
 
 from __future__ import annotations
@@ -32,7 +33,8 @@ def main() -> None:
     panda = scenario_for("panda")
     criterion = panda.with_strategy("augmented").prepare().task.criterion
     print(
-        "panda, preset scenario (Ω = ½ Σ w_j (q_j − q_start,j)², w_j = √(M_jj/max M)), gains auto:"
+        "panda, preset scenario (Ω = ½ Σ w_j (q_j − q_start,j)² + guard, w_j = √(M_jj/max M)), "
+        "gains auto:"
     )
     for label, kind in (("strategy 1", "cartesian"), ("strategy 2", "augmented")):
         log = panda.with_strategy(kind).run()
