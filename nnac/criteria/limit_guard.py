@@ -97,8 +97,11 @@ class LimitGuard(RedundancyCriterion):
         return (self._scale / 6.0 * excess**3).sum(axis=-1)
 
     def value(self, q: np.ndarray) -> float:
-        q = np.asarray(q, dtype=float)
-        return float(self.base.value(q) + self.guard_values(q))
+        value = self.base.value(q)  # the augmented task logs Ω every step: the cheap case first
+        depths = self._depths(q)
+        if depths is None:
+            return float(value)
+        return float(value + np.sum(self._scale / 6.0 * depths[0] ** 3))
 
     def values(self, qs: np.ndarray) -> np.ndarray:
         qs = np.asarray(qs, dtype=float)
