@@ -261,3 +261,12 @@ def test_bad_limit_guard_parameters(arguments, message):
         LimitGuard(JointDisplacement(), *arguments)
     with pytest.raises(ConfigurationError, match=r"LimitGuard.weights: must be 2 numbers > 0"):
         LimitGuard(JointDisplacement(), np.zeros(2), np.ones(2), [0.5, 0.5], 0.1, [1.0, -1.0])
+
+
+def test_limit_guard_refuses_a_posture_of_another_size():
+    guard = LimitGuard(JointDisplacement(), np.zeros(2), np.ones(2), [0.5, 0.5], 0.1)
+    for method in (guard.value, guard.gradient, guard.hessian):  # never read past the limits
+        with pytest.raises(
+            ConfigurationError, match=r"defined for 2 joints, got q of shape \(3,\)"
+        ):
+            method(np.full(3, 0.5))

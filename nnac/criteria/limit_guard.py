@@ -87,6 +87,10 @@ class LimitGuard(RedundancyCriterion):
         where no joint is in one (the common case; one compiled pass, as this runs twice per
         control step). The arrays are scratch, overwritten by the next call."""
         q = np.ascontiguousarray(q, dtype=np.float64)
+        if q.shape != (self.n,):  # the compiled pass reads n entries of each array
+            raise ConfigurationError(
+                "LimitGuard", f"is defined for {self.n} joints, got q of shape {q.shape}"
+            )
         if not guard_depths(q, self._middle, self._threshold, self._depth, self._toward):
             return None
         return self._depth, self._toward
