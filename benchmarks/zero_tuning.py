@@ -6,11 +6,11 @@ Each arm runs as ``nnac run --urdf FILE --tool FRAME --axes AXES --strategy both
 start posture, the path, the integrator and the gains are nnac's own choice. For each run: the RMS tool
 error over the last 5 s, the share of steps whose torque the effort limits clipped, the mean of the
 strategy-2 criterion Ω along the run (the rest posture at the start with its guard at the joint
-limits, evaluated on strategy 1's joints too), and the chosen bandwidth, K_v and Γ_H. A run passes when it completes with an RMS error of at
-most 10 mm (5 mm for an arm whose reach is under 0.5 m), fewer than 1 % of its steps clipped, fewer
-than 1 % with a joint held at a position limit by the plant's stops, and, for
-strategy 2, a mean Ω below strategy 1's. Runs nnac refuses before simulating are listed with the
-reason. Writes the markdown table and prints each row as it comes.
+limits, evaluated on strategy 1's joints too), and the chosen bandwidth, K_v and Γ_H. A run passes
+when it completes with an RMS error of at most 10 mm (5 mm for an arm whose reach is under
+0.5 m), fewer than 1 % of its steps clipped, fewer than 1 % with a joint held at a position limit by
+the plant's stops, and, for strategy 2, a mean Ω below strategy 1's. Runs nnac refuses before
+simulating are listed with the reason. Writes the markdown table and prints each row as it comes.
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ from nnac.cli import main
 from nnac.collection import example_robot_data_arms, random_arm_urdf, random_arms
 from nnac.exceptions import NnacWarning, SimulationDivergedError
 from nnac.presets import scenario_for
+from nnac.scenario import Scenario
 from nnac.scenario_file import apply_overrides
 from nnac.simulation import SimulationLog
 
@@ -378,7 +379,7 @@ def test_an_arm_that_holds_itself_only_where_it_cannot_move_is_refused(tmp_path,
     assert found is not None and int(found.group(2)) > 100
 
 
-def _augmented(entry, **strategy) -> object:
+def _augmented(entry, **strategy) -> Scenario:
     table = {"robot": {"tool": entry.tool, "axes": entry.axes}, "strategy": {"kind": "augmented"}}
     table["strategy"].update(strategy)
     return apply_overrides(scenario_for(str(entry.urdf)), table)
@@ -400,7 +401,7 @@ def test_auto_gains_guard_the_rest_posture_at_the_limits_and_the_papers_do_not(r
 
 def test_the_guard_keeps_a_light_joint_off_its_limit(tmp_path):
     """random3's rest posture weighs its last joint at 0.1: without the guard that joint drifts to
-    its stop within 6 s and the run diverges; with the default guard it stays off every limit."""
+    its stop within 6 s; with the default guard the run completes and stays off every limit."""
     entry = random_arms(tmp_path, 4)[3]
     runs = {}
     for guard in (0.0, "auto"):
