@@ -13,16 +13,12 @@ with the counts and prints each row as it comes.
 
 from __future__ import annotations
 
-import argparse
-import tempfile
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
+from collection_runs import arguments, arm_rows, arms, write_table
 
-from nnac.collection import example_robot_data_arms, random_arms
 from nnac.exceptions import NnacError, SimulationDivergedError
 from nnac.presets import scenario_for
 from nnac.scenario_file import apply_overrides
@@ -90,38 +86,29 @@ def markdown(row: dict) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--random", type=int, default=30, help="random arms (seeds 0…)")
-    parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("docs/pose_collection.md"))
-    args = parser.parse_args()
-    folder = Path(tempfile.mkdtemp(prefix="nnac-random-arms-"))
-    arms = example_robot_data_arms() + random_arms(folder, args.random)
+    args = arguments(__doc__.splitlines()[0], "docs/pose_collection.md")
+    entries = arms(args)
     lines = [
         "| arm | task | strategy | n | RMS position, last 5 s [mm] | RMS orientation, last 5 s [°] "
         "| clipped [%] | at a joint limit [%] | result |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     counts: dict[tuple[str, str], list[int]] = {}
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for rows in pool.map(run_arm, arms, [args.duration] * len(arms)):
-            for row in rows:
-                lines.append(markdown(row))
-                tally = counts.setdefault((row["task"], row["strategy"]), [0, 0])
-                tally[0] += verdict(row) == "pass"
-                tally[1] += 1
-                print(lines[-1], flush=True)
+    for rows in arm_rows(run_arm, entries, args):
+        for row in rows:
+            lines.append(markdown(row))
+            tally = counts.setdefault((row["task"], row["strategy"]), [0, 0])
+            tally[0] += verdict(row) == "pass"
+            tally[1] += 1
+            print(lines[-1], flush=True)
     summary = [
         f"{task}, {strategy}: {passed} of {total} runs pass"
         for (task, strategy), (passed, total) in sorted(counts.items())
     ]
-    lines += ["", "; ".join(summary) + f" ({len(arms) - args.random} arms of example-robot-data, "
+    lines += ["", "; ".join(summary) + f" ({len(entries) - args.random} arms of example-robot-data, "
               f"{args.random} random; {args.duration:g} s each)"]  # fmt: skip
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(lines[-1])
-    print(f"wrote {args.out}")
+    write_table(args.out, lines)
 
 
 if __name__ == "__main__":

@@ -15,17 +15,13 @@ simulating are listed with the reason. Writes the markdown table and prints each
 
 from __future__ import annotations
 
-import argparse
-import tempfile
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
+from collection_runs import arguments, arm_rows, arms, write_table
 
-from nnac.collection import example_robot_data_arms, random_arms
 from nnac.exceptions import NnacError, SimulationDivergedError
 from nnac.presets import scenario_for
 from nnac.scenario_file import apply_overrides
@@ -117,14 +113,8 @@ def markdown(row: dict, rows: list[dict]) -> str:
 
 
 def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--random", type=int, default=30, help="random arms (seeds 0…)")
-    parser.add_argument("--duration", type=float, default=20.0)
-    parser.add_argument("--jobs", type=int, default=2)
-    parser.add_argument("--out", type=Path, default=Path("docs/zero_tuning.md"))
-    args = parser.parse_args()
-    folder = Path(tempfile.mkdtemp(prefix="nnac-random-arms-"))
-    arms = example_robot_data_arms() + random_arms(folder, args.random)
+    args = arguments(__doc__.splitlines()[0], "docs/zero_tuning.md")
+    entries = arms(args)
     lines = [
         "| arm | strategy | n | reach [m] | radius [m] | RMS, last 5 s [mm] | clipped [%] | "
         "at a joint limit [%] | "
@@ -132,25 +122,22 @@ def main() -> None:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     counts = {"pass": 0, "refused": 0, "total": 0}
-    with ProcessPoolExecutor(args.jobs) as pool:
-        for rows in pool.map(run_arm, arms, [args.duration] * len(arms)):
-            for row in rows:
-                lines.append(markdown(row, rows))
-                result = verdict(row, rows)
-                counts["total"] += 1
-                counts["pass"] += result == "pass"
-                counts["refused"] += result == "refused"
-                print(lines[-1], flush=True)
+    for rows in arm_rows(run_arm, entries, args):
+        for row in rows:
+            lines.append(markdown(row, rows))
+            result = verdict(row, rows)
+            counts["total"] += 1
+            counts["pass"] += result == "pass"
+            counts["refused"] += result == "refused"
+            print(lines[-1], flush=True)
     summary = (
         f"{counts['pass']} of {counts['total']} runs pass, {counts['refused']} refused before "
-        f"simulating ({len(arms)} arms: {len(arms) - args.random} of example-robot-data, "
+        f"simulating ({len(entries)} arms: {len(entries) - args.random} of example-robot-data, "
         f"{args.random} random; {args.duration:g} s each)"
     )
     lines += ["", summary]
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
-    print(summary)
-    print(f"wrote {args.out}")
+    print(lines[-1])
+    write_table(args.out, lines)
 
 
 if __name__ == "__main__":

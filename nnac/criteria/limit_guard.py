@@ -102,10 +102,9 @@ class LimitGuard(RedundancyCriterion):
 
     def value(self, q: np.ndarray) -> float:
         value = self.base.value(q)  # the augmented task logs Ω every step: the cheap case first
-        depths = self._depths(q)
-        if depths is None:
+        if self._depths(q) is None:
             return float(value)
-        return float(value + np.sum(self._scale / 6.0 * depths[0] ** 3))
+        return float(value + self.guard_values(q))
 
     def values(self, qs: np.ndarray) -> np.ndarray:
         qs = np.asarray(qs, dtype=float)
