@@ -16,6 +16,7 @@ from __future__ import annotations
 import logging
 import os
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,10 +32,11 @@ CONNECT_TIMEOUT = 10.0
 #: results.csv is rewritten whole, at most this often while cases come in [s], and at the end (a
 #: signal included): a SIGKILL loses at most this much of the finished cases, which a rerun redoes.
 WRITE_EVERY = 1.0
-#: Dask settings of the local cluster's workers. A case is a Python loop of tens of microseconds a
-#: step, which the statistical profiler's stack sample every 10 ms, the event loop's 20 ms tick and
-#: the monitors' wake-ups interrupt (benchmarks/bench_sweep.py: 1.44-1.50x over one process with them,
-#: 1.55-1.7x without). Cases are alike and independent, so work stealing only moves them about. (For a cluster of your own, the same settings go into its
+#: Dask settings of the local cluster (its scheduler and workers). A case is a Python loop of tens
+#: of microseconds a step, which the statistical profiler's stack sample every 10 ms, the event
+#: loop's 20 ms tick and the monitors' wake-ups interrupt (benchmarks/bench_sweep.py: 1.44-1.50x over
+#: one process with them, 1.55-1.7x without). Cases are alike and independent, so work stealing only
+#: moves them about. (For a cluster of your own, the same settings go into its scheduler's and
 #: workers' environment: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False, and so on.)
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
@@ -42,6 +44,9 @@ WORKER_CONFIG = {
     "distributed.admin.system-monitor.interval": "2s",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.scheduler.work-stealing": False,
+    # One case at a time per worker thread (Dask's default, 1.1, gives each a second one in wait):
+    # at the end no worker sits idle while another still has a case queued.
+    "distributed.scheduler.worker-saturation": 1.0,
 }
 
 
@@ -111,16 +116,25 @@ def run_sweep(
         rows = [{**row, "case": index[row["case_key"]]} for row in earlier
                 if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
         todo = [case for case in spec.cases if case.key not in finished]
-        interrupted = False
-        if todo:
-            interrupted = _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs,
-                                     progress)  # fmt: skip
-        _write(spec, rows, folder)
+        interrupted, closing = False, None
+        try:
+            if todo:
+                interrupted, closing = _run_cases(spec, todo, rows, folder, workers, scheduler,
+                                                  keep_logs, progress)  # fmt: skip
+            _write(spec, rows, folder)  # while the local cluster's processes end
+        finally:
+            if closing is not None:
+                closing.join()
         return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
 
 
-def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress) -> bool:
-    """Submit ``todo``, collect rows as they come; True if a signal stopped it."""
+def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress):
+    """Submit ``todo`` and collect rows as they come.
+
+    Returns:
+        Whether a signal stopped it, and the thread closing the client and the local cluster
+        (join it: the worker processes have ended when it has).
+    """
     from distributed import as_completed
 
     client, cluster = _connect(workers, scheduler)
@@ -140,16 +154,27 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
                 written = time.monotonic()
             if progress:
                 print(f"\rnnac: {count}/{len(todo)} cases", end="", file=sys.stderr, flush=True)
-        return False
+        interrupted = False
     except KeyboardInterrupt:
         client.cancel(list(futures))
-        return True
+        interrupted = True
+    except BaseException:
+        _close(client, cluster)
+        raise
     finally:
         if progress:
             print(file=sys.stderr)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+    # Closing takes about half a second of waiting on the workers: the report is written meanwhile.
+    # Not a daemon thread: should a second signal stop the join, Python still waits for it at exit.
+    closing = threading.Thread(target=_close, args=(client, cluster), name="nnac-sweep-close")
+    closing.start()
+    return interrupted, closing
+
+
+def _close(client, cluster) -> None:
+    client.close()
+    if cluster is not None:
+        cluster.close()
 
 
 def _row(case, future) -> dict:

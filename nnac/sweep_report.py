@@ -13,10 +13,8 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from nnac.atomic import AtomicFile
-from nnac.plots import save_figure
 from nnac.sweep_case import FIGURES
 
 #: The results table's columns besides the swept keys.
@@ -106,6 +104,12 @@ def _order(text: str):
 
 def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
     """``figure.png``: the RMS error of every case against each swept key's values."""
+    # matplotlib here, not at the top: a local cluster's worker processes import the main module
+    # (which imports this one) as they start, and would each load matplotlib for nothing.
+    from matplotlib.figure import Figure
+
+    from nnac.plots import save_figure
+
     figure = Figure(figsize=(4.5 * len(keys), 3.6))
     axes = np.atleast_1d(figure.subplots(1, len(keys)))
     for ax, key in zip(axes, keys):

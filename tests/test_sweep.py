@@ -122,6 +122,67 @@ def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
     assert (tmp_path / "out" / "figure.png").stat().st_size > 10_000
 
 
+def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path, monkeypatch):
+    from nnac import sweep
+
+    monkeypatch.setattr(sweep, "_write", lambda *args: None)  # the cluster closes during the report
+    before = {child.pid for child in _alive(_children(os.getpid()))}
+    spec = spec_from_tables(SHORT, {"controller.seed": [0, 1]})
+    assert run_sweep(spec, tmp_path / "out", workers=2, progress=False).ran == 2
+    left = [c.cmdline() for c in _alive(_children(os.getpid())) if c.pid not in before]
+    assert not [line for line in left if "resource_tracker" not in " ".join(line)], left
+
+
+def test_the_local_cluster_runs_with_its_settings():
+    from nnac import sweep
+
+    client, cluster = sweep._connect(2, None)
+    try:
+        # one case at a time per worker, so that none idles at the end while another has two
+        saturation = client.run_on_scheduler(
+            lambda dask_scheduler: dask_scheduler.WORKER_SATURATION
+        )
+        assert saturation == 1.0
+        assert "stealing" not in client.run_on_scheduler(
+            lambda dask_scheduler: list(dask_scheduler.extensions)
+        )
+
+        def settings():
+            import dask
+
+            return {key: dask.config.get(key) for key in sweep.WORKER_CONFIG}
+
+        assert list(client.run(settings).values()) == [sweep.WORKER_CONFIG] * 2
+    finally:
+        sweep._close(client, cluster)
+
+
+#: A script that starts the local cluster and asks its worker which heavy modules it has loaded.
+WORKER_MODULES = """
+import sys
+from nnac import sweep
+
+if __name__ == "__main__":
+    client, cluster = sweep._connect(1, None)
+    try:
+        found = client.run(lambda: sorted({"matplotlib", "nnac"} & set(sys.modules)))
+        print(list(found.values()))
+    finally:
+        sweep._close(client, cluster)
+"""
+
+
+def test_a_worker_does_not_load_matplotlib_when_the_main_module_imports_nnac_sweep(tmp_path):
+    script = tmp_path / "main.py"
+    script.write_text(WORKER_MODULES, encoding="utf-8")
+    done = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=120
+    )
+    assert done.returncode == 0, done.stderr
+    # the worker imported the main module (so nnac), and not matplotlib
+    assert done.stdout.strip() == "[['nnac']]"
+
+
 def test_a_scheduler_and_two_workers_started_apart_give_the_same_results(tmp_path):
     spec = spec_from_tables(
         SHORT, {"controller.seed": [0, 1, 2], "strategy.kind": ["cartesian", "augmented"]}
@@ -188,6 +249,10 @@ def _children(pid: int) -> list:
         return []
 
 
+def _alive(processes: list) -> list:
+    return [p for p in processes if p.is_running() and p.status() != "zombie"]
+
+
 def _wait_for_rows(folder: Path, process, count: int, timeout: float = 120.0) -> None:
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -224,7 +289,7 @@ def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop)
     rows = _rows(out)
     assert 2 <= len(rows) < 40 and all(row["status"] == "complete" for row in rows)
     time.sleep(1.0)
-    assert not [w for w in workers if w.is_running() and w.status() != "zombie"]
+    assert not _alive(workers)
     resumed = run_sweep(load_spec(spec), out, workers=2, progress=False)
     assert resumed.skipped == len(rows) and len(resumed.rows) == 40
 
@@ -238,11 +303,9 @@ def test_a_killed_nnac_leaves_no_worker_behind(tmp_path):
         process.kill()  # SIGKILL: nnac cannot close its cluster
         process.wait(timeout=30)
         deadline = time.monotonic() + 15.0
-        while time.monotonic() < deadline and any(
-            w.is_running() and w.status() != "zombie" for w in workers
-        ):
+        while time.monotonic() < deadline and _alive(workers):
             time.sleep(0.2)
-        alive = [w for w in workers if w.is_running() and w.status() != "zombie"]
+        alive = _alive(workers)
         assert not alive, [w.cmdline() for w in alive]
     finally:
         if process.poll() is None:
