@@ -41,7 +41,10 @@ WRITE_EVERY = 1.0
 WORKER_CONFIG = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "2s",
+    # The system monitor feeds the dashboard, which the local cluster has not. Its samples (/proc
+    # reads, each a wait for the GIL that the running case holds) come once an hour, not every 2 s:
+    # with them every 2 s the two workers' cases took 4-7 % longer in two of three paired trials.
+    "distributed.admin.system-monitor.interval": "1h",
     "distributed.worker.memory.monitor-interval": "1s",
     "distributed.scheduler.work-stealing": False,
     # One case at a time per worker thread (Dask's default, 1.1, gives each a second one in wait):
