@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from nnac._fast import hessian_rows
+from nnac.row_selection import RowSelection
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Agreement asked of the one-pass tensor against the n-pass one when the layout is found.
@@ -75,16 +76,16 @@ class HessianLayout:
                 self.layout = layout
                 return
 
-    def derivatives(self, q: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    def derivatives(self, q: np.ndarray, rows: RowSelection | None = None) -> np.ndarray:
         """∂J/∂q_k of the frame's ``LOCAL_WORLD_ALIGNED`` Jacobian for every k, (n, 6, n), or only
-        its ``rows`` (an index array), (n, len(rows), n)."""
+        its ``rows``, (n, len(rows), n)."""
         if self.layout is None:
             self._find(q)
         if self.layout == "n-pass":
             tensor = derivatives_by_velocity(self.model, self.data, self.frame, q)
-            return tensor if rows is None else tensor[:, rows, :]
+            return tensor if rows is None else rows.take(tensor, axis=1)
         buffer = _hessian_buffer(self.model, self.data, self.frame, q)
         if self.layout == "column-major" and rows is not None:  # the usual case, one compiled copy
-            return hessian_rows(buffer.ravel(order="C"), self.model.nv, rows)
+            return hessian_rows(buffer.ravel(order="C"), self.model.nv, rows.indices)
         tensor = _arranged(buffer, self.layout, self.model.nv)
-        return tensor if rows is None else tensor[:, rows, :]
+        return tensor if rows is None else rows.take(tensor, axis=1)

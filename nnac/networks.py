@@ -26,6 +26,7 @@ the paper prints σ + σ'⊙a, available as ``regressor_sign="paper"``.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
@@ -85,7 +86,7 @@ class NetworkWeights:
 
     def norm(self) -> float:
         """‖θ̂‖_F, the Frobenius norm of all weights together."""
-        return float(np.linalg.norm(self.theta))
+        return math.sqrt(self.theta @ self.theta)  # np.linalg.norm's value; it lets go of the GIL
 
 
 class TrackingSignals(NamedTuple):
@@ -170,7 +171,7 @@ def _layer_rates(xi, hidden, output, pre, r, s, gamma_hidden, gamma_output, kapp
     """
     sigma = np.tanh(pre)
     slope = 1.0 - sigma**2
-    s_norm = np.linalg.norm(s)
+    s_norm = math.sqrt(s @ s)  # np.linalg.norm's value; it lets go of the GIL
     regressor = sigma + sign * slope * pre  # (m, p)
     if r is None:  # Ĥ*: W is (m, p), the output multiplies 1
         w_r = output
@@ -202,7 +203,8 @@ def weight_rates(
     kappa = gains.kappa_rows(weights.m)
     z_dot = np.concatenate([q, qd])
     a_m, a_c, a_h = outputs.pre_activations
-    rates = NetworkWeights(weights.n, weights.m, weights.shape)
+    # every block is written below; np.zeros of a large θ would let go of the GIL every step
+    rates = NetworkWeights(weights.n, weights.m, weights.shape, np.empty_like(weights.theta))
     rates.m_hidden[...], rates.m_output[...] = _layer_rates(
         q, weights.m_hidden, weights.m_output, a_m, signals.xr_ddot, signals.s,
         gains.gamma_m_hidden, rows * gains.gamma_m_output, kappa, sign,

@@ -34,18 +34,12 @@ from nnac.jacobian_derivatives import HessianLayout
 from nnac.meshes import visual_meshes
 from nnac.orientation import ORIENTATIONS, check_orientation
 from nnac.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
+from nnac.row_selection import RowSelection
 from nnac.task_kinematics import TaskKinematics
 from nnac.urdf import UrdfDescription, read_urdf
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-
-
-def row_index(rows: list[int]) -> slice | np.ndarray:
-    """``rows`` as a slice if they are consecutive and ascending, else as an index array."""
-    if rows == list(range(rows[0], rows[0] + len(rows))):
-        return slice(rows[0], rows[0] + len(rows))
-    return np.array(rows, dtype=np.intp)
 
 
 class Robot(TaskKinematics, GroundTruth):
@@ -156,12 +150,8 @@ class Robot(TaskKinematics, GroundTruth):
         self.m = self.position_rows + ORIENTATIONS[self.orientation]
         full = self.orientation == "full"
         self._rows = [_AXIS_ROWS[a] for a in self.axes] + ([3, 4, 5] if full else [])
-        # Jacobian rows as a slice where they are consecutive (a view of a fresh array, no copy);
-        # the position's as an index array, which copies (Pinocchio's translation is a view of its
-        # data, which the next call overwrites)
-        self._take = row_index(self._rows)
-        self._row_array = np.array(self._rows, dtype=np.intp)
-        self._position_take = self._row_array[: self.position_rows]
+        self._task_rows_of = RowSelection(self._rows)  # of a frame Jacobian, (6, n)
+        self._position_rows_of = self._task_rows_of.first(self.position_rows)  # of a position
         self._axis_frame: np.ndarray | None = None  # the approach axis's chart (axis tasks)
         self._choosing = False
 

@@ -33,7 +33,7 @@ class TaskKinematics:
         return self._coordinates(self.data.oMf[self.tool_frame_id])
 
     def _coordinates(self, placement: pin.SE3) -> np.ndarray:
-        position = placement.translation[self._position_take]
+        position = self._position_rows_of.take(placement.translation)
         if self.orientation == "none":
             return position
         if self.orientation == "axis":
@@ -97,10 +97,11 @@ class TaskKinematics:
     def _task_rows(self, placement: pin.SE3, jacobian: np.ndarray):
         """x and J from the tool frame's placement and its whole world-aligned Jacobian (6, n)."""
         if self.orientation == "none":
-            return placement.translation[self._position_take], jacobian[self._take]
+            position = self._position_rows_of.take(placement.translation)
+            return position, self._task_rows_of.take(jacobian)
         if self.orientation == "axis":
             return self._coordinates(placement), self._axis_jacobian(placement.rotation, jacobian)
-        return self._coordinates(placement), jacobian[self._take]
+        return self._coordinates(placement), self._task_rows_of.take(jacobian)
 
     def _axis_jacobian(self, rotation: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
         rows = approach_axis.jacobian_rows(rotation, jacobian[3:], self._chart(rotation))
@@ -123,7 +124,7 @@ class TaskKinematics:
         dj = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame_id, _LWA)
         dj = dj.reshape(6, self.n)
         if self.orientation != "axis":
-            return dj[self._take]
+            return self._task_rows_of.take(dj)
         rotation, jacobian = self._frame_state(self.data)  # the pass above computed both
         rows = approach_axis.time_derivative_rows(rotation, jacobian[3:], dj[3:], qd,
                                                   self._chart(rotation))  # fmt: skip
@@ -137,7 +138,7 @@ class TaskKinematics:
         if self._hessians is None:
             self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
         if self.orientation != "axis":
-            return self._hessians.derivatives(q, self._row_array)
+            return self._hessians.derivatives(q, self._task_rows_of)
         return self._task_derivatives(self._hessians.derivatives(q))
 
     def kinematics_and_derivatives(self, q: np.ndarray):

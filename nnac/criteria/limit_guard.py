@@ -121,8 +121,8 @@ class LimitGuard(RedundancyCriterion):
     def hessian(self, q: np.ndarray) -> np.ndarray:
         hessian = np.array(self.base.hessian(q), dtype=float)  # the base's own array is not ours
         depths = self._depths(q)
-        if depths is not None:
-            hessian[np.diag_indices(self.n)] += self._scale * depths[0]
+        if depths is not None:  # the diagonal as a strided view: an index array would let go of
+            hessian.reshape(-1)[:: self.n + 1] += self._scale * depths[0]  # the GIL every step
         return hessian
 
     def to_dict(self) -> dict:

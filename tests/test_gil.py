@@ -1,0 +1,120 @@
+"""A run's control steps keep the GIL: another thread of the process is not woken at every step.
+
+NumPy lets go of the GIL around fancy indexing, ``take``, ``dot``, ``norm``, ``argmax``, ``svd`` and
+random draws, whatever the size. A thread that waits for the GIL meanwhile (a Dask worker's event
+loop, a viewer's server) is then woken at each release and loses the GIL again at once; the step's
+thread pays for every one of those wake-ups (:mod:`nnac.row_selection`). The waiter here wants the
+GIL 50 times a second and counts its own wake-ups (Linux's per-thread context switches): a few per
+run when the steps keep the GIL, about one per step when a step lets go of it.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from nnac.scenario_file import scenario_from_table
+from nnac.sensors import VelocityNoise
+
+pytestmark = pytest.mark.skipif(
+    not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
+    reason="counts a thread's wake-ups in /proc; the waiter needs a core of its own",
+)
+
+#: Wake-ups of the waiter per control step above which a step lets go of the GIL. A step that
+#: keeps it gives about 0.01 (the waiter's own 50 wake-ups a second); one release a step, ~0.5–1.
+LIMIT = 0.1
+
+SCENARIOS = {
+    "default": {},
+    "strategy 2": {"strategy": {"kind": "augmented"}},
+    "strategy 2, rest posture": {"strategy": {"kind": "augmented", "criterion": "rest_posture"}},
+    "strategy 2, joint limits, guard": {
+        "strategy": {"kind": "augmented", "criterion": "joint_limits", "limit_guard": "auto"}
+    },
+    "numpy backend, strategy 2": {
+        "controller": {"backend": "numpy"},
+        "strategy": {"kind": "augmented"},
+    },
+    "velocity noise, payload": {
+        "disturbance": {"velocity_noise": 0.01, "payload_kg": 0.5, "payload_time": 0.5}
+    },
+    "panda, strategy 2": {"robot": {"name": "panda"}, "strategy": {"kind": "augmented"}},
+    "panda, pose": {"robot": {"name": "panda", "task": "pose"}, "strategy": {"kind": "augmented"}},
+    "panda, approach axis": {
+        "robot": {"name": "panda", "task": "pose5"},
+        "strategy": {"kind": "augmented"},
+    },
+    "planar3r, axes zx": {"robot": {"axes": "zx"}},
+}
+
+
+def _voluntary_switches(thread_id: int) -> int:
+    with open(f"/proc/self/task/{thread_id}/status") as status:
+        for line in status:
+            if line.startswith("voluntary_ctxt_switches"):
+                return int(line.split()[1])
+    raise RuntimeError("no voluntary_ctxt_switches in /proc")
+
+
+def _waiter_wakeups_per_step(run) -> float:
+    """Wake-ups per control step of a thread that wants the GIL every 20 ms while ``run()`` runs."""
+    stop, started = threading.Event(), []
+
+    def waiter():
+        started.append(threading.get_native_id())
+        while not stop.wait(0.02):  # each return asks for the GIL back
+            pass
+
+    thread = threading.Thread(target=waiter, daemon=True)
+    thread.start()
+    while not started:
+        stop.wait(0.001)
+    before = _voluntary_switches(started[0])
+    try:
+        log = run()
+        after = _voluntary_switches(started[0])
+    finally:
+        stop.set()
+        thread.join()
+    return (after - before) / len(log.t)
+
+
+@pytest.mark.parametrize("table", SCENARIOS.values(), ids=SCENARIOS.keys())
+def test_a_runs_steps_do_not_let_go_of_the_gil(table):
+    table = {**table, "simulation": {"duration": 4.0}}
+    prepared = scenario_from_table(table).prepare()
+    prepared.run()  # compiled code loaded, caches warm: the run measured is the steady one
+    prepared = scenario_from_table(table).prepare()
+    assert _waiter_wakeups_per_step(prepared.run) < LIMIT
+
+
+def test_the_waiter_sees_a_step_that_lets_go_of_the_gil(monkeypatch):
+    """The measure can fail: one fancy index per step (as the task rows were taken before)."""
+    from nnac.row_selection import RowSelection
+
+    take = RowSelection.take
+
+    def fancy(self, array, axis=0):
+        rows = take(self, array, axis)
+        return rows[np.arange(rows.shape[0])]  # the same array, through a fancy index
+
+    monkeypatch.setattr(RowSelection, "take", fancy)
+    prepared = scenario_from_table({"simulation": {"duration": 4.0}}).prepare()
+    assert _waiter_wakeups_per_step(prepared.run) > LIMIT
+
+
+def test_velocity_noise_drawn_in_blocks_is_the_per_step_stream():
+    """Value for value the draws of one ``normal`` call per step, from the same seed."""
+    sensor = VelocityNoise(0.02, seed=7)
+    sensor.reset(3)
+    qd = np.zeros(3)
+    drawn = np.array([sensor.read(qd, qd)[1] for _ in range(2500)])
+    reference = np.random.default_rng(7)
+    np.testing.assert_array_equal(drawn, [reference.normal(0.0, 0.02, 3) for _ in range(2500)])
+    sensor.reset(3)  # a new run starts the stream again
+    np.testing.assert_array_equal(sensor.read(qd, qd)[1], drawn[0])
