@@ -201,10 +201,12 @@ def _connect(workers: int | None, scheduler: str | None):
             ) from None
     import dask
 
+    # Dask's own log quiet up to ERROR: closing, a worker's heartbeat in flight as the scheduler
+    # ends is logged with a traceback. A case's failure is its row; a lost worker, its case's.
     with dask.config.set(WORKER_CONFIG):  # the nannies hand it to the worker processes
         cluster = LocalCluster(
             n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-            host="127.0.0.1", dashboard_address=None, silence_logs=logging.ERROR,
+            host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
         )  # fmt: skip
     return Client(cluster), cluster
 

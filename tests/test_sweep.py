@@ -4,6 +4,7 @@ workers on loopback, failures recorded, resumption, and signals that keep the fi
 from __future__ import annotations
 
 import csv
+import logging
 import os
 import signal
 import subprocess
@@ -153,6 +154,14 @@ def test_the_local_cluster_runs_with_its_settings():
             return {key: dask.config.get(key) for key in sweep.WORKER_CONFIG}
 
         assert list(client.run(settings).values()) == [sweep.WORKER_CONFIG] * 2
+
+        # closing, a heartbeat in flight logs an ERROR with a traceback: not on the user's terminal
+        def terminal_levels():
+            handlers = logging.getLogger("distributed").handlers
+            return [h.level for h in handlers if isinstance(h, logging.StreamHandler)]
+
+        levels = [level for found in client.run(terminal_levels).values() for level in found]
+        assert levels and min(levels) > logging.ERROR
     finally:
         sweep._close(client, cluster)
 
