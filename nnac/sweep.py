@@ -201,8 +201,9 @@ def _connect(workers: int | None, scheduler: str | None):
             ) from None
     import dask
 
-    # Dask's own log quiet up to ERROR: closing, a worker's heartbeat in flight as the scheduler
-    # ends is logged with a traceback. A case's failure is its row; a lost worker, its case's.
+    # Dask's own log silenced through ERROR: closing, a worker's heartbeat in flight as the
+    # scheduler ends is logged with a traceback. A case's failure is its row, and so is a lost
+    # worker's (its case's future fails with the message).
     with dask.config.set(WORKER_CONFIG):  # the nannies hand it to the worker processes
         cluster = LocalCluster(
             n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,

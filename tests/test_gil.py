@@ -2,10 +2,10 @@
 
 NumPy lets go of the GIL around fancy indexing, ``take``, ``dot``, ``norm``, ``argmax``, ``svd`` and
 random draws, whatever the size. A thread that waits for the GIL meanwhile (a Dask worker's event
-loop, a viewer's server) is then woken at each release and loses the GIL again at once; the step's
-thread pays for every one of those wake-ups (:mod:`nnac.row_selection`). The waiter here wants the
-GIL 50 times a second and counts its own wake-ups (Linux's per-thread context switches): a few per
-run when the steps keep the GIL, about one per step when a step lets go of it.
+loop, a thread of the caller's own) is then woken at each release and loses the GIL again at once;
+the step's thread pays for every one of those wake-ups (:mod:`nnac.row_selection`). The waiter here
+wants the GIL 50 times a second and counts its own wake-ups (Linux's per-thread context switches):
+a few per run when the steps keep the GIL, about one per step when a step lets go of it.
 """
 
 from __future__ import annotations
