@@ -24,7 +24,14 @@ from pathlib import Path
 from nnac.exceptions import ConfigurationError
 from nnac.results import ResultsFolder
 from nnac.sweep_case import run_case
-from nnac.sweep_report import done_keys, read_rows, write_figure, write_rows, write_summary
+from nnac.sweep_report import (
+    done_keys,
+    load_figure_modules,
+    read_rows,
+    write_figure,
+    write_rows,
+    write_summary,
+)
 from nnac.sweep_spec import SweepSpec
 
 #: Seconds to wait for a given scheduler to answer.
@@ -119,15 +126,15 @@ def run_sweep(
         rows = [{**row, "case": index[row["case_key"]]} for row in earlier
                 if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
         todo = [case for case in spec.cases if case.key not in finished]
-        interrupted, closing = False, None
+        interrupted, waiting = False, []
         try:
             if todo:
-                interrupted, closing = _run_cases(spec, todo, rows, folder, workers, scheduler,
+                interrupted, waiting = _run_cases(spec, todo, rows, folder, workers, scheduler,
                                                   keep_logs, progress)  # fmt: skip
             _write(spec, rows, folder)  # while the local cluster's processes end
         finally:
-            if closing is not None:
-                closing.join()
+            for thread in waiting:
+                thread.join()
         return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
 
 
@@ -135,13 +142,16 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
     """Submit ``todo`` and collect rows as they come.
 
     Returns:
-        Whether a signal stopped it, and the thread closing the client and the local cluster
-        (join it: the worker processes have ended when it has).
+        Whether a signal stopped it, and the threads to join: the one closing the client and the
+        local cluster (the worker processes have ended when it has), and the figure modules'
+        import if it started.
     """
     from distributed import as_completed
 
     client, cluster = _connect(workers, scheduler)
     futures = {}
+    # Not a daemon: interrupted, the process still waits for the import at exit, never cuts it.
+    preloading = threading.Thread(target=load_figure_modules, name="nnac-sweep-preload")
     try:
         for case in todo:
             logs = str(folder / "cases" / case.key) if keep_logs else None
@@ -149,9 +159,12 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
                                    pure=False)  # fmt: skip
             futures[future] = case
         written = time.monotonic()
+        threads = sum(worker["nthreads"] for worker in client.scheduler_info()["workers"].values())
         for count, future in enumerate(as_completed(futures), start=1):
             case = futures[future]
             rows.append(_row(case, future))
+            if len(todo) - count == threads - 1 and threads > 1:  # a worker has no case left
+                preloading.start()
             if time.monotonic() - written >= WRITE_EVERY:  # the whole table: not per case
                 write_rows(folder / "results.csv", spec.keys, rows)
                 written = time.monotonic()
@@ -163,6 +176,8 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
         interrupted = True
     except BaseException:
         _close(client, cluster)
+        if preloading.ident is not None:
+            preloading.join()
         raise
     finally:
         if progress:
@@ -171,7 +186,7 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
     # Not a daemon thread: should a second signal stop the join, Python still waits for it at exit.
     closing = threading.Thread(target=_close, args=(client, cluster), name="nnac-sweep-close")
     closing.start()
-    return interrupted, closing
+    return interrupted, [closing] + ([preloading] if preloading.ident is not None else [])
 
 
 def _close(client, cluster) -> None:

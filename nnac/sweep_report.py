@@ -102,6 +102,15 @@ def _order(text: str):
     return (0, number, "") if math.isfinite(number) else (1, 0.0, text)
 
 
+def load_figure_modules() -> None:
+    """Import what :func:`write_figure` needs (matplotlib: about 0.4 s), ahead of it: a sweep does
+    it in a thread once a worker has no case left, on the core that worker leaves free."""
+    import matplotlib.backends.backend_agg
+    import matplotlib.figure  # noqa: F401
+
+    import nnac.plots  # noqa: F401
+
+
 def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
     """``figure.png``: the RMS error of every case against each swept key's values."""
     # matplotlib here, not at the top: a local cluster's worker processes import the main module

@@ -134,6 +134,24 @@ def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path,
     assert not [line for line in left if "resource_tracker" not in " ".join(line)], left
 
 
+def test_the_figure_modules_load_while_the_last_case_runs(tmp_path, monkeypatch):
+    """Once a worker has no case left, matplotlib's import for the report starts in a thread on
+    the core it leaves free: after the next-to-last row, before the last; never with one worker."""
+    from nnac import sweep
+
+    finished, seen = [], []
+    row_of = sweep._row
+    monkeypatch.setattr(sweep, "_row", lambda case, f: finished.append(case) or row_of(case, f))
+    monkeypatch.setattr(sweep, "load_figure_modules", lambda: seen.append(len(finished)))
+    spec = spec_from_tables(SHORT, {"controller.seed": [0, 1, 2, 3]})
+    assert run_sweep(spec, tmp_path / "two", workers=2, progress=False).ran == 4
+    assert seen == [3]
+    assert (tmp_path / "two" / "figure.png").stat().st_size > 10_000
+    seen.clear()
+    run_sweep(spec, tmp_path / "one", workers=1, progress=False)
+    assert seen == []
+
+
 def test_the_local_cluster_runs_with_its_settings():
     from nnac import sweep
 
