@@ -102,23 +102,23 @@ def _order(text: str):
     return (0, number, "") if math.isfinite(number) else (1, 0.0, text)
 
 
-def load_figure_modules() -> None:
-    """Import what :func:`write_figure` needs (matplotlib: about 0.4 s), ahead of it: a sweep does
-    it in a thread once a worker has no case left, on the core that worker leaves free."""
-    import matplotlib.backends.backend_agg
-    import matplotlib.figure  # noqa: F401
-
-    import nnac.plots  # noqa: F401
-
-
-def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
-    """``figure.png``: the RMS error of every case against each swept key's values."""
+def load_figure_modules():
+    """Import what :func:`write_figure` needs (matplotlib: about 0.4 s) and return its
+    ``Figure`` and :func:`nnac.plots.save_figure`. A sweep calls it ahead, in a thread, once a
+    worker has no case left, on the core that worker leaves free."""
     # matplotlib here, not at the top: a local cluster's worker processes import the main module
     # (which imports this one) as they start, and would each load matplotlib for nothing.
+    import matplotlib.backends.backend_agg  # noqa: F401  (savefig's canvas)
     from matplotlib.figure import Figure
 
     from nnac.plots import save_figure
 
+    return Figure, save_figure
+
+
+def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
+    """``figure.png``: the RMS error of every case against each swept key's values."""
+    Figure, save_figure = load_figure_modules()
     figure = Figure(figsize=(4.5 * len(keys), 3.6))
     axes = np.atleast_1d(figure.subplots(1, len(keys)))
     for ax, key in zip(axes, keys):
