@@ -14,8 +14,8 @@ Three ways of running the same cases, each started cold, are timed ``--repeat`` 
   the way (a fixed share each, where the cluster hands out the next case to whichever is free).
 
 The order of the three turns each repeat, so that a machine growing slower or faster over the run
-does not favour one of them. Prints each repeat, the medians' cases per second and ratios, and
-checks that every way gave the same RMS error on every case.
+does not favour one of them. Prints each repeat, the medians' cases per second and ratios, the
+median of the repeats' own ratios, and checks that every way gave the same RMS error on every case.
 """
 
 from __future__ import annotations
@@ -106,6 +106,12 @@ def main() -> None:
         f"{name} {medians[name]:.1f} s ({cases / medians[name]:.2f} cases/s, {one / medians[name]:.2f}x)"
         for name in names
     ) + f"; the same RMS on every case: {same}")  # fmt: skip
+    # The machine's speed drifts between repeats; a repeat's three ways ran back to back, so the
+    # ratio within each repeat leaves the drift out, where the ratio of the medians may not.
+    paired = {name: statistics.median(a / b for a, b in zip(seconds[names[0]], seconds[name]))
+              for name in names[1:]}  # fmt: skip
+    print("median of the repeats' own ratios: " + "; ".join(
+        f"{name} {ratio:.2f}x" for name, ratio in paired.items()))  # fmt: skip
 
 
 if __name__ == "__main__":
