@@ -60,6 +60,14 @@ WORKER_CONFIG = {
 }
 
 
+#: What a worker process says as it stops, when the script it re-runs as it starts (Python's
+#: ``spawn``) calls run_sweep outside ``if __name__ == "__main__":``.
+UNGUARDED = (
+    "nnac: the script calls run_sweep where each worker process, re-running it as it starts, "
+    'calls it again: put the call under `if __name__ == "__main__":`'
+)
+
+
 @dataclass
 class SweepResult:
     """What a sweep did.
@@ -106,9 +114,15 @@ def run_sweep(
 
     Raises:
         ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
-            that does not answer, a results folder another nnac uses, or one whose results.csv
-            holds cases this SPEC does not have (they would be lost).
+            that does not answer, a local cluster whose workers do not start, a results folder
+            another nnac uses, or one whose results.csv holds cases this SPEC does not have (they
+            would be lost).
+        SystemExit: called by a script's top level outside ``if __name__ == "__main__":``, in
+            each worker process that re-runs the script as it starts (:data:`UNGUARDED` says so;
+            the call in the main process then fails with the ConfigurationError above).
     """
+    if _called_as_a_spawned_process_starts():
+        raise SystemExit(UNGUARDED)
     if workers is not None and scheduler is not None:
         raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
     if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
@@ -220,11 +234,27 @@ def _connect(workers: int | None, scheduler: str | None):
     # scheduler ends is logged with a traceback. A case's failure is its row, and so is a lost
     # worker's (its case's future fails with the message).
     with dask.config.set(WORKER_CONFIG):  # the nannies hand it to the worker processes
-        cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
-            host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
-        )  # fmt: skip
+        try:
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
+            )  # fmt: skip
+        except RuntimeError as error:  # Dask's "Nanny failed to start.": a worker ended at once
+            raise ConfigurationError(
+                "local cluster", f"its worker processes did not start ({error})"
+            ) from None
     return Client(cluster), cluster
+
+
+def _called_as_a_spawned_process_starts() -> bool:
+    """Whether the caller is the main script as a spawned child process re-runs it (Python names
+    it ``__mp_main__`` then): a run_sweep there would start a cluster of its own in every worker."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_globals.get("__name__") == "__mp_main__":
+            return True
+        frame = frame.f_back
+    return False
 
 
 def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> None:

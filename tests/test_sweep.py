@@ -349,3 +349,32 @@ def test_the_example_sweeps_are_valid_specs():
     payload = load_spec(root / "sweep_payload.toml")
     assert len(payload.cases) == 36 and payload.base["robot"]["name"] == "panda"
     assert {case.values["disturbance.payload_kg"] for case in payload.cases} >= {0.0, 2.0}
+
+
+UNGUARDED_SCRIPT = """
+import sys
+from nnac.exceptions import NnacError
+from nnac.sweep import run_sweep
+from nnac.sweep_spec import spec_from_tables
+
+spec = spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0, 1]})
+try:
+    run_sweep(spec, sys.argv[1], workers=2, progress=False)  # not under `if __name__ == ...`
+except NnacError as error:
+    sys.exit(f"caught: {error}")
+print("the sweep ran")
+"""
+
+
+def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path):
+    from nnac.sweep import UNGUARDED
+
+    script = tmp_path / "unguarded.py"
+    script.write_text(UNGUARDED_SCRIPT, encoding="utf-8")
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 1 and "the sweep ran" not in done.stdout
+    lines = done.stderr.strip().splitlines()
+    # each worker says why it stops; the main process's call fails with that in mind
+    assert lines[:-1] == [UNGUARDED] * 2, done.stderr
+    assert lines[-1].startswith("caught: local cluster: its worker processes did not start")
