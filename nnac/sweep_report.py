@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from collections import Counter
 from pathlib import Path
 
@@ -21,6 +22,12 @@ from nnac.sweep_case import FIGURES
 LEADING = ("case", "case_key")
 TRAILING = (*FIGURES, "message", "warnings", "wall_time_s")
 RMS = "rms_error_last_5s_m"
+#: The figure's tick labels are cut to this many characters (their start and end, about "…").
+LABEL_CHARS = 24
+#: A swept key with more values than this labels every k-th, so that the labels do not overlap.
+MAX_LABELS = 40
+#: The figure's widest [inches]: a key with many values widens it up to this.
+MAX_WIDTH = 16.0
 
 
 def columns(keys: tuple[str, ...]) -> list[str]:
@@ -117,12 +124,19 @@ def load_figure_modules():
 
 
 def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
-    """``figure.png``: the RMS error of every case against each swept key's values."""
+    """``figure.png``: the RMS error of every case against each swept key's values, one row of axes
+    per key (wider for more values, up to :data:`MAX_WIDTH`), each value labelled as
+    :func:`tick_labels` shortens it, at most :data:`MAX_LABELS` labels per key."""
     Figure, save_figure = load_figure_modules()
-    figure = Figure(figsize=(4.5 * len(keys), 3.6))
-    axes = np.atleast_1d(figure.subplots(1, len(keys)))
+    from matplotlib.ticker import FuncFormatter, NullFormatter
+
+    plain = FuncFormatter(lambda value, _: f"{value:g}")
+    groups = {key: sorted({str(row.get(key)) for row in rows}, key=_order) for key in keys}
+    most = max(len(values) for values in groups.values())
+    figure = Figure(figsize=(min(max(6.0, 2.0 + 0.3 * most), MAX_WIDTH), 0.4 + 3.4 * len(keys)))
+    axes = np.atleast_1d(figure.subplots(len(keys), 1))
     for ax, key in zip(axes, keys):
-        values = sorted({str(row.get(key)) for row in rows}, key=_order)
+        values = groups[key]
         for position, value in enumerate(values):
             rms = [_number(row.get(RMS)) * 1e3 for row in rows if str(row.get(key)) == value]
             rms = [r for r in rms if math.isfinite(r) and r > 0]
@@ -130,9 +144,41 @@ def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
             ax.semilogy(position + jitter, rms, "o", ms=3, alpha=0.6, color="tab:blue")
             if rms:
                 ax.hlines(np.median(rms), position - 0.3, position + 0.3, color="k", lw=1.5)
-        ax.set_xticks(range(len(values)), values, rotation=30, fontsize=8)
+        every = -(-len(values) // MAX_LABELS)
+        shown = range(0, len(values), every)
+        labels = tick_labels(values)
+        ax.set_xticks(list(shown), [labels[i] for i in shown], rotation=30, ha="right", fontsize=8)
+        ax.set_xlim(-0.6, len(values) - 0.4)
+        # plain numbers (0.1, 4, 20), not 4×10⁰; within a decade the 2-9 ticks are labelled too
+        ax.yaxis.set_major_formatter(plain)
+        low, high = ax.get_ylim()
+        ax.yaxis.set_minor_formatter(plain if high < 10 * low else NullFormatter())
         ax.set_xlabel(key)
         ax.set_ylabel("RMS error, last 5 s [mm]")
         ax.grid(alpha=0.3, which="both")
     figure.suptitle("Each case (dots) and the median (bar) per swept value")
     save_figure(figure, path)
+
+
+def tick_labels(values: list[str]) -> list[str]:
+    """Short labels that tell distinct ``values`` apart on an axis.
+
+    A path shows as few of its last parts as tell the values apart (``ur5_robot.urdf``, or
+    ``a/robot.urdf`` and ``b/robot.urdf``); a label longer than :data:`LABEL_CHARS` keeps its start
+    and its end about a "…". Should two labels still read the same, each is prefixed with its
+    position (from 1).
+    """
+    parts = [[part for part in re.split(r"[/\\]", value) if part] or [value] for value in values]
+    labels = list(values)
+    for depth in range(1, max((len(p) for p in parts), default=0) + 1):
+        labels = ["/".join(p[-depth:]) for p in parts]
+        if len(set(labels)) == len(labels):
+            break
+    head = (LABEL_CHARS - 1) // 2
+    tail = LABEL_CHARS - 1 - head
+    labels = [
+        text if len(text) <= LABEL_CHARS else f"{text[:head]}…{text[-tail:]}" for text in labels
+    ]
+    if len(set(labels)) < len(labels):
+        labels = [f"{position}. {text}" for position, text in enumerate(labels, start=1)]
+    return labels
