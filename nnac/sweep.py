@@ -110,7 +110,8 @@ def run_sweep(
             ``scheduler``.
         scheduler: The address of an existing Dask scheduler, e.g. ``tcp://host:8786``.
         keep_logs: Also keep each case's log in ``out/cases/<case key>/``.
-        progress: A count of finished cases on stderr.
+        progress: A count of finished cases on stderr (on a terminal, at every case; otherwise a
+            line at each tenth of the cases).
 
     Raises:
         ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
@@ -164,6 +165,7 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
 
     client, cluster = _connect(workers, scheduler)
     futures = {}
+    terminal = sys.stderr.isatty()
     # Not a daemon: interrupted, the process still waits for the import at exit, never cuts it.
     preloading = threading.Thread(target=load_figure_modules, name="nnac-sweep-preload")
     try:
@@ -182,8 +184,10 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
             if time.monotonic() - written >= WRITE_EVERY:  # the whole table: not per case
                 write_rows(folder / "results.csv", spec.keys, rows)
                 written = time.monotonic()
-            if progress:
-                print(f"\rnnac: {count}/{len(todo)} cases", end="", file=sys.stderr, flush=True)
+            line = _progress_line(count, len(todo), terminal) if progress else None
+            if line:
+                sys.stderr.write(line)
+                sys.stderr.flush()
         interrupted = False
     except KeyboardInterrupt:
         client.cancel(list(futures))
@@ -194,13 +198,23 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
             preloading.join()
         raise
     finally:
-        if progress:
+        if progress and terminal:
             print(file=sys.stderr)
     # Closing takes about half a second of waiting on the workers: the report is written meanwhile.
     # Not a daemon thread: should a second signal stop the join, Python still waits for it at exit.
     closing = threading.Thread(target=_close, args=(client, cluster), name="nnac-sweep-close")
     closing.start()
     return interrupted, [closing] + ([preloading] if preloading.ident is not None else [])
+
+
+def _progress_line(count: int, total: int, terminal: bool) -> str | None:
+    """What the progress shows once ``count`` of ``total`` cases are done: on a terminal, the count
+    rewritten in place at every case; in a log (a file, a pipe), a line at each tenth of them."""
+    if terminal:
+        return f"\rnnac: {count}/{total} cases"
+    if count == total or count * 10 // total != (count - 1) * 10 // total:
+        return f"nnac: {count}/{total} cases\n"
+    return None
 
 
 def _close(client, cluster) -> None:

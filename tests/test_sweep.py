@@ -378,3 +378,24 @@ def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path
     # each worker says why it stops; the main process's call fails with that in mind
     assert lines[:-1] == [UNGUARDED] * 2, done.stderr
     assert lines[-1].startswith("caught: local cluster: its worker processes did not start")
+
+
+def test_progress_rewrites_one_line_on_a_terminal_and_writes_tenths_to_a_log():
+    from nnac.sweep import _progress_line
+
+    assert [_progress_line(n, 25, True) for n in (1, 2)] == [
+        "\rnnac: 1/25 cases",
+        "\rnnac: 2/25 cases",
+    ]
+    logged = [n for n in range(1, 26) if _progress_line(n, 25, False)]
+    assert logged == [3, 5, 8, 10, 13, 15, 18, 20, 23, 25]  # the first count past each tenth
+    assert [n for n in range(1, 4) if _progress_line(n, 3, False)] == [1, 2, 3]
+    assert _progress_line(25, 25, False) == "nnac: 25/25 cases\n"
+
+
+def test_a_sweep_whose_stderr_is_not_a_terminal_logs_whole_lines(tmp_path, capsys):
+    spec = spec_from_tables(SHORT, {"controller.seed": list(range(12))})
+    run_sweep(spec, tmp_path / "out", workers=2)
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    assert err.splitlines() == [f"nnac: {n}/12 cases" for n in (2, 3, 4, 5, 6, 8, 9, 10, 11, 12)]
