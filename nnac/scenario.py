@@ -80,6 +80,7 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
 from __future__ import annotations
 
 import functools
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -115,16 +116,30 @@ TASKS = {"position": "none", "pose": "full", "pose5": "axis"}
 STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "limit_guard", "kv", "lam"}
 
 
-@functools.lru_cache(maxsize=16)
 def _load_robot(
     name: str, tool: str | None, axes: str | None, locked: tuple | None, task: str
 ) -> Robot:
-    """One Robot per distinct load, so that its chosen start posture is computed once."""
+    """One Robot per distinct load, so that its chosen start posture is computed once; the load's
+    warnings (about the URDF's inertias, friction, limits) come again with every use, so that each
+    case of a sweep reports them, whichever cases its worker ran before."""
+    robot, caught, seen = _loaded(name, tool, axes, locked, task)
+    for warning in caught:
+        warnings.warn_explicit(warning.message, warning.category, warning.filename,
+                               warning.lineno, registry=seen)  # fmt: skip
+    return robot
+
+
+@functools.lru_cache(maxsize=16)
+def _loaded(name: str, tool: str | None, axes: str | None, locked: tuple | None, task: str):
+    """The Robot, the warnings its load gave, and their registry (Python's "shown once" record)."""
     if task not in TASKS:
         raise ConfigurationError("task", f"unknown {task!r}; valid: {', '.join(TASKS)}")
-    return Robot.load(
-        name, tool, axes, None if locked is None else dict(locked), orientation=TASKS[task]
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        robot = Robot.load(
+            name, tool, axes, None if locked is None else dict(locked), orientation=TASKS[task]
+        )
+    return robot, tuple(caught), {}
 
 
 @dataclass(frozen=True)
