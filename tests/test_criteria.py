@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import warnings
 
 import numpy as np
 import pytest
@@ -240,8 +241,10 @@ def test_limit_guard_pushes_back_from_each_limit_with_its_documented_curvature()
 
 
 def test_limit_guard_leaves_unbounded_joints_and_a_start_at_a_limit_unguarded():
-    guard = LimitGuard(RestPosture([0.0, 1.0, 0.0]), [-np.inf, -1.0, -1.0], [np.inf, 1.0, 1.0],
-                       [0.0, 1.0, 0.0], 0.2)  # fmt: skip
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "invalid value" from -inf + inf on the way
+        guard = LimitGuard(RestPosture([0.0, 1.0, 0.0]), [-np.inf, -1.0, -1.0], [np.inf, 1.0, 1.0],
+                           [0.0, 1.0, 0.0], 0.2)  # fmt: skip
     np.testing.assert_array_equal(guard.active, [False, False, True])
     q = np.array([1e6, 1.0, 0.0])
     assert guard.value(q) == guard.base.value(q)

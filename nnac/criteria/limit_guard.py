@@ -65,7 +65,7 @@ class LimitGuard(RedundancyCriterion):
         self.active = self.zones > 0
         # joint i is in a zone where |qᵢ − midᵢ| > thresholdᵢ (share ≤ 0.5: never in both zones);
         # inactive joints get a threshold no q passes, so the arithmetic needs no masks
-        self._middle = np.where(self.active, 0.5 * (lower + upper), 0.0)
+        self._middle = 0.5 * (np.where(self.active, lower, 0.0) + np.where(self.active, upper, 0.0))
         self._threshold = np.where(self.active, 0.5 * span - self.zones, np.inf)
         self._scale = STIFFNESS * self.weights / np.where(self.active, self.zones, 1.0)
         self._depth, self._toward = np.zeros(self.n), np.zeros(self.n)
