@@ -31,7 +31,8 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
 
     Returns:
         ``status`` (complete, degraded, diverged, refused or error), the summary's figures, the
-        verdict's reasons or the error's ``message``, and ``wall_time_s``.
+        verdict's reasons or the error's ``message``, the ``warnings`` the case gave (the URDF's
+        included, joined by " | "), and ``wall_time_s``.
     """
     import warnings
 
@@ -62,7 +63,7 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
 
             Path(log_folder).mkdir(parents=True, exist_ok=True)
             save_log(log, Path(log_folder))
-    if caught and "message" not in row:
+    if caught:  # beside a verdict or an error too: a URDF's oddities may explain them
         row["warnings"] = " | ".join(sorted({str(w.message) for w in caught}))[:500]
     row["wall_time_s"] = time.perf_counter() - start
     return row

@@ -415,5 +415,7 @@ def test_every_case_on_an_arm_reports_the_warnings_of_its_load(tmp_path):
     )
     table = {"robot": {"urdf": str(urdf), "tool": "tool", "axes": "xz"}, **SHORT}
     rows = [run_case({**table, "controller": {"seed": seed}}) for seed in (0, 1)]
+    rows.append(run_case({**table, "controller": {"kv": 1e9}}))  # refused, with its message
+    assert [row["status"] for row in rows] == ["complete", "complete", "refused"]
     assert all("breaks the triangle inequality" in row.get("warnings", "") for row in rows), rows
-    assert rows[0]["warnings"] == rows[1]["warnings"]
+    assert rows[0]["warnings"] == rows[1]["warnings"] and rows[2]["message"]
