@@ -261,11 +261,13 @@ def _connect(workers: int | None, scheduler: str | None):
 
 
 def _called_as_a_spawned_process_starts() -> bool:
-    """Whether the caller is the main script as a spawned child process re-runs it (Python names
-    it ``__mp_main__`` then): a run_sweep there would start a cluster of its own in every worker."""
+    """Whether the call comes from the main script's top level as a spawned child process re-runs
+    it (Python names the script ``__mp_main__`` then): a run_sweep there would start a cluster of
+    its own in every worker. A function of the script that a child process runs as its target,
+    the script's top level not on the stack, may call run_sweep."""
     frame = sys._getframe(1)
     while frame is not None:
-        if frame.f_globals.get("__name__") == "__mp_main__":
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == "__mp_main__":
             return True
         frame = frame.f_back
     return False

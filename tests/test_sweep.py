@@ -357,20 +357,35 @@ from nnac.exceptions import NnacError
 from nnac.sweep import run_sweep
 from nnac.sweep_spec import spec_from_tables
 
-spec = spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0, 1]})
-try:
-    run_sweep(spec, sys.argv[1], workers=2, progress=False)  # not under `if __name__ == ...`
-except NnacError as error:
-    sys.exit(f"caught: {error}")
-print("the sweep ran")
+
+def sweep():
+    spec = spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0, 1]})
+    try:
+        run_sweep(spec, sys.argv[1], workers=2, progress=False)
+    except NnacError as error:
+        sys.exit(f"caught: {error}")
+    print("the sweep ran")
+
+
 """
 
 
-def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path):
+DIRECT_CALL = """
+try:
+    run_sweep(spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0, 1]}),
+              sys.argv[1], workers=2, progress=False)
+except NnacError as error:
+    sys.exit(f"caught: {error}")
+"""
+
+
+@pytest.mark.parametrize("call", ["sweep()", DIRECT_CALL], ids=["in a function", "directly"])
+def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path, call):
+    """Called from the script's top level (directly or not), not under `if __name__ == ...`."""
     from nnac.sweep import UNGUARDED
 
     script = tmp_path / "unguarded.py"
-    script.write_text(UNGUARDED_SCRIPT, encoding="utf-8")
+    script.write_text(UNGUARDED_SCRIPT + call + "\n", encoding="utf-8")
     done = subprocess.run([sys.executable, str(script), str(tmp_path / "out")],
                           capture_output=True, text=True, timeout=120)  # fmt: skip
     assert done.returncode == 1 and "the sweep ran" not in done.stdout
@@ -419,3 +434,31 @@ def test_every_case_on_an_arm_reports_the_warnings_of_its_load(tmp_path):
     assert [row["status"] for row in rows] == ["complete", "complete", "refused"]
     assert all("breaks the triangle inequality" in row.get("warnings", "") for row in rows), rows
     assert rows[0]["warnings"] == rows[1]["warnings"] and rows[2]["message"]
+
+
+CHILD_SCRIPT = """
+import multiprocessing, sys
+from nnac.sweep import run_sweep
+from nnac.sweep_spec import spec_from_tables
+
+
+def sweep_in_a_child(out):  # this script's function, run as a spawned process's target
+    spec = spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0, 1]})
+    sys.exit(0 if run_sweep(spec, out, workers=1, progress=False).ran == 2 else 1)
+
+
+if __name__ == "__main__":
+    child = multiprocessing.get_context("spawn").Process(target=sweep_in_a_child, args=(sys.argv[1],))
+    child.start()
+    child.join(120)
+    print("child exit", child.exitcode)
+"""
+
+
+def test_a_function_of_the_script_run_in_a_spawned_process_may_sweep(tmp_path):
+    script = tmp_path / "child.py"
+    script.write_text(CHILD_SCRIPT, encoding="utf-8")
+    done = subprocess.run([sys.executable, str(script), str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=180)  # fmt: skip
+    assert done.stdout.strip() == "child exit 0", done.stderr
+    assert len(_rows(tmp_path / "out")) == 2
