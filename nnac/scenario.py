@@ -79,8 +79,6 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
 
 from __future__ import annotations
 
-import functools
-import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -91,6 +89,7 @@ from nnac.criteria import RedundancyCriterion
 from nnac.criterion_choice import AUTO, criterion_for
 from nnac.exceptions import ConfigurationError
 from nnac.robot import Robot
+from nnac.robot_cache import load_robot
 from nnac.tasks import Task
 from nnac.trajectories import (
     Circle,
@@ -119,27 +118,11 @@ STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "limit_guard", "kv", "l
 def _load_robot(
     name: str, tool: str | None, axes: str | None, locked: tuple | None, task: str
 ) -> Robot:
-    """One Robot per distinct load, so that its chosen start posture is computed once; the load's
-    warnings (about the URDF's inertias, friction, limits) come again with every use, so that each
-    case of a sweep reports them, whichever cases its worker ran before."""
-    robot, caught, seen = _loaded(name, tool, axes, locked, task)
-    for warning in caught:
-        warnings.warn_explicit(warning.message, warning.category, warning.filename,
-                               warning.lineno, registry=seen)  # fmt: skip
-    return robot
-
-
-@functools.lru_cache(maxsize=16)
-def _loaded(name: str, tool: str | None, axes: str | None, locked: tuple | None, task: str):
-    """The Robot, the warnings its load gave, and their registry (Python's "shown once" record)."""
+    """The arm for a task kind, loaded once per process (:mod:`nnac.robot_cache`: so that its
+    start posture is chosen once, and its load's warnings come with every use)."""
     if task not in TASKS:
         raise ConfigurationError("task", f"unknown {task!r}; valid: {', '.join(TASKS)}")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        robot = Robot.load(
-            name, tool, axes, None if locked is None else dict(locked), orientation=TASKS[task]
-        )
-    return robot, tuple(caught), {}
+    return load_robot(name, tool, axes, locked, TASKS[task])
 
 
 @dataclass(frozen=True)
