@@ -165,7 +165,8 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
 
     client, cluster = _connect(workers, scheduler)
     futures = {}
-    terminal = sys.stderr.isatty()
+    progress = progress and sys.stderr is not None  # none under pythonw, or a daemon's
+    terminal = progress and sys.stderr.isatty()
     # Not a daemon: interrupted, the process still waits for the import at exit, never cuts it.
     preloading = threading.Thread(target=load_figure_modules, name="nnac-sweep-preload")
     try:
@@ -253,10 +254,8 @@ def _connect(workers: int | None, scheduler: str | None):
                 n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
                 host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
             )  # fmt: skip
-        except RuntimeError as error:  # Dask's "Nanny failed to start.": a worker ended at once
-            raise ConfigurationError(
-                "local cluster", f"its worker processes did not start ({error})"
-            ) from None
+        except RuntimeError as error:  # Dask's "Nanny failed to start.", "Cluster failed to …"
+            raise ConfigurationError("local cluster", f"did not start ({error})") from error
     return Client(cluster), cluster
 
 

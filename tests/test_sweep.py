@@ -392,7 +392,7 @@ def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path
     lines = done.stderr.strip().splitlines()
     # each worker says why it stops; the main process's call fails with that in mind
     assert lines[:-1] == [UNGUARDED] * 2, done.stderr
-    assert lines[-1].startswith("caught: local cluster: its worker processes did not start")
+    assert lines[-1] == "caught: local cluster: did not start (Nanny failed to start.)"
 
 
 def test_progress_rewrites_one_line_on_a_terminal_and_writes_tenths_to_a_log():
