@@ -16,13 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from nnac.atomic import AtomicFile
+from nnac.exceptions import ConfigurationError
 from nnac.sweep_case import FIGURES
 
 #: The results table's columns besides the swept keys.
 LEADING = ("case", "case_key")
 TRAILING = (*FIGURES, "message", "warnings", "wall_time_s")
 RMS = "rms_error_last_5s_m"
-#: The figure's tick labels are cut to this many characters (their start and end, about "…").
+#: The figure's tick labels are cut to this many characters (their start and end, about "…"),
+#: before any numbering that tells equal ones apart.
 LABEL_CHARS = 24
 #: A swept key with more values than this labels every k-th, so that the labels do not overlap.
 MAX_LABELS = 40
@@ -126,11 +128,14 @@ def load_figure_modules():
 def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
     """``figure.png``: the RMS error of every case against each swept key's values, one row of axes
     per key (wider for more values, up to :data:`MAX_WIDTH`), each value labelled as
-    :func:`tick_labels` shortens it, at most :data:`MAX_LABELS` labels per key."""
-    Figure, save_figure = load_figure_modules()
-    from matplotlib.ticker import FuncFormatter, NullFormatter
+    :func:`tick_labels` shortens it, at most :data:`MAX_LABELS` labels per key.
 
-    plain = FuncFormatter(lambda value, _: f"{value:g}")
+    Raises:
+        ConfigurationError: no key or no row to draw.
+    """
+    if not keys or not rows:
+        raise ConfigurationError("figure", "needs at least one swept key and one row")
+    Figure, save_figure = load_figure_modules()
     groups = {key: sorted({str(row.get(key)) for row in rows}, key=_order) for key in keys}
     most = max(len(values) for values in groups.values())
     figure = Figure(figsize=(min(max(6.0, 2.0 + 0.3 * most), MAX_WIDTH), 0.4 + 3.4 * len(keys)))
@@ -149,15 +154,33 @@ def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
         labels = tick_labels(values)
         ax.set_xticks(list(shown), [labels[i] for i in shown], rotation=30, ha="right", fontsize=8)
         ax.set_xlim(-0.6, len(values) - 0.4)
-        # plain numbers (0.1, 4, 20), not 4×10⁰; within a decade the 2-9 ticks are labelled too
-        ax.yaxis.set_major_formatter(plain)
-        low, high = ax.get_ylim()
-        ax.yaxis.set_minor_formatter(plain if high < 10 * low else NullFormatter())
+        _error_axis(ax)
         ax.set_xlabel(key)
         ax.set_ylabel("RMS error, last 5 s [mm]")
         ax.grid(alpha=0.3, which="both")
     figure.suptitle("Each case (dots) and the median (bar) per swept value")
     save_figure(figure, path)
+
+
+def _error_axis(ax) -> None:
+    """Plain numbers on the logarithmic RMS axis (0.1, 4, 20; not 4×10⁰): within a decade every
+    tick labelled, within two the 2s and 5s too; a range of one value widened to show it."""
+    from matplotlib.ticker import FuncFormatter
+
+    low, high = ax.get_ylim()
+    if high < 1.5 * low:  # every case the same error, or a single case
+        ax.set_ylim(low / 1.5, high * 1.5)
+        low, high = ax.get_ylim()
+    digits = set(range(1, 10)) if high < 10 * low else {1, 2, 5} if high < 100 * low else {1}
+
+    def label(value: float, _) -> str:
+        if not value > 0:
+            return ""
+        leading = round(value / 10 ** math.floor(math.log10(value) + 1e-9))
+        return f"{value:g}" if leading in digits else ""
+
+    ax.yaxis.set_major_formatter(FuncFormatter(label))
+    ax.yaxis.set_minor_formatter(FuncFormatter(label))
 
 
 def tick_labels(values: list[str]) -> list[str]:
@@ -168,6 +191,7 @@ def tick_labels(values: list[str]) -> list[str]:
     and its end about a "…". Should two labels still read the same, each is prefixed with its
     position (from 1).
     """
+    values = [value if value else '""' for value in values]  # an empty value, seen
     parts = [[part for part in re.split(r"[/\\]", value) if part] or [value] for value in values]
     labels = list(values)
     for depth in range(1, max((len(p) for p in parts), default=0) + 1):

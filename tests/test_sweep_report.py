@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from nnac import plots
+from nnac.exceptions import ConfigurationError
 from nnac.sweep_report import LABEL_CHARS, MAX_LABELS, tick_labels, write_figure
 
 
@@ -71,6 +72,44 @@ def test_the_error_axis_reads_plain_numbers_within_a_decade(drawn, tmp_path):
     shown |= set(axis.get_major_formatter().format_ticks(axis.get_majorticklocs()))
     assert {"4", "5", "6"} <= shown  # not 4×10⁰
     assert not any("10^" in text or "times" in text for text in shown)
+
+
+def _error_labels(ax) -> list[str]:
+    axis = ax.yaxis
+    low, high = ax.get_ylim()
+    ticks = sorted(list(axis.get_majorticklocs()) + list(axis.get_minorticklocs()))
+    shown = axis.get_major_formatter().format_ticks([t for t in ticks if low <= t <= high])
+    return [text for text in shown if text]
+
+
+def test_the_error_axis_labels_the_2s_and_5s_within_two_decades(drawn, tmp_path):
+    # 1.5 to 60.5 mm: between one and two decades
+    rows = [
+        {"controller.seed": seed, "rms_error_last_5s_m": (1.5 + seed) * 1e-3} for seed in range(60)
+    ]
+    write_figure(tmp_path / "figure.png", ("controller.seed",), rows)
+    assert _error_labels(drawn[0].axes[0]) == ["2", "5", "10", "20", "50"]
+
+
+def test_one_error_for_every_case_still_spans_a_readable_range(drawn, tmp_path):
+    rows = [{"controller.seed": seed, "rms_error_last_5s_m": 4e-3} for seed in range(3)]
+    write_figure(tmp_path / "figure.png", ("controller.seed",), rows)
+    low, high = drawn[0].axes[0].get_ylim()
+    assert low < 4.0 / 1.4 and high > 4.0 * 1.4
+    assert "4" in _error_labels(drawn[0].axes[0])
+
+
+def test_a_figure_needs_a_key_and_a_row(tmp_path):
+    with pytest.raises(
+        ConfigurationError, match="figure: needs at least one swept key and one row"
+    ):
+        write_figure(tmp_path / "figure.png", (), [{"rms_error_last_5s_m": 1e-3}])
+    with pytest.raises(ConfigurationError, match="figure: needs at least one"):
+        write_figure(tmp_path / "figure.png", ("controller.seed",), [])
+
+
+def test_an_empty_value_gets_a_visible_label():
+    assert tick_labels(["", "a"]) == ['""', "a"]
 
 
 def test_a_sweep_with_no_finite_error_still_draws_its_figure(tmp_path):
