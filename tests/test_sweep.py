@@ -462,3 +462,9 @@ def test_a_function_of_the_script_run_in_a_spawned_process_may_sweep(tmp_path):
                           capture_output=True, text=True, timeout=180)  # fmt: skip
     assert done.stdout.strip() == "child exit 0", done.stderr
     assert len(_rows(tmp_path / "out")) == 2
+
+
+def test_a_sweep_with_no_stderr_runs_without_progress(tmp_path, monkeypatch):
+    monkeypatch.setattr(sys, "stderr", None)  # pythonw, a daemon
+    spec = spec_from_tables(SHORT, {"controller.seed": [0, 1]})
+    assert run_sweep(spec, tmp_path / "out", workers=1, progress=True).ran == 2
