@@ -3,9 +3,9 @@
 :func:`run_case` is all a worker needs: it is a plain module function (Dask ships it by reference),
 takes the case's scenario tables (a small dict) and returns its row of results. The robot is built
 once per worker process and reused by every case on the same arm (:mod:`nnac.robot_cache`, which
-also gives each case the warnings of the arm's load), so nothing heavy travels per case. A case that nnac refuses, that diverges, or that
-fails in any other way is a row with its status and message, never an exception that stops the
-sweep.
+also gives each case the warnings of the arm's load), so nothing heavy travels per case. A case
+that nnac refuses, that diverges, or that fails in any other way is a row with its status and
+message, never an exception that stops the sweep.
 """
 
 from __future__ import annotations

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nnac import Robot
+from nnac.catalog import shipped_robots_dir
 from nnac.criteria import RedundancyCriterion
 
 
@@ -25,6 +26,20 @@ def planar3r() -> Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@pytest.fixture
+def odd_arm(tmp_path) -> str:
+    """The path of the planar arm with a first link whose inertia no rigid body has (I1 + I2 <
+    I3): a warning as it loads. Its own file, so no earlier load of it is cached."""
+    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
+    first = 'ixx="0.001" ixy="0" ixz="0" iyy="0.041666666666666664"'
+    assert first in text
+    urdf = tmp_path / "odd_inertia.urdf"
+    urdf.write_text(
+        text.replace(first, 'ixx="0.001" ixy="0" ixz="0" iyy="0.001"'), encoding="utf-8"
+    )
+    return str(urdf)
 
 
 def random_configuration(robot: Robot, rng: np.random.Generator, spread: float = 1.5) -> np.ndarray:

@@ -7,25 +7,10 @@ import warnings
 
 import pytest
 
-from nnac.catalog import shipped_robots_dir
 from nnac.exceptions import FrameNotFoundError
 from nnac.robot_cache import cached_loads, load_robot
 
 INERTIA = "breaks the triangle inequality"
-
-
-@pytest.fixture
-def odd_arm(tmp_path):
-    """The planar arm with a first link whose inertia no rigid body has (I1 + I2 < I3): a
-    warning as it loads. Its own file, so no earlier load of it is cached."""
-    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
-    first = 'ixx="0.001" ixy="0" ixz="0" iyy="0.041666666666666664"'
-    assert first in text
-    urdf = tmp_path / "odd_inertia.urdf"
-    urdf.write_text(
-        text.replace(first, 'ixx="0.001" ixy="0" ixz="0" iyy="0.001"'), encoding="utf-8"
-    )
-    return str(urdf)
 
 
 def _load(urdf: str, tool: str = "tool"):

@@ -416,19 +416,10 @@ def test_a_sweep_whose_stderr_is_not_a_terminal_logs_whole_lines(tmp_path, capsy
     assert err.splitlines() == [f"nnac: {n}/12 cases" for n in (2, 3, 4, 5, 6, 8, 9, 10, 11, 12)]
 
 
-def test_every_case_on_an_arm_reports_the_warnings_of_its_load(tmp_path):
+def test_every_case_on_an_arm_reports_the_warnings_of_its_load(odd_arm):
     """A worker loads each arm once; the load's warnings still reach every case's row, so that a
     row does not depend on which cases its worker ran before."""
-    from nnac.catalog import shipped_robots_dir
-
-    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
-    first = 'ixx="0.001" ixy="0" ixz="0" iyy="0.041666666666666664"'
-    assert first in text
-    urdf = tmp_path / "odd_inertia.urdf"  # I1 + I2 < I3: a warning as the arm loads
-    urdf.write_text(
-        text.replace(first, 'ixx="0.001" ixy="0" ixz="0" iyy="0.001"'), encoding="utf-8"
-    )
-    table = {"robot": {"urdf": str(urdf), "tool": "tool", "axes": "xz"}, **SHORT}
+    table = {"robot": {"urdf": odd_arm, "tool": "tool", "axes": "xz"}, **SHORT}
     rows = [run_case({**table, "controller": {"seed": seed}}) for seed in (0, 1)]
     rows.append(run_case({**table, "controller": {"kv": 1e9}}))  # refused, with its message
     assert [row["status"] for row in rows] == ["complete", "complete", "refused"]
