@@ -16,36 +16,63 @@ from matplotlib.figure import Figure
 from nnac.atomic import AtomicFile
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.log import SimulationLog
+from nnac.path_plane import PathView, path_view, task_positions
 from nnac.robot import Robot
 
-_ROWS = {"x": 0, "y": 1, "z": 2}
-
-
-def _plane_axes(axes: str) -> tuple[str, str]:
-    """The two world axes a figure is drawn in: the first two task axes (x, z for a 3-D task)."""
-    if len(axes) >= 3:
-        return "x", "z"
-    if len(axes) == 2:
-        return axes[0], axes[1]
-    return axes[0], "z" if axes[0] != "z" else "x"
+_VIEW_NOTES = {
+    "planar": "in the path's plane",
+    "line": "in the line's vertical plane",
+    "point": "3-D: the target holds still",
+    "spatial": "3-D: the path is not planar",
+}
 
 
 def plot_tool_path(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
-    """Desired and actual tool path in the task plane (the paper's fig. 1). Returns the file."""
+    """Desired and actual tool path in its plane (the paper's fig. 1). Returns the file.
+
+    See :func:`draw_tool_path` for the plane.
+    """
+    return save_figure(draw_tool_path(log, title), path)
+
+
+def draw_tool_path(log: SimulationLog, title: str | None = None) -> Figure:
+    """The figure of :func:`plot_tool_path`: desired (dashed) and actual tool positions [m].
+
+    A task of two axes is drawn in them (the planar arm's x, z); a spatial task in its desired
+    path's own plane, or in 3-D where the path has none (:func:`nnac.path_plane.path_view`), the
+    title saying which; a pose task's orientation rows are left out. A task of one axis is drawn
+    against time.
+    """
     axes = log.metadata.get("axes", "xz")
-    first, second = _plane_axes(axes)
-    i, j = axes.index(first), axes.index(second)
-    figure, ax = _figure(5.5, 5)
-    ax.plot(log.xd[:, i], log.xd[:, j], "k--", lw=1.2, label="desired")
-    ax.plot(log.x[:, i], log.x[:, j], color="tab:blue", lw=1.0, label="tool")
-    ax.plot(log.x[0, i], log.x[0, j], "o", color="tab:green", label="start")
-    ax.set_xlabel(f"{first} [m]")
-    ax.set_ylabel(f"{second} [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    if len(axes) == 1:
+        return _draw_tool_coordinate(log, axes, title)
+    view = path_view(log.xd, axes)
+    desired = view.project(task_positions(log.xd, axes))
+    tool = view.project(task_positions(log.x, axes))
+    figure, ax = _view_figure(view, 5.5, 5)
+    ax.plot(*desired.T, "k--", lw=1.2, label="desired")
+    ax.plot(*tool.T, color="tab:blue", lw=1.0, label="tool")
+    ax.plot(*tool[:1].T, "o", color="tab:green", label="start")
+    _label_axes(ax, view)
     ax.legend(loc="best")
-    ax.set_title(title or f"Tool path, {log.metadata.get('robot', '')}")
+    note = f" ({_VIEW_NOTES[view.shape]})" if view.shape in _VIEW_NOTES else ""
+    ax.set_title(title or f"Tool path, {log.metadata.get('robot', '')}{note}")
     ax.grid(alpha=0.3)
-    return save_figure(figure, path)
+    return figure
+
+
+def _draw_tool_coordinate(log: SimulationLog, axis: str, title: str | None) -> Figure:
+    """A task of one axis: its desired and actual coordinate [m] against time [s]."""
+    figure, ax = _figure(7, 3.5)
+    ax.plot(log.t, log.xd[:, 0], "k--", lw=1.2, label="desired")
+    ax.plot(log.t, log.x[:, 0], color="tab:blue", lw=1.0, label="tool")
+    ax.plot(log.t[:1], log.x[:1, 0], "o", color="tab:green", label="start")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel(f"{axis} [m]")
+    ax.legend(loc="best")
+    ax.set_title(title or f"Tool position, {log.metadata.get('robot', '')}")
+    ax.grid(alpha=0.3)
+    return figure
 
 
 def joint_points(robot: Robot, q: np.ndarray) -> np.ndarray:
@@ -60,27 +87,58 @@ def joint_points(robot: Robot, q: np.ndarray) -> np.ndarray:
 def plot_configurations(
     log: SimulationLog, robot: Robot, path: str | Path, every: float = 0.5, title: str | None = None
 ) -> Path:
-    """The arm drawn every ``every`` seconds over the run (the paper's fig. 2). Returns the file."""
-    first, second = _plane_axes(robot.axes)
-    a, b = _ROWS[first], _ROWS[second]
+    """The arm drawn every ``every`` seconds over the run (the paper's fig. 2). Returns the file.
+
+    See :func:`draw_configurations` for the plane.
+    """
+    return save_figure(draw_configurations(log, robot, every, title), path)
+
+
+def draw_configurations(
+    log: SimulationLog, robot: Robot, every: float = 0.5, title: str | None = None
+) -> Figure:
+    """The figure of :func:`plot_configurations`: the arm's base, joints and tool [m] every
+    ``every`` seconds [s], over the desired path (dashed).
+
+    Drawn in the plane of :func:`draw_tool_path` (the task axes, or a spatial task's path plane:
+    the arm projected on it), or in 3-D where that figure is.
+    """
+    view = path_view(log.xd, robot.axes)
     stride = max(1, round(every / max(log.t[1] - log.t[0], 1e-12))) if log.t.size > 1 else 1
     rows = np.arange(0, log.t.size, stride)
     colours = matplotlib.colormaps["viridis"](np.linspace(0, 1, rows.size))
-    figure, ax = _figure(5.5, 5)
+    figure, ax = _view_figure(view, 5.5, 5)
     for colour, k in zip(colours, rows):
-        points = joint_points(robot, log.q[k])
-        ax.plot(points[:, a], points[:, b], "-o", color=colour, lw=0.8, ms=2, alpha=0.8)
-    task_i = robot.axes.index(first) if first in robot.axes else None
-    task_j = robot.axes.index(second) if second in robot.axes else None
-    if task_i is not None and task_j is not None:
-        ax.plot(log.xd[:, task_i], log.xd[:, task_j], "k--", lw=1.0, label="desired path")
+        points = view.project(joint_points(robot, log.q[k]))
+        ax.plot(*points.T, "-o", color=colour, lw=0.8, ms=2, alpha=0.8)
+    if view.uses_only(robot.axes):  # not for a task of one axis: its path has no second row
+        desired = view.project(task_positions(log.xd, robot.axes))
+        ax.plot(*desired.T, "k--", lw=1.0, label="desired path")
         ax.legend(loc="best")
-    ax.set_xlabel(f"{first} [m]")
-    ax.set_ylabel(f"{second} [m]")
-    ax.set_aspect("equal", adjustable="datalim")
+    _label_axes(ax, view)
     ax.set_title(title or f"Configurations every {every:g} s (dark: start, light: end)")
     ax.grid(alpha=0.3)
-    return save_figure(figure, path)
+    return figure
+
+
+def _view_figure(view: PathView, width: float, height: float):
+    """A figure [in] and its axes: plain for a plane, 3-D for a view without one."""
+    if not view.three_d:
+        return _figure(width, height)
+    figure = Figure(figsize=(width, height))
+    return figure, figure.add_subplot(projection="3d")
+
+
+def _label_axes(ax, view: PathView) -> None:
+    """Axis labels from the view, and equal scales on every axis."""
+    labels = view.labels()
+    ax.set_xlabel(labels[0])
+    ax.set_ylabel(labels[1])
+    if view.three_d:
+        ax.set_zlabel(labels[2])
+        ax.set_aspect("equal")
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
 
 
 def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None = None) -> Path:
