@@ -1,8 +1,9 @@
 """Arms to try nnac on: the serial arms of example-robot-data with a tool frame each, and random arms.
 
-Nothing here is tuned per arm: an entry says only which file, which frame and which task axes, what a
-user would type after ``nnac run --urdf``. The tests, ``benchmarks/zero_tuning.py`` and anyone writing
-a criterion can run the same controller on all of them.
+Nothing here is tuned per arm: an entry says only which file, which frame and which task axes, what
+a user would type after ``nnac run --urdf`` (or, by the arm's name, after ``nnac run --robot``).
+The tests, ``benchmarks/zero_tuning.py`` and anyone writing a criterion can run the same controller
+on all of them.
 
 Random arms (:func:`random_arm_urdf`) are serial chains of revolute joints with links of 0.1–0.5 m
 and 0.3–4 kg (rods of radius 4 cm), each joint's axis one of the base axes and each link leaving its
@@ -18,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nnac.catalog import example_robot_data_dir
+from nnac import catalog
 
 GRAVITY = 9.81
 #: The weakest joint of a random arm has at least this share of the shoulder's stretched-out torque
@@ -43,71 +44,15 @@ class ArmEntry:
     axes: str
 
 
-# name, file under example-robot-data/robots, tool frame, axes. Joints off the base→tool chain (a
-# gripper's, the other arm's, a mobile base's) are locked by nnac itself.
-_EXAMPLE_ROBOT_DATA = (
-    ("ur3", "ur_description/urdf/ur3_robot.urdf", "tool0", "xyz"),
-    ("ur3_limited", "ur_description/urdf/ur3_joint_limited_robot.urdf", "tool0", "xyz"),
-    ("ur5", "ur_description/urdf/ur5_robot.urdf", "tool0", "xyz"),
-    ("ur10", "ur_description/urdf/ur10_robot.urdf", "tool0", "xyz"),
-    ("ur10_limited", "ur_description/urdf/ur10_joint_limited_robot.urdf", "tool0", "xyz"),
-    ("panda", "panda_description/urdf/panda.urdf", "panda_hand_tcp", "xyz"),
-    ("xarm7", "xarm_description/urdf/xarm7.urdf", "link_eef", "xyz"),
-    ("kinova", "kinova_description/robots/kinova.urdf", "j2s6s200_end_effector", "xyz"),
-    ("so101", "so_arm_description/urdf/so101.urdf", "gripper_frame_link", "xyz"),
-    ("so100", "so_arm_description/urdf/so100.urdf", "gripper", "xyz"),
-    ("z1", "z1_description/urdf/z1.urdf", "gripperStator", "xyz"),
-    ("talos_left_arm", "talos_data/robots/talos_left_arm.urdf", "gripper_left_base_link", "xyz"),
-    ("baxter_left_arm", "baxter_description/urdf/baxter.urdf", "left_gripper", "xyz"),
-    ("tiago_arm", "tiago_description/robots/tiago.urdf", "arm_tool_link", "xyz"),
-    ("pr2_right_arm", "pr2_description/urdf/pr2.urdf", "r_gripper_tool_frame", "xyz"),
-    (
-        "anymal_kinova_arm",
-        "anymal_b_simple_description/robots/anymal-kinova.urdf",
-        "j2s6s200_end_effector",
-        "xyz",
-    ),
-    ("b1_z1_arm", "b1_description/urdf/b1-z1.urdf", "gripperStator", "xyz"),
-    ("centauro_arm", "centauro_description/urdf/centauro.urdf", "arm1_8", "xyz"),
-    ("icub_left_arm", "icub_description/robots/icub_reduced.urdf", "l_hand", "xyz"),
-    ("romeo_left_arm", "romeo_description/urdf/romeo_small.urdf", "l_wrist", "xyz"),
-    (
-        "hextilt_arm",
-        "hextilt_description/urdf/hextilt_flying_arm_5.urdf",
-        "flying_arm_5__gripper",
-        "xyz",
-    ),
-    ("finger_edu", "finger_edu_description/robots/finger_edu.urdf", "finger_tip_link", "xyz"),
-    (
-        "allegro_index",
-        "allegro_hand_description/urdf/allegro_right_hand.urdf",
-        "link_3.0_tip",
-        "xyz",
-    ),
-    ("solo12_leg", "solo_description/robots/solo12.urdf", "FL_FOOT", "xyz"),
-    ("a1_leg", "a1_description/urdf/a1.urdf", "FR_foot", "xyz"),
-    ("twodofs", "asr_twodof_description/urdf/TwoDofs.urdf", "Tip", "xy"),
-    (
-        "double_pendulum",
-        "double_pendulum_description/urdf/double_pendulum_simple.urdf",
-        "link3",
-        "yz",
-    ),
-    (
-        "borinot_arm",
-        "borinot_description/urdf/borinot_flying_arm_2.urdf",
-        "flying_arm_2__ee",
-        "xz",
-    ),
-)
-
-
 def example_robot_data_arms() -> list[ArmEntry]:
-    """The serial arms of example-robot-data, each with a tool frame and task axes."""
-    root = example_robot_data_dir() / "example-robot-data" / "robots"
-    return [
-        ArmEntry(name, root / file, tool, axes) for name, file, tool, axes in _EXAMPLE_ROBOT_DATA
-    ]
+    """The serial arms of example-robot-data, each with a tool frame and task axes.
+
+    The table is the catalog's (:func:`nnac.catalog.example_robot_data_names`): each arm here
+    is also ``nnac.Robot.load(name)``. Joints off the base→tool chain (a gripper's, the other
+    arm's, a mobile base's) are locked by nnac itself.
+    """
+    specs = [catalog.resolve(name) for name in catalog.example_robot_data_names()]
+    return [ArmEntry(spec.name, spec.urdf, spec.tool_frame, spec.axes) for spec in specs]
 
 
 def _rod_inertia(mass: float, length: float, along: int, radius: float = 0.04) -> np.ndarray:

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from nnac import ConfigurationError, UrdfError
-from nnac.catalog import robot_names
+from nnac.catalog import preset_names, robot_names
 from nnac.cli import main
 from nnac.exceptions import NnacWarning
 from nnac.presets import scenario_for
@@ -22,7 +22,7 @@ from nnac.simulation import SimulationLog
 STRATEGIES = ("cartesian", "augmented")
 
 
-@pytest.mark.parametrize("name", robot_names())
+@pytest.mark.parametrize("name", preset_names())  # the others: tests/test_zero_tuning.py
 @pytest.mark.parametrize("strategy", STRATEGIES)
 @pytest.mark.parametrize("trajectory", ["circle", "line"])
 def test_every_named_robot_runs_a_short_closed_loop(name, strategy, trajectory):
@@ -185,7 +185,10 @@ def test_every_catalog_mesh_resolves():
     from nnac import Robot
 
     for name in robot_names():
-        for files in Robot.load(name).visual_meshes().values():
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # three files of example-robot-data warn on inertias
+            robot = Robot.load(name)
+        for files in robot.visual_meshes().values():
             assert all(path.is_file() for path in files)
 
 

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from nnac import Robot, UrdfError
-from nnac.catalog import resolve, robot_names
+from nnac.catalog import preset_names, resolve
 from nnac.cli import main
 from nnac.collection import example_robot_data_arms, random_arms
 from nnac.exceptions import NnacWarning
@@ -345,7 +345,7 @@ ALLOWED_WARNINGS = {"allegro_index", "pr2_right_arm", "romeo_left_arm"}  # their
 
 def test_every_collection_catalog_and_random_arm_passes_the_checks_and_finds_its_meshes(tmp_path):
     entries = [(e.name, e.urdf, e.tool) for e in example_robot_data_arms()]
-    entries += [(f"catalog {n}", resolve(n).urdf, resolve(n).tool_frame) for n in robot_names()]
+    entries += [(f"catalog {n}", resolve(n).urdf, resolve(n).tool_frame) for n in preset_names()]
     entries += [(e.name, e.urdf, e.tool) for e in random_arms(tmp_path, 20)]
     warned = set()
     for name, urdf, tool in entries:

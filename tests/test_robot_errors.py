@@ -177,7 +177,8 @@ def test_bad_task_axes(tmp_path, axes, message):
 def test_unknown_robot_name_lists_known_ones():
     with pytest.raises(
         UnknownRobotError,
-        match=r"unknown robot 'pandaa'; known robots: 'planar3r', 'panda', 'ur5', 'xarm7'",
+        match=r"unknown robot 'pandaa'; known robots: a1_leg, .*, kinova, panda, planar3r, .*, "
+        r"xarm7, z1 \(nnac info --list describes each\), or give the path of a URDF file$",
     ):
         Robot.load("pandaa")
 
