@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from nnac.catalog import robot_names
+from nnac.catalog import preset_names
 from nnac.presets import scenario_for
 
 
@@ -50,7 +50,7 @@ def main() -> None:
         "| steps at a joint limit | max \\|h\\|, last 5 s | mean Ω | max Ω | wall s per sim s |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for name in robot_names():
+    for name in preset_names():
         scenario = replace(scenario_for(name), duration=args.duration)
         for kind in ("cartesian", "augmented"):
             lines.append(row(name, kind, scenario))

@@ -143,7 +143,7 @@ def jitter_reference(p50_us: float, calls: int = 5000) -> tuple[float, float]:
 
 def per_arm(duration: float, repeats: int) -> list[str]:
     """The per-arm markdown table (rows as strings)."""
-    from nnac.catalog import robot_names
+    from nnac.catalog import preset_names
     from nnac.presets import scenario_for
 
     rows = [
@@ -152,7 +152,7 @@ def per_arm(duration: float, repeats: int) -> list[str]:
         "|---|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(rows), flush=True)
-    for name in robot_names():
+    for name in preset_names():
         base = replace(scenario_for(name), duration=duration)
         steps = round(duration / base.period)
         with warnings.catch_warnings():

@@ -150,6 +150,5 @@ def _check_robot(name: str, index: int, where: str) -> None:
         return
     raise ConfigurationError(
         f"sweep case {index} ({where})",
-        f"robot {name!r} is neither a catalog name ({', '.join(catalog.robot_names())}) nor a "
-        "URDF file",
+        f"robot {name!r} is neither a name nnac knows (nnac info --list) nor a URDF file",
     )

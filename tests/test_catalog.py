@@ -86,7 +86,7 @@ def test_a_named_arms_tool_and_axes_are_defaults_the_user_overrides(tmp_path):
 def test_a_sweep_takes_the_names_of_the_collection():
     spec = spec_from_tables({}, {"robot.name": ["kinova", "so101", "double_pendulum"]})
     assert [case.table["robot"]["name"] for case in spec.cases] == ["kinova", "so101", "double_pendulum"]  # fmt: skip
-    with pytest.raises(ConfigurationError, match=r"robot 'kinovaa' is neither a catalog name"):
+    with pytest.raises(ConfigurationError, match=r"robot 'kinovaa' is neither a name nnac knows"):
         spec_from_tables({}, {"robot.name": ["kinova", "kinovaa"]})
 
 

@@ -80,7 +80,7 @@ def test_a_grid_combines_every_value_and_zip_pairs_them():
          r"^sweep: zipped lists must have one length, got controller.seed 2, controller.kv 1$"),
         ({"mode": "cross", "controller.seed": [0]}, r"^sweep.mode: unknown 'cross'; valid: grid, zip$"),
         ({}, r"^sweep: names no key to sweep"),
-        ({"robot.name": ["panda", "no_such_arm"]}, r"robot 'no_such_arm' is neither a catalog name"),
+        ({"robot.name": ["panda", "no_such_arm"]}, r"robot 'no_such_arm' is neither a name nnac knows"),
         ({"controller.seed": list(range(400)), "controller.kv": list(range(1, 400))},
          r"^sweep: 159600 cases, more than the 100000 a sweep takes$"),
     ],
