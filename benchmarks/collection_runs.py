@@ -15,9 +15,10 @@ from nnac.collection import example_robot_data_arms, random_arms
 
 
 def arguments(description: str, default_out: str) -> argparse.Namespace:
-    """``--random N --duration S --jobs J --out FILE``, parsed."""
+    """``--random N --first-seed K --duration S --jobs J --out FILE``, parsed."""
     parser = argparse.ArgumentParser(description=description)
-    parser.add_argument("--random", type=int, default=30, help="random arms (seeds 0…)")
+    parser.add_argument("--random", type=int, default=30, help="random arms (seeds K…)")
+    parser.add_argument("--first-seed", type=int, default=0, help="the first random arm's seed")
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--jobs", type=int, default=2)
     parser.add_argument("--out", type=Path, default=Path(default_out))
@@ -27,7 +28,7 @@ def arguments(description: str, default_out: str) -> argparse.Namespace:
 def arms(args: argparse.Namespace) -> list:
     """Every arm of example-robot-data, then ``args.random`` random arms written to a fresh folder."""
     folder = Path(tempfile.mkdtemp(prefix="nnac-random-arms-"))
-    return example_robot_data_arms() + random_arms(folder, args.random)
+    return example_robot_data_arms() + random_arms(folder, args.random, args.first_seed)
 
 
 def arm_rows(

@@ -1,9 +1,13 @@
-"""Arms nobody tuned: every arm of nnac.collection and random arms, both strategies, nothing but the URDF.
+"""Arms nobody tuned: every arm of nnac.collection and random arms, the default strategy, nothing but the URDF.
 
-    python benchmarks/zero_tuning.py [--random 30] [--duration 20] [--out docs/zero_tuning.md]
+    python benchmarks/zero_tuning.py [--random 30] [--first-seed 0] [--duration 20]
+                                     [--out docs/zero_tuning.md]
 
-Each arm runs as ``nnac run --urdf FILE --tool FRAME --axes AXES --strategy both`` would run it: the
-start posture, the path, the integrator and the gains are nnac's own choice. For each run: the RMS tool
+Each arm runs as ``nnac run --urdf FILE --tool FRAME --axes AXES`` runs it: the strategy (auto:
+strategy 2 where the arm is redundant for its task, else 1), the start posture, the path, the
+integrator and the gains are nnac's own choice. A redundant arm also runs strategy 1
+(``--strategy cartesian``), the paper's τ = Jᵀu, as the reference its Ω is compared with; that row
+is listed, and counted apart. For each run: the RMS tool
 error over the last 5 s, the share of steps whose torque the effort limits clipped, the mean of the
 strategy-2 criterion Ω along the run (the rest posture at the start with its guard at the joint
 limits, evaluated on strategy 1's joints too), and the chosen bandwidth, K_v and Γ_H. A run passes
@@ -26,11 +30,10 @@ from nnac.exceptions import NnacError, SimulationDivergedError
 from nnac.presets import scenario_for
 from nnac.scenario_file import apply_overrides
 
-STRATEGIES = ("cartesian", "augmented")
-
 
 def run_arm(entry, duration: float) -> list[dict]:
-    """Both strategies (strategy 1 alone without redundancy) of one arm; one dict per run."""
+    """The default strategy of one arm, then strategy 1 where that was strategy 2; one dict per
+    run (``default`` says which is the default's)."""
     base = apply_overrides(
         scenario_for(str(entry.urdf)), {"robot": {"tool": entry.tool, "axes": entry.axes}}
     )
@@ -42,12 +45,13 @@ def run_arm(entry, duration: float) -> list[dict]:
             robot = base.robot()
         except NnacError as error:
             return [{"arm": entry.name, "strategy": "—", "refused": str(error)}]
-        kinds = STRATEGIES if robot.n > robot.m else STRATEGIES[:1]
+        default = base.strategy_choice(robot)[0]
+        kinds = [default] + (["cartesian"] if default == "augmented" else [])
         criterion = None
         for kind in kinds:
-            row = {"arm": entry.name, "strategy": kind, "n": robot.n}
+            row = {"arm": entry.name, "strategy": kind, "n": robot.n, "default": kind == default}
             try:
-                prepared = base.with_strategy(kind).prepare()
+                prepared = (base if kind == default else base.with_strategy(kind)).prepare()
             except NnacError as error:
                 rows.append({**row, "refused": str(error)})
                 continue
@@ -99,12 +103,13 @@ def verdict(row: dict, rows: list[dict]) -> str:
 
 
 def markdown(row: dict, rows: list[dict]) -> str:
+    strategy = row["strategy"] + (" (default)" if row.get("default") else " (reference)")
     if "refused" in row:
-        return f"| {row['arm']} | {row['strategy']} | refused: {row['refused'][:160]} ||||||||"
+        return f"| {row['arm']} | {strategy} | refused: {row['refused'][:160]} ||||||||"
     omega = f"{row['omega_mean']:.3g}" if "omega_mean" in row else "—"
     gamma = row["gamma_h"]
     return (
-        f"| {row['arm']} | {row['strategy']} | {row['n']} | {row['reach']:.2f} | "
+        f"| {row['arm']} | {strategy} | {row['n']} | {row['reach']:.2f} | "
         f"{row['radius']:.3f} | {row['rms_mm']:.2f} | {row['clipped']:.1f} | "
         f"{row['stopped']:.1f} | {omega} | "
         f"{row['omega']:.3g} | {row['kv'][0]:.3g}–{row['kv'][1]:.3g} | "
@@ -121,19 +126,29 @@ def main() -> None:
         "mean Ω | ω [rad/s] | K_v [N·s/m] | Γ_H | result |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    counts = {"pass": 0, "refused": 0, "total": 0}
+    counts = {key: 0 for key in ("pass", "refused", "total", "reference", "reference_pass")}
+    failing = []
     for rows in arm_rows(run_arm, entries, args):
         for row in rows:
             lines.append(markdown(row, rows))
             result = verdict(row, rows)
-            counts["total"] += 1
-            counts["pass"] += result == "pass"
-            counts["refused"] += result == "refused"
+            if row.get("default", True):
+                counts["total"] += 1
+                counts["pass"] += result == "pass"
+                counts["refused"] += result == "refused"
+                if result != "pass":
+                    failing.append(row["arm"])
+            else:
+                counts["reference"] += 1
+                counts["reference_pass"] += result == "pass"
             print(lines[-1], flush=True)
     summary = (
-        f"{counts['pass']} of {counts['total']} runs pass, {counts['refused']} refused before "
-        f"simulating ({len(entries)} arms: {len(entries) - args.random} of example-robot-data, "
-        f"{args.random} random; {args.duration:g} s each)"
+        f"With the default strategy {counts['pass']} of {counts['total']} arms pass, "
+        f"{counts['refused']} refused before simulating ({len(entries)} arms: "
+        f"{len(entries) - args.random} of example-robot-data, {args.random} random from seed "
+        f"{args.first_seed}; {args.duration:g} s each); strategy 1, the reference on the "
+        f"{counts['reference']} redundant arms, passes {counts['reference_pass']}."
+        + (f" Not passing: {', '.join(failing)}." if failing else "")
     )
     lines += ["", summary]
     print(lines[-1])

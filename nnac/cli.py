@@ -16,9 +16,8 @@ import re
 import sys
 from pathlib import Path
 
-from nnac.catalog import robot_names
 from nnac.criterion_choice import CRITERIA
-from nnac.exceptions import ConfigurationError, NnacError
+from nnac.exceptions import ConfigurationError, NnacError, NnacWarning
 from nnac.presets import scenario_for
 from nnac.scenario import GAIN_MODES, TASKS, Scenario, default_scenario
 from nnac.scenario_file import apply_overrides, load_scenario, validated
@@ -65,7 +64,7 @@ def _run_parser(commands) -> None:
         "--scenario", type=Path, help="a TOML scenario file (options below override it)"
     )
     where = run.add_argument_group("robot")
-    where.add_argument("--robot", help=f"catalog name ({', '.join(robot_names())}) or URDF path")
+    where.add_argument("--robot", help="a name from `nnac info --list`, or a URDF path")
     where.add_argument("--urdf", type=Path, help="a URDF file (instead of --robot)")
     where.add_argument("--tool", help="tool frame name")
     where.add_argument("--axes", help="task axes, e.g. xz or xyz")
@@ -91,9 +90,11 @@ def _run_parser(commands) -> None:
     path.add_argument("--orientation-duration", type=float,
                       help="time of that turn [s] (default 2)")  # fmt: skip
     strategy = run.add_argument_group("strategy")
-    strategy.add_argument("--strategy", choices=["cartesian", "augmented", "both"],
-                          help="1: cartesian (default); 2: augmented, h = Nᵀ∇Ω driven to zero; "
-                          "both: run the two and compare (the paper's figs. 3–6)")  # fmt: skip
+    strategy.add_argument("--strategy", choices=["auto", "cartesian", "augmented", "both"],
+                          help="auto (default): 2 where the arm is redundant for its task, else 1 "
+                          "(the paper's planar3r scenario: 1); cartesian: 1, τ = Jᵀu; augmented: "
+                          "2, h = Nᵀ∇Ω driven to zero; both: run the two and compare (the "
+                          "paper's figs. 3–6)")  # fmt: skip
     strategy.add_argument("--criterion", choices=list(CRITERIA), help="Ω for strategy 2")
     strategy.add_argument("--weights", type=_numbers,
                           help="rest_posture weights, one or one per joint")  # fmt: skip
@@ -181,8 +182,11 @@ def _parser() -> argparse.ArgumentParser:
     sweep.add_argument("--keep-logs", action="store_true", help="keep each case's log")
     sweep.add_argument("--quiet", action="store_true", help="no count of finished cases")
 
-    info = commands.add_parser("info", help="describe a robot")
-    info.add_argument("robot", nargs="?", default="planar3r", help="catalog name or URDF path")
+    info = commands.add_parser("info", help="describe a robot, or list the arms nnac knows by name")
+    info.add_argument("robot", nargs="?",
+                      help="a name from `nnac info --list`, or a URDF path (default planar3r)")  # fmt: skip
+    info.add_argument("--list", action="store_true",
+                      help="one line per named arm: joints n, reach, tool frame, axes")  # fmt: skip
     info.add_argument("--tool", help="tool frame")
     info.add_argument("--axes", help="task axes")
     info.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
@@ -246,7 +250,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
         if args.weights is None
         else (args.weights[0] if len(args.weights) == 1 else args.weights)
     )
-    strategy = _given((("kind", args.strategy if args.strategy != "both" else None),
+    # "both" prepares each strategy in turn (commands._prepare_all); validate strategy 1 here
+    strategy = _given((("kind", args.strategy if args.strategy != "both" else "cartesian"),
                        ("criterion", args.criterion), ("weights", weights),
                        ("limit_guard", args.limit_guard), ("kv", args.h_kv),
                        ("lam", args.h_lam)))  # fmt: skip
@@ -256,7 +261,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    print(f"nnac: warning: {message}", file=sys.stderr)
+    text = message.for_command_line() if isinstance(message, NnacWarning) else message
+    print(f"nnac: warning: {text}", file=sys.stderr)
 
 
 def main(argv: list[str] | None = None) -> int:

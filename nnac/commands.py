@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac import arm_list
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
 from nnac.log import SimulationLog
 from nnac.presets import scenario_for
@@ -88,6 +89,8 @@ def _report(log: SimulationLog, label: str = "") -> None:
 
 def _prepare_all(scenario: Scenario, kinds: list[str]) -> dict:
     """Every requested strategy built and checked before any runs (a refusal stops them all)."""
+    if len(kinds) == 1:  # the scenario's own strategy, "auto" kept so that its note says why
+        return {kinds[0]: scenario.prepare()}
     prepared = {}
     for kind in kinds:
         try:
@@ -306,8 +309,28 @@ def command_sweep(args: argparse.Namespace) -> int:
 
 
 def command_info(args: argparse.Namespace) -> int:
-    """``nnac info``: the joints, the start posture and its figures, the default path's margins."""
-    robot_table = {"name": args.robot}
+    """``nnac info``: the joints, the start posture and its figures, the default path's margins.
+
+    With ``--list``: one line per named arm instead (:mod:`nnac.arm_list`).
+
+    Raises:
+        ConfigurationError: ``--list`` with a robot name or a robot option.
+    """
+    if args.list:
+        options = (("--tool", args.tool), ("--axes", args.axes), ("--task", args.task),
+                   ("--lock", args.lock))  # fmt: skip
+        given = [f"the robot {args.robot!r}"] if args.robot else []
+        given += [option for option, value in options if value]
+        if given:
+            raise ConfigurationError(
+                "--list",
+                f"lists every arm: give it without {' and '.join(given)} "
+                "(nnac info NAME describes one arm)",
+            )
+        print("\n".join(arm_list.arm_lines(arm_list.arm_rows())))
+        return 0
+    robot_name = args.robot or "planar3r"
+    robot_table = {"name": robot_name}
     if args.tool:
         robot_table["tool"] = args.tool
     if args.axes:
@@ -316,7 +339,7 @@ def command_info(args: argparse.Namespace) -> int:
         robot_table["task"] = args.task
     if args.lock:
         robot_table["lock"] = dict(args.lock)
-    scenario = apply_overrides(scenario_for(args.robot), {"robot": robot_table})
+    scenario = apply_overrides(scenario_for(robot_name), {"robot": robot_table})
     prepared = scenario.prepare()
     robot, start, path = prepared.robot, prepared.start, prepared.path
     print(f"{robot.name}: {robot.urdf_path}")
@@ -335,7 +358,12 @@ def command_info(args: argparse.Namespace) -> int:
         print(f"  {name:<24}{robot.lower_limits[k]:9.3f}{robot.upper_limits[k]:9.3f}"
               f"{robot.effort_limits[k]:9.1f}{robot.damping[k]:9.3f}{prepared.q0[k]:9.3f}"
               f"{gravity[k]:9.3f}{100 * start.gravity_share[k]:6.0f}%")  # fmt: skip
-    source = "given" if scenario.q0 is not None else "catalog" if robot.start_given else "chosen"
+    source = (
+        "given" if scenario.q0 is not None
+        else "catalog" if robot.start_given
+        else "chosen for the path" if scenario.path_start(robot) is not None
+        else "chosen"
+    )  # fmt: skip
     print(f"  start posture ({source}): σ_min(J) = {start.sigma_min:.4g} m/rad (reach "
           f"{start.reach:.3g} m), tool at {np.round(robot.tool_position(prepared.q0), 4).tolist()} m")  # fmt: skip
     print(

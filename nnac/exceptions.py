@@ -85,15 +85,15 @@ class UnknownRobotError(NnacError):
 
     Attributes:
         name: The name that was asked for.
-        available: The names that are known.
+        available: The names that are known, in the order the message lists them.
     """
 
     def __init__(self, name: str, available: Iterable[str]):
         self.name = name
         self.available = list(available)
         super().__init__(
-            f"unknown robot {name!r}; known robots: {_names(self.available)} "
-            "(or give the path of a URDF file)"
+            f"unknown robot {name!r}; known robots: {', '.join(self.available)} "
+            "(nnac info --list describes each), or give the path of a URDF file"
         )
 
 
@@ -192,7 +192,21 @@ class ViewerStoppedError(NnacError):
 
 
 class NnacWarning(UserWarning):
-    """A run that will go ahead, but probably not as the user hopes (gains near the loop's limit)."""
+    """A run that will go ahead, but probably not as the user hopes (gains near the loop's limit).
+
+    Args:
+        message: The warning in the library's terms (``strategy "augmented"``).
+        command_line: The same in the command line's terms (``--strategy augmented``), where they
+            differ; ``nnac`` prints this one.
+    """
+
+    def __init__(self, message: str = "", command_line: str | None = None):
+        super().__init__(message)
+        self.command_line = command_line
+
+    def for_command_line(self) -> str:
+        """The warning as the ``nnac`` command prints it."""
+        return self.command_line or str(self)
 
 
 class ViewerError(NnacError):

@@ -255,7 +255,8 @@ def place_circle(
                 reasons.append(check.problem(reach_radius))
         if best is not None:
             return best
+    sizes = f"{radii[0]:.3g}" if len(radii) == 1 else f"{radii[-1]:.3g}–{radii[0]:.3g}"
     raise TrajectoryError(
-        f"no circle of radius {radii[-1]:.3g}–{radii[0]:.3g} m through the start posture suits "
+        f"no circle of radius {sizes} m through the start posture suits "
         f"{robot.name}: {reasons[-1]}; give a path (--trajectory, --radius) or another start (--q0)"
     )

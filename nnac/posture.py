@@ -20,7 +20,7 @@ picks a start posture from a datasheet; the controller never sees it. The search
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -62,6 +62,8 @@ class StartPosture:
             the effort limits (:func:`nnac.self_motion.null_space_gravity_share`; 0 if n = m).
         at_rest: Whether the self-motion rests at q, stably (:func:`nnac.self_motion.at_rest`):
             where it does not, strategy 1 lets the arm fall along it. True if n = m.
+        alternatives: Other postures the search found good, best first, each (n,) [rad or m]:
+            where a path asked for does not suit q, :mod:`nnac.path_start` tries these.
     """
 
     q: np.ndarray
@@ -71,6 +73,7 @@ class StartPosture:
     gravity_share: np.ndarray
     null_space_gravity: float
     at_rest: bool = True
+    alternatives: tuple[np.ndarray, ...] = ()
 
     @property
     def dexterity(self) -> float:
@@ -174,11 +177,13 @@ def choose_start_posture(robot) -> StartPosture:
         )
     if sigma < DEXTERITY_FLOOR * radius:
         _refuse_too_weak(robot, samples, sigma, radius)
+    starts = [q for q, _ in refined] + [samples[i] for i in order[:SETTLED]]
     if robot.n > robot.m:
-        starts = [q for q, _ in refined] + [samples[i] for i in order[:SETTLED]]
         rested = _best_at_rest(robot, starts, radius)
         best = best if rested is None else rested
-    return describe_posture(robot, best)
+    ranked = [q for q, _ in sorted(refined, key=lambda pair: -pair[1])] + starts[len(refined) :]
+    alternatives = tuple(q for q in ranked if not np.array_equal(q, best))
+    return replace(describe_posture(robot, best), alternatives=alternatives)
 
 
 def _refuse_too_weak(robot, samples: list[np.ndarray], sigma: float, radius: float) -> None:

@@ -162,7 +162,7 @@ def check_run_size(scenario, robot: Robot) -> None:
             raise ConfigurationError(name, f"must be a number of seconds, got {value!r}")
     steps = run_steps(scenario.duration, scenario.period)
     budget = positive(scenario.max_log_gb, "max_log_gb", "GiB")
-    dimension = robot.n if scenario.strategy_kind == "augmented" else robot.m
+    dimension = robot.n if scenario.strategy_choice(robot)[0] == "augmented" else robot.m
     task_fields = {"h": robot.n - robot.m, "criterion": None} if dimension > robot.m else {}
     check_log_memory(steps, robot.n, robot.m, {"esu": 3 * dimension, "theta": None},
                      task_fields, budget * 2**30)  # fmt: skip
@@ -215,17 +215,32 @@ def _warn_about_limits(robot: Robot) -> None:
         )
 
 
-def _warn_about_the_start(robot: Robot, start: StartPosture, kind: str) -> None:
-    """Warn where strategy 1 will let the self-motion fall, or friction takes most of a motor."""
-    if kind == "cartesian" and not start.at_rest:
-        warnings.warn(
-            f"the arm's self-motion is not at rest at the start (gravity along it, N Nᵀg, is "
-            f"{100 * start.null_space_gravity:.0f} % of an effort limit, or it rests unstably): "
-            "strategy 1 leaves the self-motion uncontrolled, so the arm will fall along it; "
-            "strategy 2 (--strategy augmented) holds it",
-            NnacWarning,
-            stacklevel=3,
-        )
+def _warn_about_the_self_motion(robot: Robot, start: StartPosture, paper_gains: bool) -> None:
+    """Warn, once, that strategy 1 on a redundant arm leaves its self-motion uncontrolled: always
+    with derived gains, and with the paper's where the self-motion is not at rest at the start."""
+    if start.at_rest and paper_gains:
+        return  # the paper's own set-up: its strategy 1, whose self-motion its fig. 2 shows
+    rest = (
+        "it is at rest there, but nothing holds it once the tool moves"
+        if start.at_rest
+        else "it is not at rest there, so the arm will fall along it"
+    )
+    text = (
+        f"strategy 1 leaves the self-motion of {robot.name} ({robot.n - robot.m} redundant "
+        f"joint(s)) to gravity and inertia, as the paper says (τ = Jᵀu): gravity along it, "
+        f"N Nᵀg, is {100 * start.null_space_gravity:.0f} % of an effort limit at the start and "
+        f"{rest}; expect it to drift, to a joint stop on most arms; strategy 2 controls it"
+    )
+    warnings.warn(
+        NnacWarning(
+            text + ' (strategy "augmented")', command_line=text + " (--strategy augmented)"
+        ),
+        stacklevel=3,
+    )
+
+
+def _warn_about_friction(robot: Robot) -> None:
+    """Warn where the URDF's Coulomb friction takes most of a motor."""
     friction = robot.coulomb_friction / robot.effort_limits
     joint = int(np.argmax(friction))
     if friction[joint] > FRICTION_SHARE:
@@ -281,16 +296,19 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     Raises:
         ConfigurationError, TrajectoryError: for what cannot work, before any simulation.
     """
-    kind = scenario.strategy_kind
+    kind = scenario.strategy_choice(robot)[0]
     check_run_size(scenario, robot)
     for name, unit in (("payload_kg", "kg"), ("payload_time", "s"), ("velocity_noise", "rad/s")):
         non_negative(getattr(scenario, name), f"disturbance.{name}", unit)
     _warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
-    start = robot.start_report() if scenario.q0 is None else describe_posture(robot, q0)
+    own_start = scenario.q0 is None and scenario.path_start(robot) is None
+    start = robot.start_report() if own_start else describe_posture(robot, q0)
     check_gravity(robot, start.gravity_share, "at the start posture")
-    if robot.n > robot.m or np.any(robot.coulomb_friction):
-        _warn_about_the_start(robot, start, kind)
+    if kind == "cartesian" and robot.n > robot.m:
+        _warn_about_the_self_motion(robot, start, scenario.gain_mode != "auto")
+    if np.any(robot.coulomb_friction):
+        _warn_about_friction(robot)
     _check_singular_start(robot, q0, start, kind)
     trajectory = scenario.build_trajectory(robot)
     times = np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period
@@ -339,17 +357,25 @@ def _task_and_tuning(scenario, robot, q0, cartesian, kind):
 
 
 def _notes(prepared: PreparedRun) -> list[str]:
-    robot, notes = prepared.robot, []
+    robot, scenario = prepared.robot, prepared.scenario
+    kind, why = scenario.strategy_choice(robot)
+    notes = [f"strategy {1 if kind == 'cartesian' else 2} ({kind}): {why}"]
     if robot.auto_locked:
         names = ", ".join(robot.auto_locked)
         notes.append(
             f"locked {len(robot.auto_locked)} joint(s) off the chain to {robot.tool_frame!r} at "
             f"their neutral values: {names}"
         )
-    if prepared.scenario.q0 is None and robot.name != "planar3r":
+    chosen = scenario.path_start(robot)
+    if scenario.q0 is None and robot.name != "planar3r":
         start = prepared.start
+        origin = (
+            ""
+            if chosen is None
+            else f" (chosen for the path: candidate {chosen.index + 1} of {chosen.tried} tried)"
+        )
         notes.append(
-            f"start posture {np.round(prepared.q0, 3).tolist()} rad: σ_min(J) = "
+            f"start posture{origin} {np.round(prepared.q0, 3).tolist()} rad: σ_min(J) = "
             f"{start.sigma_min:.3g} m/rad, heaviest gravity load {100 * start.gravity_share.max():.0f} % "
             f"of an effort limit (joint {robot.joint_names[start.heaviest_joint()]!r})"
         )

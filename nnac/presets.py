@@ -1,10 +1,11 @@
 """What each catalog arm runs by default, and the default for a user's URDF.
 
 :data:`ROBOT_PRESETS` holds scenario-file tables over the paper's scenario. planar3r keeps the paper's
-scenario and gains exactly. Panda, UR5 and xArm7 (example-robot-data) run a position task of their tool
+scenario, its strategy 1 and its gains exactly. Panda, UR5 and xArm7 (example-robot-data) run a position task of their tool
 frame from the catalog's start posture (away from singularities and joint limits) along a vertical
-circle of radius 0.1 m and period 5 s, with the rest-posture criterion at the start for strategy 2 and
-gains derived from the URDF (:mod:`nnac.tuning`), like any other arm: no gain in them is tuned by hand.
+circle of radius 0.1 m and period 5 s, under the strategy that suits them (``"auto"``: strategy 2
+where the arm is redundant), with the rest-posture criterion at the start for strategy 2 and gains
+derived from the URDF (:mod:`nnac.tuning`), like any other arm: no gain in them is tuned by hand.
 
 A URDF named by path gets the same with nothing chosen by hand: the start posture from
 :mod:`nnac.posture`, the circle sized and placed by :mod:`nnac.placement`.
@@ -24,7 +25,8 @@ _VERTICAL_CIRCLE = {
     "u": [1.0, 0.0, 0.0],
     "v": [0.0, 0.0, 1.0],
 }
-_DERIVED = {"criterion": "rest_posture"}
+#: Every arm but the paper's runs the strategy that suits it (strategy 2 where it is redundant).
+_DERIVED = {"kind": "auto", "criterion": "rest_posture"}
 ROBOT_PRESETS: dict[str, dict] = {
     "planar3r": {},
     "panda": {
@@ -58,7 +60,7 @@ def scenario_for(robot: str) -> Scenario:
             default_scenario(),
             robot_name=robot,
             trajectory=dict(AUTO_CIRCLE),
-            strategy={"kind": "cartesian", **_DERIVED},
+            strategy=dict(_DERIVED),
             gain_mode="auto",
         )
     return apply_overrides(default_scenario(), preset)

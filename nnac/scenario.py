@@ -50,7 +50,10 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
     velocity_noise = 0.0       # white noise on the measured q̇, standard deviation [rad/s]
 
     [strategy]
-    kind = "cartesian"         # strategy 1; "augmented" is strategy 2 (h = Nᵀ∇Ω driven to 0)
+    kind = "auto"              # strategy 2 where the arm is redundant for its task (n > m), else
+                               # strategy 1; "cartesian" is strategy 1 (τ = Jᵀu), "augmented"
+                               # strategy 2 (h = Nᵀ∇Ω driven to 0). The paper's scenario (no robot
+                               # named, or planar3r) runs strategy 1, as the paper's section 4
     criterion = "joint_displacement"   # or "rest_posture", "joint_limits"
     rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
     weights = 1.0              # rest_posture: diagonal of W (default with auto gains:
@@ -79,6 +82,7 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -87,7 +91,8 @@ import pinocchio as pin
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
 from nnac.criteria import RedundancyCriterion
 from nnac.criterion_choice import AUTO, criterion_for
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, TrajectoryError
+from nnac.path_start import PathStart, cached_start_for_path, choose_start_for_path
 from nnac.robot import Robot
 from nnac.robot_cache import load_robot
 from nnac.tasks import Task
@@ -103,6 +108,8 @@ from nnac.trajectories import (
 
 TRAJECTORY_KINDS = ("circle", "line")
 STRATEGIES = ("cartesian", "augmented")
+#: The strategy kinds a scenario may name: a strategy, or ``"auto"`` (:meth:`Scenario.strategy_choice`).
+STRATEGY_KINDS = (AUTO, *STRATEGIES)
 GAIN_MODES = ("paper", "auto")
 #: The keys of each trajectory kind.
 ORIENTATION_KEYS = {"orientation_goal", "orientation_duration", "orientation_delay"}
@@ -145,8 +152,10 @@ class Scenario:
         payload_kg, payload_time: A point mass [kg] on the tool frame from ``payload_time`` [s]
             on, in the plant only (the controller is not told).
         velocity_noise: White noise on the measured q̇ [rad/s] (standard deviation; seed 0).
-        strategy: The ``[strategy]`` table: ``kind`` (``"cartesian"`` or ``"augmented"``), the
-            criterion and the h rows' gains.
+        strategy: The ``[strategy]`` table: ``kind`` (``"auto"``, the default: strategy 2 where
+            the arm is redundant for its task, else 1; ``"cartesian"``; ``"augmented"``), the
+            criterion and the h rows' gains. :func:`default_scenario`, the paper's, names
+            ``"cartesian"``.
         gain_mode: ``"paper"`` (:attr:`gains` as they are) or ``"auto"`` (derived by
             :func:`nnac.tuning.tune`, with :attr:`gain_overrides` on top).
         gains: The paper-mode gains (the paper's, with the scenario's overrides).
@@ -174,7 +183,7 @@ class Scenario:
     payload_kg: float = 0.0
     payload_time: float = 0.0
     velocity_noise: float = 0.0
-    strategy: dict = field(default_factory=lambda: {"kind": "cartesian"})
+    strategy: dict = field(default_factory=lambda: {"kind": AUTO})
     gain_mode: str = "paper"
     gains: NeuralGains = field(default_factory=NeuralGains)
     gain_overrides: dict = field(default_factory=dict)
@@ -190,21 +199,63 @@ class Scenario:
         return _load_robot(self.robot_name, self.tool_frame, self.axes, locked, self.task_kind)
 
     def initial_configuration(self, robot: Robot) -> np.ndarray:
-        """q0 for ``robot`` [rad], shape (n,): the scenario's (inside the limits), or the start posture.
+        """q0 for ``robot`` [rad], shape (n,): the scenario's (inside the limits); else the arm's
+        start posture, or where the scenario asks for a path (a radius, a plane, a line) that
+        posture does not carry, one chosen for the path (:func:`path_start`).
 
         Raises:
             ConfigurationError: a q0 of the wrong size, non-finite, or outside the URDF limits.
+            TrajectoryError: where no start posture tried carries the path asked.
         """
-        if self.q0 is None:
-            return robot.start_posture
-        return robot.check_within_limits(self.q0, "q0")
+        if self.q0 is not None:
+            return robot.check_within_limits(self.q0, "q0")
+        chosen = self.path_start(robot)
+        return robot.start_posture if chosen is None else chosen.q.copy()
 
-    def build_trajectory(self, robot: Robot) -> Trajectory:
-        """The desired trajectory for ``robot`` starting from q0 (placed by :mod:`nnac.placement`
-        where its radius or plane is ``"auto"``); for a pose task, with its orientation profile."""
+    def path_given(self) -> bool:
+        """Whether the scenario asks for a path of its own, rather than the default one that
+        :mod:`nnac.placement` sizes and places around the arm's start (radius and plane auto)."""
+        spec = self.trajectory
+        fixed = {"centre", "u", "v"} & set(spec)
+        return not (
+            spec.get("kind", "circle") == "circle"
+            and spec.get("radius", AUTO) == AUTO
+            and spec.get("plane") == AUTO
+            and not fixed
+        )
+
+    def path_start(self, robot: Robot) -> PathStart | None:
+        """The start posture chosen for this scenario's path (:mod:`nnac.path_start`), or None where
+        the arm's own start serves: a q0 or a catalog start given, or the default path placed
+        around the arm's start. Chosen once per arm and path.
+
+        Raises:
+            TrajectoryError: where no start posture tried carries the path asked.
+        """
+        if self.q0 is not None or robot.start_given:
+            return None
+        key = json.dumps([self.trajectory, self.duration], sort_keys=True, default=str)
+        return cached_start_for_path(robot, key, lambda: self._search_path_start(robot))
+
+    def _search_path_start(self, robot: Robot) -> PathStart | None:
+        if not self.path_given():
+            try:  # the default path: placed around the arm's own start where it fits there
+                self.build_trajectory(robot, robot.start_posture)
+                return None
+            except TrajectoryError:
+                pass
+        return choose_start_for_path(
+            robot, lambda q: self.build_trajectory(robot, q), self.duration
+        )
+
+    def build_trajectory(self, robot: Robot, q0: np.ndarray | None = None) -> Trajectory:
+        """The desired trajectory for ``robot`` starting from q0 [rad], (n,) (default: this
+        scenario's start), placed by :mod:`nnac.placement` where its radius or plane is
+        ``"auto"``; for a pose task, with its orientation profile."""
+        q0 = self.initial_configuration(robot) if q0 is None else np.asarray(q0, dtype=float)
         spec = dict(self.trajectory)
         turn = {key: spec.pop(key) for key in ORIENTATION_KEYS & set(spec)}
-        trajectory = self._position_trajectory(robot, spec)
+        trajectory = self._position_trajectory(robot, spec, q0)
         if robot.m == robot.position_rows:
             if turn:
                 raise ConfigurationError(
@@ -213,10 +264,10 @@ class Scenario:
             return trajectory
         if isinstance(trajectory, PoseTrajectory):  # placed: at the start orientation already
             trajectory = trajectory.position
-        return PoseTrajectory(trajectory, self._orientation(robot, turn))
+        return PoseTrajectory(trajectory, self._orientation(robot, turn, q0))
 
-    def _orientation(self, robot: Robot, turn: dict) -> OrientationProfile:
-        start = pin.log3(robot.tool_rotation(self.initial_configuration(robot)))
+    def _orientation(self, robot: Robot, turn: dict, q0: np.ndarray) -> OrientationProfile:
+        start = pin.log3(robot.tool_rotation(q0))
         if "orientation_goal" not in turn:
             if turn:
                 raise ConfigurationError(
@@ -227,7 +278,7 @@ class Scenario:
                                 turn.get("orientation_duration", 2.0),
                                 turn.get("orientation_delay", 0.0))  # fmt: skip
 
-    def _position_trajectory(self, robot: Robot, spec: dict) -> Trajectory:
+    def _position_trajectory(self, robot: Robot, spec: dict, q0: np.ndarray) -> Trajectory:
         from nnac import placement
 
         kind = spec.pop("kind", "circle")
@@ -236,7 +287,6 @@ class Scenario:
                 "trajectory.kind", f"unknown {kind!r}; valid: {', '.join(TRAJECTORY_KINDS)}"
             )
         _check_keys(spec, TRAJECTORY_KEYS[kind], f"[trajectory] ({kind})")
-        q0 = self.initial_configuration(robot)
         start = robot.position(q0)[: robot.position_rows]
         if kind == "circle":
             radius, period = spec.get("radius", AUTO), spec.get("period", placement.PERIOD)
@@ -278,18 +328,41 @@ class Scenario:
 
     @property
     def strategy_kind(self) -> str:
-        """``"cartesian"`` or ``"augmented"``.
+        """The strategy this scenario runs, ``"cartesian"`` or ``"augmented"`` (``"auto"``
+        resolved on the scenario's arm: :meth:`strategy_choice`).
 
         Raises:
             ConfigurationError: for an unknown kind or key of ``[strategy]``.
         """
+        kind = self._asked_strategy()
+        return kind if kind != AUTO else self.strategy_choice(self.robot())[0]
+
+    def _asked_strategy(self) -> str:
         _check_keys(self.strategy, STRATEGY_KEYS, "[strategy]")
-        kind = self.strategy.get("kind", "cartesian")
-        if kind not in STRATEGIES:
+        kind = self.strategy.get("kind", AUTO)
+        if kind not in STRATEGY_KINDS:
             raise ConfigurationError(
-                "strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGIES)}"
+                "strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGY_KINDS)}"
             )
         return kind
+
+    def strategy_choice(self, robot: Robot) -> tuple[str, str]:
+        """The strategy this scenario runs on ``robot`` and why, in one phrase.
+
+        ``"auto"`` is strategy 2 (``"augmented"``) where the arm has redundancy for its task
+        (n > m): strategy 1 leaves the self-motion to gravity and inertia, and the paper's own
+        remedy is strategy 2; strategy 1 (``"cartesian"``) where it has none (n = m).
+
+        Raises:
+            ConfigurationError: for an unknown kind or key of ``[strategy]``.
+        """
+        kind = self._asked_strategy()
+        redundancy = f"n = {robot.n} joints for m = {robot.m} task rows"
+        if kind != AUTO:
+            return kind, f"as the scenario names it ({redundancy})"
+        if robot.n > robot.m:
+            return "augmented", f"auto: {redundancy}, the self-motion needs a criterion"
+        return "cartesian", f"auto: {redundancy}, no redundancy to resolve"
 
     def prepare(self, robot: Robot | None = None):
         """Build and check everything the run needs, before any simulation: a
@@ -353,8 +426,9 @@ class Scenario:
 
 
 def default_scenario() -> Scenario:
-    """The paper's section 4 scenario on planar3r (see the module docstring)."""
-    return Scenario()
+    """The paper's section 4 scenario on planar3r (see the module docstring), under the paper's
+    strategy 1 as its section 4 runs it first (``nnac run --strategy augmented`` for its section 5)."""
+    return Scenario(strategy={"kind": "cartesian"})
 
 
 def _check_keys(table: dict, valid: set[str], where: str) -> None:

@@ -68,8 +68,8 @@ def degradations(log, reach: float, robot=None, self_motion_free: bool = False) 
             reason += ": " + ", ".join(joints_at_limits(log.q, robot))
         if self_motion_free:
             reason += (
-                "; strategy 1 leaves the self-motion to gravity (τ = Jᵀu), strategy 2 "
-                "(--strategy augmented) controls it"
+                "; strategy 1 leaves the self-motion to gravity and inertia (τ = Jᵀu), "
+                'strategy 2 ("augmented") controls it'
             )
         reasons.append(reason)
     theta = log.theta_norm

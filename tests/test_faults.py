@@ -201,8 +201,8 @@ def test_a_run_that_keeps_hitting_the_joint_limits_is_degraded():
     # strategy 1 leaves the Panda's self-motion to gravity: it falls into its joint limits
     from nnac.presets import scenario_for
 
-    with pytest.warns(NnacWarning, match="self-motion is not at rest"):
-        log = replace(scenario_for("panda"), duration=1.0).run()
+    with pytest.warns(NnacWarning, match="self-motion of panda .* it is not at rest there"):
+        log = replace(scenario_for("panda"), duration=1.0).with_strategy("cartesian").run()
     stopped = int(log.stopped.sum())
     assert stopped > 0.01 * log.t.size
     assert log.status == "degraded"
@@ -228,4 +228,4 @@ def test_a_run_that_keeps_hitting_the_joint_limits_is_degraded():
     shares = [float(share) for *_, share in named]
     assert shares == sorted(shares, reverse=True)
     assert min(shares) >= 100 * sorted(held)[-len(named)] / log.t.size - 0.051
-    assert "strategy 2 (--strategy augmented) controls it" in reason
+    assert reason.endswith('strategy 2 ("augmented") controls it')

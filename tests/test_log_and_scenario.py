@@ -290,7 +290,7 @@ def test_unknown_strategy_and_criterion(tmp_path):
     for text, message in (
         (
             '[strategy]\nkind = "nullspace"',
-            r"strategy.kind: unknown 'nullspace'; valid: cartesian, augmented",
+            r"strategy.kind: unknown 'nullspace'; valid: auto, cartesian, augmented",
         ),
         (
             '[strategy]\nkind = "augmented"\ncriterion = "energy"',

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from nnac import simulate
+from nnac import AugmentedTask, simulate
+from nnac.exceptions import NnacWarning
 
 README = Path(__file__).resolve().parent.parent / "README.md"
 
@@ -44,7 +46,10 @@ def test_the_closed_loop_example_drives_the_panda_and_saves_its_weights(tmp_path
     arm = StandInArm(periods=300)
     setup, _, rest = block.partition("loop = prepared.loop()")
     namespace = {"arm": arm}
-    exec(setup, namespace)  # the README's own code
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", NnacWarning)  # the default strategy warns of nothing
+        exec(setup, namespace)  # the README's own code
+    assert isinstance(namespace["prepared"].task, AugmentedTask)  # auto: the Panda is redundant
     arm.attach(namespace["prepared"])
     exec("loop = prepared.loop()" + rest, namespace)
     loop = namespace["loop"]
@@ -53,7 +58,8 @@ def test_the_closed_loop_example_drives_the_panda_and_saves_its_weights(tmp_path
     prepared = namespace["prepared"]
     log = simulate(prepared.task, prepared.controller, prepared.q0, duration=0.299,
                    plant=prepared.plant())  # fmt: skip
-    np.testing.assert_allclose(loop.signals.x - loop.signals.xd, log.e[-1], rtol=1e-9, atol=1e-12)
+    tool_rows = (loop.signals.x - loop.signals.xd)[: log.e.shape[1]]  # then the h rows
+    np.testing.assert_allclose(tool_rows, log.e[-1], rtol=1e-9, atol=1e-12)
     assert (tmp_path / "panda.npz").exists()
 
 
