@@ -36,6 +36,11 @@ from nnac.observer import Observer
 from nnac.placement import PathCheck, check_path
 from nnac.plant import Plant
 from nnac.posture import StartPosture, describe_posture
+from nnac.preparation_warnings import (
+    warn_about_friction,
+    warn_about_limits,
+    warn_about_the_self_motion,
+)
 from nnac.robot import Robot
 from nnac.sensors import Sensor, VelocityNoise
 from nnac.simulation import check_log_memory, run_steps, simulate
@@ -45,8 +50,6 @@ from nnac.tuning import Tuning, tune
 
 #: Gravity torque, as a share of a joint's effort limit, above which a run is refused.
 GRAVITY_LIMIT = 0.9
-#: Coulomb friction, as a share of a joint's effort limit, above which a run warns.
-FRICTION_SHARE = 0.25
 
 
 @dataclass
@@ -198,70 +201,6 @@ def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: in
     return "rk4"
 
 
-def _warn_about_limits(robot: Robot) -> None:
-    if robot.joints_without_effort_limit:
-        warnings.warn(
-            f"the URDF gives no effort limit (or 0) for {_joints(robot.joints_without_effort_limit)}: "
-            "their torque is not clipped",
-            NnacWarning,
-            stacklevel=3,
-        )
-    if robot.joints_without_position_limits:
-        warnings.warn(
-            f"the URDF gives no position range (lower = upper) for "
-            f"{_joints(robot.joints_without_position_limits)}: they are treated as unbounded",
-            NnacWarning,
-            stacklevel=3,
-        )
-
-
-def _warn_about_the_self_motion(robot: Robot, start: StartPosture, paper_gains: bool) -> None:
-    """Warn, once, that strategy 1 on a redundant arm leaves its self-motion uncontrolled: always
-    with derived gains, and with the paper's where the self-motion is not at rest at the start."""
-    if start.at_rest and paper_gains:
-        return  # the paper's own set-up: its strategy 1, whose self-motion its fig. 2 shows
-    rest = (
-        "it is at rest there, but nothing holds it once the tool moves"
-        if start.at_rest
-        else "it is not at rest there, so the arm will fall along it"
-    )
-    text = (
-        f"strategy 1 leaves the self-motion of {robot.name} ({robot.n - robot.m} redundant "
-        f"joint(s)) to gravity and inertia, as the paper says (τ = Jᵀu): gravity along it, "
-        f"N Nᵀg, is {100 * start.null_space_gravity:.0f} % of an effort limit at the start and "
-        f"{rest}; expect it to drift, to a joint stop on most arms; strategy 2 controls it"
-    )
-    warnings.warn(
-        NnacWarning(
-            text + ' (strategy "augmented")', command_line=text + " (--strategy augmented)"
-        ),
-        stacklevel=3,
-    )
-
-
-def _warn_about_friction(robot: Robot) -> None:
-    """Warn where the URDF's Coulomb friction takes most of a motor."""
-    friction = robot.coulomb_friction / robot.effort_limits
-    joint = int(np.argmax(friction))
-    if friction[joint] > FRICTION_SHARE:
-        warnings.warn(
-            f"the URDF's Coulomb friction of joint {robot.joint_names[joint]!r} "
-            f"({robot.coulomb_friction[joint]:.3g} N·m) is {100 * friction[joint]:.0f} % of its "
-            "effort limit: little is left to move and control it, expect clipped torques",
-            NnacWarning,
-            stacklevel=3,
-        )
-
-
-def _joints(names) -> str:
-    shown = ", ".join(repr(n) for n in names[:6])
-    return (
-        f"joint {shown}"
-        if len(names) == 1
-        else f"joints {shown}" + (" …" if len(names) > 6 else "")
-    )
-
-
 def _check_singular_start(robot: Robot, q0: np.ndarray, start: StartPosture, kind: str) -> None:
     """Refuse a start where J is singular: the tool cannot move along every task axis from there."""
     singular = np.linalg.svd(robot.jacobian(q0), compute_uv=False)
@@ -300,15 +239,15 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     check_run_size(scenario, robot)
     for name, unit in (("payload_kg", "kg"), ("payload_time", "s"), ("velocity_noise", "rad/s")):
         non_negative(getattr(scenario, name), f"disturbance.{name}", unit)
-    _warn_about_limits(robot)
+    warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
     own_start = scenario.q0 is None and scenario.path_start(robot) is None
     start = robot.start_report() if own_start else describe_posture(robot, q0)
     check_gravity(robot, start.gravity_share, "at the start posture")
     if kind == "cartesian" and robot.n > robot.m:
-        _warn_about_the_self_motion(robot, start, scenario.gain_mode != "auto")
+        warn_about_the_self_motion(robot, start, scenario.gain_mode != "auto")
     if np.any(robot.coulomb_friction):
-        _warn_about_friction(robot)
+        warn_about_friction(robot)
     _check_singular_start(robot, q0, start, kind)
     trajectory = scenario.build_trajectory(robot)
     times = np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period

@@ -86,8 +86,8 @@ import json
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-import pinocchio as pin
 
+from nnac.checks import check_keys
 from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
 from nnac.criteria import RedundancyCriterion
 from nnac.criterion_choice import AUTO, criterion_for
@@ -95,28 +95,14 @@ from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.path_start import PathStart, cached_start_for_path, choose_start_for_path
 from nnac.robot import Robot
 from nnac.robot_cache import load_robot
+from nnac.scenario_path import build_trajectory, path_given
 from nnac.tasks import Task
-from nnac.trajectories import (
-    Circle,
-    ConstantOrientation,
-    MinimumJerkLine,
-    MinimumJerkSlerp,
-    OrientationProfile,
-    PoseTrajectory,
-    Trajectory,
-)
+from nnac.trajectories import Trajectory
 
-TRAJECTORY_KINDS = ("circle", "line")
 STRATEGIES = ("cartesian", "augmented")
 #: The strategy kinds a scenario may name: a strategy, or ``"auto"`` (:meth:`Scenario.strategy_choice`).
 STRATEGY_KINDS = (AUTO, *STRATEGIES)
 GAIN_MODES = ("paper", "auto")
-#: The keys of each trajectory kind.
-ORIENTATION_KEYS = {"orientation_goal", "orientation_duration", "orientation_delay"}
-TRAJECTORY_KEYS = {
-    "circle": {"radius", "period", "plane", "centre", "u", "v", "clockwise", *ORIENTATION_KEYS},
-    "line": {"goal", "offset", "start", "duration", "delay", *ORIENTATION_KEYS},
-}
 #: The task's name → the robot's orientation rows: none, all three, or the approach axis's two.
 TASKS = {"position": "none", "pose": "full", "pose5": "axis"}
 STRATEGY_KEYS = {"kind", "criterion", "rest", "weights", "limit_guard", "kv", "lam"}
@@ -212,18 +198,6 @@ class Scenario:
         chosen = self.path_start(robot)
         return robot.start_posture if chosen is None else chosen.q.copy()
 
-    def path_given(self) -> bool:
-        """Whether the scenario asks for a path of its own, rather than the default one that
-        :mod:`nnac.placement` sizes and places around the arm's start (radius and plane auto)."""
-        spec = self.trajectory
-        fixed = {"centre", "u", "v"} & set(spec)
-        return not (
-            spec.get("kind", "circle") == "circle"
-            and spec.get("radius", AUTO) == AUTO
-            and spec.get("plane") == AUTO
-            and not fixed
-        )
-
     def path_start(self, robot: Robot) -> PathStart | None:
         """The start posture chosen for this scenario's path (:mod:`nnac.path_start`), or None where
         the arm's own start serves: a q0 or a catalog start given, or the default path placed
@@ -238,7 +212,7 @@ class Scenario:
         return cached_start_for_path(robot, key, lambda: self._search_path_start(robot))
 
     def _search_path_start(self, robot: Robot) -> PathStart | None:
-        if not self.path_given():
+        if not path_given(self.trajectory):
             try:  # the default path: placed around the arm's own start where it fits there
                 self.build_trajectory(robot, robot.start_posture)
                 return None
@@ -253,72 +227,7 @@ class Scenario:
         scenario's start), placed by :mod:`nnac.placement` where its radius or plane is
         ``"auto"``; for a pose task, with its orientation profile."""
         q0 = self.initial_configuration(robot) if q0 is None else np.asarray(q0, dtype=float)
-        spec = dict(self.trajectory)
-        turn = {key: spec.pop(key) for key in ORIENTATION_KEYS & set(spec)}
-        trajectory = self._position_trajectory(robot, spec, q0)
-        if robot.m == robot.position_rows:
-            if turn:
-                raise ConfigurationError(
-                    f"trajectory.{sorted(turn)[0]}", 'needs a pose task ([robot] task = "pose")'
-                )
-            return trajectory
-        if isinstance(trajectory, PoseTrajectory):  # placed: at the start orientation already
-            trajectory = trajectory.position
-        return PoseTrajectory(trajectory, self._orientation(robot, turn, q0))
-
-    def _orientation(self, robot: Robot, turn: dict, q0: np.ndarray) -> OrientationProfile:
-        start = pin.log3(robot.tool_rotation(q0))
-        if "orientation_goal" not in turn:
-            if turn:
-                raise ConfigurationError(
-                    f"trajectory.{sorted(turn)[0]}", "needs trajectory.orientation_goal"
-                )
-            return ConstantOrientation(start)
-        return MinimumJerkSlerp(start, turn["orientation_goal"],
-                                turn.get("orientation_duration", 2.0),
-                                turn.get("orientation_delay", 0.0))  # fmt: skip
-
-    def _position_trajectory(self, robot: Robot, spec: dict, q0: np.ndarray) -> Trajectory:
-        from nnac import placement
-
-        kind = spec.pop("kind", "circle")
-        if kind not in TRAJECTORY_KEYS:
-            raise ConfigurationError(
-                "trajectory.kind", f"unknown {kind!r}; valid: {', '.join(TRAJECTORY_KINDS)}"
-            )
-        _check_keys(spec, TRAJECTORY_KEYS[kind], f"[trajectory] ({kind})")
-        start = robot.position(q0)[: robot.position_rows]
-        if kind == "circle":
-            radius, period = spec.get("radius", AUTO), spec.get("period", placement.PERIOD)
-            fixed = {"centre", "u", "v"} & set(spec)
-            if spec.get("plane") == AUTO and not fixed:
-                if robot.position_rows < 2:  # one axis: no circle, a line along it instead
-                    return placement.place_line(robot, q0)[0]
-                size = None if radius == AUTO else radius
-                return placement.place_circle(robot, q0, size, period)[0]
-            if spec.get("plane", AUTO) != AUTO:
-                raise ConfigurationError("trajectory.plane", "must be 'auto' (or give u and v)")
-            if radius == AUTO:
-                radius = placement.default_radius(robot)
-            args = dict(
-                radius=radius,
-                period=period,
-                u=spec.get("u"),
-                v=spec.get("v"),
-                clockwise=_boolean(spec.get("clockwise", False), "trajectory.clockwise"),
-            )
-            if "centre" in spec:
-                return Circle(spec["centre"], **args)
-            return Circle.starting_at(start, **args)
-        line_start = np.asarray(spec.get("start", start), dtype=float)
-        if "goal" in spec and "offset" in spec:
-            raise ConfigurationError("trajectory", "give a line's goal or its offset, not both")
-        if "goal" in spec:
-            goal = spec["goal"]
-        else:  # default: toward −(first task axis), as far as the default circle's radius
-            default = -placement.default_radius(robot) * np.eye(robot.position_rows)[0]
-            goal = line_start + np.asarray(spec.get("offset", default), dtype=float)
-        return MinimumJerkLine(line_start, goal, spec.get("duration", 2.0), spec.get("delay", 0.0))
+        return build_trajectory(self.trajectory, robot, q0)
 
     def criterion(self, robot: Robot, q0: np.ndarray | None = None) -> RedundancyCriterion:
         """The strategy-2 criterion Ω for ``robot`` at the start q0 [rad] (default: this scenario's
@@ -338,7 +247,7 @@ class Scenario:
         return kind if kind != AUTO else self.strategy_choice(self.robot())[0]
 
     def _asked_strategy(self) -> str:
-        _check_keys(self.strategy, STRATEGY_KEYS, "[strategy]")
+        check_keys(self.strategy, STRATEGY_KEYS, "[strategy]")
         kind = self.strategy.get("kind", AUTO)
         if kind not in STRATEGY_KINDS:
             raise ConfigurationError(
@@ -429,17 +338,3 @@ def default_scenario() -> Scenario:
     """The paper's section 4 scenario on planar3r (see the module docstring), under the paper's
     strategy 1 as its section 4 runs it first (``nnac run --strategy augmented`` for its section 5)."""
     return Scenario(strategy={"kind": "cartesian"})
-
-
-def _check_keys(table: dict, valid: set[str], where: str) -> None:
-    unknown = sorted(set(table) - set(valid))
-    if unknown:
-        raise ConfigurationError(
-            where, f"unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(valid))}"
-        )
-
-
-def _boolean(value, name: str) -> bool:
-    if not isinstance(value, (bool, np.bool_)):
-        raise ConfigurationError(name, f"must be true or false, got {value!r}")
-    return bool(value)

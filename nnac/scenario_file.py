@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.checks import check_keys
 from nnac.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
-from nnac.scenario import GAIN_MODES, Scenario, _check_keys, default_scenario
+from nnac.scenario import GAIN_MODES, Scenario, default_scenario
 from nnac.scenario_schema import check_types
 
 if sys.version_info >= (3, 11):
@@ -46,7 +47,7 @@ def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
 
 
 def _robot_changes(robot: dict) -> dict:
-    _check_keys(robot, {"name", "urdf", "tool", "axes", "task", "lock", "q0"}, "[robot]")
+    check_keys(robot, {"name", "urdf", "tool", "axes", "task", "lock", "q0"}, "[robot]")
     if "name" in robot and "urdf" in robot:
         raise ConfigurationError("[robot]", "give either name or urdf, not both")
     changes: dict = {}
@@ -67,7 +68,7 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
         raise ConfigurationError(
             "controller.first_layer_sign", "is now called regressor_sign (same values)"
         )
-    _check_keys(
+    check_keys(
         controller,
         _GAIN_KEYS | _SHAPE_KEYS | {"gamma", "hidden", "adaptation", "backend", "gains"},
         "[controller]",
@@ -102,7 +103,7 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
 
 
 def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
-    _check_keys(table, _TABLES, "scenario")
+    check_keys(table, _TABLES, "scenario")
     for name, value in table.items():
         if not isinstance(value, dict):
             raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}"[:300])
@@ -117,11 +118,11 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     if "strategy" in table:
         changes["strategy"] = {**scenario.strategy, **table["strategy"]}
     simulation = table.get("simulation", {})
-    _check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
+    check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
                              "max_log_gb"}, "[simulation]")  # fmt: skip
     changes.update(simulation)
     disturbance = table.get("disturbance", {})
-    _check_keys(disturbance, {"payload_kg", "payload_time", "velocity_noise"}, "[disturbance]")
+    check_keys(disturbance, {"payload_kg", "payload_time", "velocity_noise"}, "[disturbance]")
     changes.update(disturbance)
     changes.update(_controller_changes(scenario, table.get("controller", {})))
     return replace(scenario, **changes)
