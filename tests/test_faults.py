@@ -13,6 +13,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -47,6 +48,28 @@ def _gone_within(predicate, timeout: float) -> bool:
     return True
 
 
+def _read_until(stream, text: str, timeout: float, what: str) -> str:
+    """What ``stream`` gave until ``text`` appeared in it (read a character at a time: a progress
+    bar's line has no end), read in a thread so that the deadline holds."""
+    seen, found = [], threading.Event()
+
+    def read():
+        while not found.is_set():
+            character = stream.read(1)
+            if not character:
+                return
+            seen.append(character)
+            if "".join(seen[-len(text) :]) == text:
+                found.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    if not found.wait(timeout):
+        raise AssertionError(f"{what} within {timeout} s: {''.join(seen)[-300:]!r}")
+    reader.join()
+    return "".join(seen)
+
+
 def _listening(port: int) -> bool:
     with socket.socket() as probe:
         probe.settimeout(0.5)
@@ -56,13 +79,14 @@ def _listening(port: int) -> bool:
 @pytest.mark.parametrize("name", ["SIGTERM", "SIGHUP"])
 def test_a_signal_mid_run_keeps_the_log_and_says_which(name, tmp_path):
     out = tmp_path / "run"
-    child = subprocess.Popen([*NNAC, "run", "--duration", "400", "--out", str(out), "--quiet"],
+    child = subprocess.Popen([*NNAC, "run", "--duration", "400", "--out", str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
-        _wait_for(lambda: (out / LOCK_NAME).exists(), 120, "the run did not start")
-        time.sleep(1.5)  # into the simulation
+        # into the simulation: its progress bar shows once the loop has run for 2 s of wall time
+        stderr = _read_until(child.stderr, "s sim", 120, "the simulation did not start")
         child.send_signal(getattr(signal, name))
-        stdout, stderr = child.communicate(timeout=120)
+        stdout, rest = child.communicate(timeout=120)
+        stderr += rest
     finally:
         child.kill()
     assert child.returncode == 128 + getattr(signal, name), stderr
