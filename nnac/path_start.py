@@ -9,8 +9,8 @@ follows the whole path with offline inverse kinematics (:func:`nnac.placement.ch
 candidates whose path stays inside the limits, away from singularities and within the effort
 limits, it keeps the one whose worst point along the path is best: the highest σ_min(J)/reach less
 the gravity load beyond :data:`nnac.posture.GRAVITY_SHARE`, those that keep
-:data:`LIMIT_CLEARANCE` of every range free first. Ties within :data:`TIE` go to the posture
-nearest the middle of the joint ranges, then to the earlier candidate. Offline work with the
+:data:`LIMIT_CLEARANCE` of every range free first. Ties within :data:`nnac.posture.TIE` go to the
+posture nearest the middle of the joint ranges, then to the earlier candidate. Offline work with the
 nominal model, as an engineer lays out a test; the controller never sees it. Deterministic.
 """
 
@@ -24,19 +24,18 @@ import numpy as np
 
 from nnac.exceptions import NnacError, TrajectoryError
 from nnac.placement import GRAVITY_LIMIT, RESIDUAL_SHARE, PathCheck, check_path, follow
-from nnac.posture import GRAVITY_SHARE
+from nnac.posture import GRAVITY_SHARE, tie_break
 from nnac.tasks import check_reachable
 from nnac.trajectories import Trajectory
 
 #: Candidate postures tried, at most (the posture search ranks about 70).
 CANDIDATES = 32
-#: The search stops once this many candidates carry the path, and keeps the best of them.
+#: The search stops once this many candidates carry the path clear of the limits
+#: (:data:`LIMIT_CLEARANCE`), and keeps the best of them.
 ENOUGH = 4
 #: Share of each joint's range a path should keep free along its way [-]; candidates that do come
 #: first.
 LIMIT_CLEARANCE = 0.05
-#: Scores within this relative difference tie [-].
-TIE = 1e-6
 #: Times at which a path is checked against the arm's reach.
 REACH_SAMPLES = 1001
 #: Newton iterations that move a candidate onto the first point of a path fixed in space.
@@ -52,7 +51,7 @@ class PathStart:
         trajectory: The desired path, built at q.
         check: What offline inverse kinematics met along it (:class:`nnac.placement.PathCheck`).
         tried: How many candidate postures were tried (the search stops at :data:`ENOUGH` that
-            carry the path).
+            carry the path clear of the limits).
         index: Which candidate it is (0: the start the arm has without a path).
     """
 
@@ -112,7 +111,7 @@ def choose_start_for_path(
             misses.append(miss)
             continue
         found.append((index, q, trajectory, check))
-        if len(found) >= ENOUGH:
+        if sum(entry[3].limit_margin >= LIMIT_CLEARANCE for entry in found) >= ENOUGH:
             break
     if not found:
         closest = min(misses, key=lambda miss: miss.distance)
@@ -180,28 +179,12 @@ def _problem(check: PathCheck, reach: float) -> _Miss | None:
 
 
 def _best(robot, found: list, reach: float) -> tuple:
-    """The best candidate: clear of the limits first, then by :func:`path_score`; ties within
-    :data:`TIE` to the one nearest the middle of the ranges, then the earliest."""
-    keys = [(check.limit_margin >= LIMIT_CLEARANCE, path_score(check, reach))
-            for _, _, _, check in found]  # fmt: skip
-    tier = max(clear for clear, _ in keys)
-    top = max(score for clear, score in keys if clear == tier)
-    tied = [
-        entry
-        for entry, (clear, score) in zip(found, keys)
-        if clear == tier and score >= top - TIE * max(abs(top), 1e-300)
-    ]
-    return min(tied, key=lambda entry: (_off_centre(robot, entry[1]), entry[0]))
-
-
-def _off_centre(robot, q: np.ndarray) -> float:
-    """How far q is from the middle of the joint ranges, each as a share of its range [-]
-    (unbounded joints count from 0, per radian)."""
-    lower, upper = robot.lower_limits, robot.upper_limits
-    bounded = np.isfinite(lower) & np.isfinite(upper)
-    middle = np.where(bounded, 0.5 * (lower + upper), 0.0)
-    span = np.where(bounded, upper - lower, 1.0)
-    return float(np.linalg.norm((q - middle) / span))
+    """The best candidate: clear of the limits first, then by :func:`path_score`, ties to
+    :func:`nnac.posture.tie_break`'s rule (nearest the middle of the ranges, then the earliest)."""
+    clear = [entry for entry in found if entry[3].limit_margin >= LIMIT_CLEARANCE]
+    pool = clear or found
+    scores = [path_score(check, reach) for _, _, _, check in pool]
+    return pool[tie_break(robot, [q for _, q, _, _ in pool], scores)]
 
 
 _CHOSEN: WeakKeyDictionary = WeakKeyDictionary()

@@ -45,6 +45,12 @@ DEXTERITY_FLOOR = 0.05
 #: that must remain.
 SETTLE_MARGIN = 0.02
 SETTLE_SIGMA = 0.2
+#: Scores within this share of the best one tie [-]: :func:`tie_break` decides between them.
+TIE = 1e-6
+#: A step of the coordinate search counts only if it raises the score by this share [-]: along a
+#: direction the score does not depend on (a joint that moves neither σ_min nor a loaded motor),
+#: round-off alone would otherwise walk the posture away.
+IMPROVEMENT = 1e-9
 
 
 @dataclass(frozen=True)
@@ -117,7 +123,7 @@ def _refine(robot, q: np.ndarray, value: float, low, high, reach: float):
                 trial = q.copy()
                 trial[k] = np.clip(trial[k] + sign * step[k], low[k], high[k])
                 trial_value = score(robot, trial, reach)
-                if trial_value > value:
+                if trial_value > value + IMPROVEMENT * max(abs(value), 1e-12):
                     q, value, improved = trial, trial_value, True
         if not improved:
             step = 0.5 * step
@@ -164,9 +170,9 @@ def choose_start_posture(robot) -> StartPosture:
     generator = np.random.default_rng(SEED)
     samples = [0.5 * (low + high), *generator.uniform(low, high, (SAMPLES, robot.n))]
     values = np.array([score(robot, q, radius) for q in samples])
-    order = np.argsort(values)[::-1]
+    order = ranked(values)
     refined = [_refine(robot, samples[i], values[i], low, high, radius) for i in order[:REFINED]]
-    best = max(refined, key=lambda pair: pair[1])[0]
+    best = refined[tie_break(robot, [q for q, _ in refined], [v for _, v in refined])][0]
     sigma = np.linalg.svd(robot.jacobian(best), compute_uv=False)[-1]
     if sigma < DEGENERATE * radius:
         raise ConfigurationError(
@@ -181,8 +187,8 @@ def choose_start_posture(robot) -> StartPosture:
     if robot.n > robot.m:
         rested = _best_at_rest(robot, starts, radius)
         best = best if rested is None else rested
-    ranked = [q for q, _ in sorted(refined, key=lambda pair: -pair[1])] + starts[len(refined) :]
-    alternatives = tuple(q for q in ranked if not np.array_equal(q, best))
+    by_score = [refined[i][0] for i in ranked([v for _, v in refined])] + starts[len(refined) :]
+    alternatives = tuple(q for q in by_score if not np.array_equal(q, best))
     return replace(describe_posture(robot, best), alternatives=alternatives)
 
 
@@ -212,7 +218,38 @@ def _best_at_rest(robot, starts: list[np.ndarray], radius: float) -> np.ndarray 
         settled, rested = settle(robot, q, low, high, floor)
         if rested:
             at_rest.append(settled)
-    return max(at_rest, key=lambda q: score(robot, q, radius)) if at_rest else None
+    if not at_rest:
+        return None
+    return at_rest[tie_break(robot, at_rest, [score(robot, q, radius) for q in at_rest])]
+
+
+def ranked(values) -> np.ndarray:
+    """Indices of ``values`` from the highest, where differences below :data:`IMPROVEMENT` of the
+    largest do not count (those keep their order): round-off does not reorder near-equal scores."""
+    values = np.asarray(values, dtype=float)
+    quantum = IMPROVEMENT * max(float(np.max(np.abs(values))), 1e-300)
+    return np.lexsort((np.arange(values.size), -np.round(values / quantum)))
+
+
+def off_centre(robot, q: np.ndarray) -> float:
+    """How far q is from the middle of the joint ranges, each joint as a share of its range [-]
+    (an unbounded joint counts from 0, per radian)."""
+    lower, upper = robot.lower_limits, robot.upper_limits
+    bounded = np.isfinite(lower) & np.isfinite(upper)
+    middle = np.where(bounded, 0.5 * (lower + upper), 0.0)
+    span = np.where(bounded, upper - lower, 1.0)
+    return float(np.linalg.norm((q - middle) / span))
+
+
+def tie_break(robot, candidates: list[np.ndarray], scores) -> int:
+    """The index of the best of ``candidates`` (postures (n,) [rad or m]) by ``scores``: the highest
+    score; those within :data:`TIE` of it tie, and of them the one nearest the middle of the joint
+    ranges (:func:`off_centre`) wins, then the lowest index. So a near-equal score, which round-off
+    or a chaotic step (settling along the self-motion) decides, does not choose the posture."""
+    scores = np.asarray(scores, dtype=float)
+    top = float(np.max(scores))
+    tied = np.flatnonzero(scores >= top - TIE * max(abs(top), 1e-300))
+    return int(min(tied, key=lambda i: (off_centre(robot, candidates[i]), i)))
 
 
 def _axes_hint(robot, q: np.ndarray) -> str:
