@@ -18,6 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from environment import environment_line, table_header
 
 from nnac.catalog import preset_names
 from nnac.presets import scenario_for
@@ -41,6 +42,7 @@ def row(name: str, kind: str, scenario) -> str:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", type=Path, default=Path("docs/arms_table.md"))
@@ -56,7 +58,7 @@ def main() -> None:
             lines.append(row(name, kind, scenario))
             print(lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n")
+    args.out.write_text("\n".join(table_header() + lines) + "\n")
     print(f"wrote {args.out}")
 
 

@@ -26,6 +26,7 @@ import warnings
 from contextlib import nullcontext
 
 import numpy as np
+from environment import environment_line
 
 from nnac.row_selection import RowSelection
 from nnac.scenario_file import scenario_from_table
@@ -86,6 +87,7 @@ def timed_run(table: dict, waiter: bool, fancy: bool) -> float:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds per run")

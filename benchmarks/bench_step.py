@@ -31,6 +31,7 @@ import warnings
 from dataclasses import replace
 
 import numpy as np
+from environment import environment_line
 from numba import njit
 
 from nnac.scenario import default_scenario
@@ -183,6 +184,7 @@ def per_arm(duration: float, repeats: int) -> list[str]:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--duration", type=float, default=20.0, help="simulated seconds per run")

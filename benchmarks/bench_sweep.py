@@ -30,6 +30,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from environment import environment_line
+
 from nnac.sweep import run_sweep
 from nnac.sweep_spec import load_spec
 
@@ -74,6 +76,7 @@ def cluster(spec_path: Path, workers: int | None) -> tuple[float, dict]:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--spec", type=Path, default=Path("examples/sweep_seeds.toml"))
     parser.add_argument("--workers", type=int, default=None)

@@ -15,11 +15,14 @@ import math
 import statistics
 import time
 
+from environment import environment_line
+
 from nnac.scenario import default_scenario
 from nnac.visualization import Viewer
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()

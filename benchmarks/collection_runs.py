@@ -11,6 +11,8 @@ from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
+from environment import table_header
+
 from nnac.collection import example_robot_data_arms, random_arms
 
 
@@ -40,7 +42,8 @@ def arm_rows(
 
 
 def write_table(path: Path, lines: list[str]) -> None:
-    """The markdown lines to ``path`` (its folder made if needed), and say so."""
+    """The markdown lines to ``path`` (its folder made if needed), under the environment line
+    (:func:`environment.table_header`), and say so."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    path.write_text("\n".join(table_header() + lines) + "\n", encoding="utf-8")
     print(f"wrote {path}")

@@ -18,6 +18,7 @@ from dataclasses import replace
 
 import numpy as np
 from collection_runs import arguments, arm_rows, arms, write_table
+from environment import environment_line
 
 from nnac.exceptions import NnacError, SimulationDivergedError
 from nnac.presets import scenario_for
@@ -86,6 +87,7 @@ def markdown(row: dict) -> str:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     args = arguments(__doc__.splitlines()[0], "docs/pose_collection.md")
     entries = arms(args)
     lines = [

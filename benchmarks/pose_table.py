@@ -20,6 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+from environment import environment_line, table_header
 from matplotlib.figure import Figure
 
 from nnac.plots import save_figure
@@ -71,6 +72,7 @@ def figure(logs: dict, path: Path) -> None:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0)
     parser.add_argument("--out", type=Path, default=Path("docs/pose_table.md"))
@@ -87,7 +89,7 @@ def main() -> None:
         lines.append(row(name, strategy, task, log))
         print(lines[-1], flush=True)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    args.out.write_text("\n".join(table_header() + lines) + "\n", encoding="utf-8")
     figure(logs, args.figure)
     print(f"wrote {args.out} and {args.figure}")
 

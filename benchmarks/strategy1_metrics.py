@@ -12,6 +12,7 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from environment import environment_line
 
 from nnac.controllers import NeuralGains
 from nnac.exceptions import SimulationDivergedError
@@ -24,6 +25,7 @@ def rms_between(log, start: float, end: float) -> float:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     base = default_scenario()
     long = replace(base, duration=60.0).run()
     for end in (20, 40, 60):

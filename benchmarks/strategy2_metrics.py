@@ -11,6 +11,7 @@ along both runs.
 from __future__ import annotations
 
 import numpy as np
+from environment import environment_line
 
 from nnac.presets import scenario_for
 from nnac.scenario import default_scenario
@@ -24,6 +25,7 @@ def describe(label: str, log, criterion: np.ndarray) -> None:
 
 
 def main() -> None:
+    print(environment_line(), flush=True)
     base = default_scenario()
     print("planar3r, default scenario (Ω = ½qᵀq):")
     one, two = base.run(), base.with_strategy("augmented").run()
