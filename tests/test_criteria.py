@@ -201,23 +201,43 @@ def _guard_for(robot, start, share=0.1):
 
 
 def test_limit_guard_is_the_base_criterion_wherever_no_joint_is_in_a_zone(rng):
-    """Zero at the start and mid-range (h at the start is the base's), and each zone within its
-    share of the range and short of the start."""
+    """Each zone is its share of the joint's range wherever the start is, and outside every zone
+    (mid-range, or a start far from the limits) the guard is the base criterion."""
     robot = load_robot("panda")
     low, high = robot.lower_limits, robot.upper_limits
     for _ in range(20):
         start = rng.uniform(low + 0.01 * (high - low), high - 0.01 * (high - low))
         guard = _guard_for(robot, start)
-        gap = np.minimum(start - low, high - start)
-        assert np.all(guard.zones <= 0.1 * (high - low) + 1e-15)
-        assert np.all(guard.zones < gap)
+        np.testing.assert_allclose(guard.zones, 0.1 * (high - low), rtol=1e-15)
         for q in (start, 0.5 * (low + high)):
             outside = np.all(np.minimum(q - low, high - q) >= guard.zones)
             if outside:
                 assert guard.value(q) == guard.base.value(q)
                 np.testing.assert_array_equal(guard.gradient(q), guard.base.gradient(q))
                 np.testing.assert_array_equal(guard.hessian(q), guard.base.hessian(q))
-        np.testing.assert_array_equal(guard.gradient(start), 0.0)
+
+
+def test_a_start_near_a_limit_keeps_the_guards_whole_push():
+    """The push that holds a joint off its stop, κ w a / 2 at the limit, does not shrink when the
+    start is near that limit (a zone narrowed to stay short of a start 2 % of the range away kept
+    a fifth of it, and random arms sat on their stops). Measured by central differences of the
+    guard's value alone, against the cubic's closed form."""
+    lower, upper, weights, share = np.array([-1.5, -2.0]), np.array([1.5, 2.0]), [1.0, 0.2], 0.1
+    inside = 1e-4  # [rad] short of the upper limit of joint 2
+    pushes = []
+    for gap in (2.0, 0.08):  # the start mid-range, then 2 % of the range from the limit
+        start = np.array([0.0, upper[1] - gap])
+        guard = LimitGuard(RestPosture(start, weights), lower, upper, start, share)
+        q = np.array([0.0, upper[1] - inside])
+
+        def guard_part(q, guard=guard):
+            return guard.value(q) - guard.base.value(q)
+
+        pushes.append(_central(guard_part, q, step=1e-7)[1])
+    zone = share * (upper[1] - lower[1])
+    expected = STIFFNESS * weights[1] * (zone - inside) ** 2 / (2 * zone)
+    np.testing.assert_allclose(pushes, expected, rtol=1e-6)
+    np.testing.assert_allclose(guard.zones, share * (upper - lower))
 
 
 def test_limit_guard_pushes_back_from_each_limit_with_its_documented_curvature():
@@ -240,14 +260,16 @@ def test_limit_guard_pushes_back_from_each_limit_with_its_documented_curvature()
             assert guard.gradient(q)[joint] == base.gradient(q)[joint]
 
 
-def test_limit_guard_leaves_unbounded_joints_and_a_start_at_a_limit_unguarded():
+def test_limit_guard_leaves_unbounded_joints_unguarded_and_pushes_a_start_at_a_limit_inward():
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # no "invalid value" from -inf + inf on the way
         guard = LimitGuard(RestPosture([0.0, 1.0, 0.0]), [-np.inf, -1.0, -1.0], [np.inf, 1.0, 1.0],
                            [0.0, 1.0, 0.0], 0.2)  # fmt: skip
-    np.testing.assert_array_equal(guard.active, [False, False, True])
-    q = np.array([1e6, 1.0, 0.0])
+    np.testing.assert_array_equal(guard.active, [False, True, True])
+    q = np.array([1e6, 0.0, 0.0])
     assert guard.value(q) == guard.base.value(q)
+    push = guard.gradient(np.array([0.0, 1.0, 0.0]))  # at the start, on joint 2's upper limit
+    np.testing.assert_allclose(push, [0.0, STIFFNESS * 0.4 / 2, 0.0])  # κ w a / 2, toward +
 
 
 @pytest.mark.parametrize(

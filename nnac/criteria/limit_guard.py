@@ -10,27 +10,34 @@ from nnac.exceptions import ConfigurationError
 
 #: The guard's curvature at a limit, as a multiple κ of its joint's weight: ∂²/∂qᵢ² = κ wᵢ there.
 STIFFNESS = 6.0
-#: A zone never reaches the start posture: at most this share of its distance to the limit.
-START_CLEARANCE = 0.9
 
 
 class LimitGuard(RedundancyCriterion):
     """Ω(q) = Ω_base(q) + Σᵢ κ wᵢ zᵢ³ / (6 aᵢ),  zᵢ = max(0, aᵢ − gᵢ),  gᵢ the distance to the
-    nearer of joint i's limits [rad].
+    nearer of joint i's limits [rad], aᵢ = ``share`` × (uᵢ − lᵢ) the zone's width [rad].
 
     A rest posture alone lets a lightly weighted joint drift to its limit while the others hold;
     the guard adds nothing while every joint is more than its zone width aᵢ from its limits, then
     rises as a cubic, so Ω stays twice continuously differentiable (the h rows' J_h is continuous)
     and its curvature grows from 0 at the zone's edge to κ wᵢ at the limit: at most :data:`STIFFNESS`
-    times the joint's weight, which bounds how much stiffer the h rows become there. Each zone is
-    ``share`` of the joint's range, narrowed to keep :data:`START_CLEARANCE` of the start posture's
-    distance to the limit, so at the start the guard is zero and h is the base criterion's.
-    Joints with an infinite limit, or a start at a limit, are not guarded.
+    times the joint's weight, which bounds how much stiffer the h rows become there (the weights
+    by inertia keep that stiffness the same for every joint, :func:`nnac.tuning.inertia_weights`).
+
+    What holds a joint off its stop is the guard's push ∂Ω/∂qᵢ = κ wᵢ zᵢ² / (2 aᵢ) against the
+    base criterion's pull G along the self-motion. With the curvature bounded as above, the push at
+    the limit, κ wᵢ aᵢ / 2, grows with the zone's width alone, and where push meets pull the
+    curvature, √(2 κ wᵢ G / aᵢ), falls with it: a wide zone holds harder and keeps the h rows
+    softer. So each zone is its share of the joint's whole range, wherever the start is. (Zones
+    narrowed to stay short of a start near a limit, which the start posture search allows down to
+    2 % of a range, kept a fifth of that push, less than a rest posture pulls with, and random arms
+    sat on their stops.) Where the start is inside a zone the guard acts from the first step:
+    h(q₀) is not the base criterion's, and the self-motion first moves that joint away from its
+    limit. Joints with an infinite limit are not guarded.
 
     Args:
         base: The criterion guarded.
         lower, upper: The joint limits [rad], (n,) each (±inf where a joint has none).
-        start: The start posture q₀ [rad], (n,).
+        start: The start posture q₀ [rad], (n,): checked to be inside the limits.
         share: Each zone's width as a share of its joint's range, in (0, 0.5].
         weights: wᵢ, (n,) or one number, > 0: the guard's weight per joint (a rest posture's own
             weights by default, else 1).
@@ -59,9 +66,8 @@ class LimitGuard(RedundancyCriterion):
         self.lower, self.upper, self.start = lower, upper, start
         self.weights = self._weights(base, weights)
         bounded = np.isfinite(lower) & np.isfinite(upper)
-        gap = np.where(bounded, np.minimum(start - lower, upper - start), 0.0)
         span = np.where(bounded, upper - lower, 0.0)
-        self.zones = np.minimum(share * span, START_CLEARANCE * gap)
+        self.zones = share * span  # [rad], (n,); 0 where a joint is unbounded
         self.active = self.zones > 0
         # joint i is in a zone where |qᵢ − midᵢ| > thresholdᵢ (share ≤ 0.5: never in both zones);
         # inactive joints get a threshold no q passes, so the arithmetic needs no masks
