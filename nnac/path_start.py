@@ -9,9 +9,10 @@ follows the whole path with offline inverse kinematics (:func:`nnac.placement.ch
 candidates whose path stays inside the limits, away from singularities and within the effort
 limits, it keeps the one whose worst point along the path is best: the highest σ_min(J)/reach less
 the gravity load beyond :data:`nnac.posture.GRAVITY_SHARE`, those that keep
-:data:`LIMIT_CLEARANCE` of every range free first. Ties within :data:`nnac.posture.TIE` go to the
-posture nearest the middle of the joint ranges, then to the earlier candidate. Offline work with the
-nominal model, as an engineer lays out a test; the controller never sees it. Deterministic.
+:data:`nnac.placement.LIMIT_CLEARANCE` of every range free first. Ties within
+:data:`nnac.posture.TIE` go to the posture nearest the middle of the joint ranges, then to the
+earlier candidate. Offline work with the nominal model, as an engineer lays out a test; the
+controller never sees it. Deterministic.
 """
 
 from __future__ import annotations
@@ -23,7 +24,14 @@ from weakref import WeakKeyDictionary
 import numpy as np
 
 from nnac.exceptions import NnacError, TrajectoryError
-from nnac.placement import GRAVITY_LIMIT, RESIDUAL_SHARE, PathCheck, check_path, follow
+from nnac.placement import (
+    GRAVITY_LIMIT,
+    LIMIT_CLEARANCE,
+    RESIDUAL_SHARE,
+    PathCheck,
+    check_path,
+    follow,
+)
 from nnac.posture import GRAVITY_SHARE, tie_break
 from nnac.tasks import check_reachable
 from nnac.trajectories import Trajectory
@@ -33,9 +41,6 @@ CANDIDATES = 32
 #: The search stops once this many candidates carry the path clear of the limits
 #: (:data:`LIMIT_CLEARANCE`), and keeps the best of them.
 ENOUGH = 4
-#: Share of each joint's range a path should keep free along its way [-]; candidates that do come
-#: first.
-LIMIT_CLEARANCE = 0.05
 #: Times at which a path is checked against the arm's reach.
 REACH_SAMPLES = 1001
 #: Newton iterations that move a candidate onto the first point of a path fixed in space.

@@ -7,7 +7,8 @@ and the largest gravity load on a motor. It refuses a path the arm cannot follow
 
 :func:`place_circle` sizes the default circle to the arm (a tenth of its reach, at most 0.1 m) and
 chooses its plane among the task axes' planes, vertical planes first, by the smallest σ_min(J) along
-it; if no plane passes, it halves the radius. This is offline work with the nominal kinematics (and
+it (planes that keep :data:`LIMIT_CLEARANCE` of every joint's range free first); if no plane
+passes, it halves the radius. This is offline work with the nominal kinematics (and
 gravity), as an engineer lays out a test path; the controller never sees it.
 """
 
@@ -39,6 +40,10 @@ RESIDUAL_SHARE = 1e-4
 CONDITIONING_SHARE = 0.5
 #: Largest gravity torque along the path, as a share of an effort limit, the check lets through.
 GRAVITY_LIMIT = 0.9
+#: Share of each joint's range a path should keep free along its way [-]: the offline inverse
+#: kinematics holds the self-motion back toward the start, the closed loop does not quite, and a
+#: path that passes a limit closer than this takes joints onto their stops in a run.
+LIMIT_CLEARANCE = 0.05
 
 
 @dataclass(frozen=True)
@@ -213,6 +218,15 @@ def place_line(robot, q0: np.ndarray, duration: float = LINE_DURATION) -> tuple:
     return best
 
 
+def _better(check: PathCheck, than: PathCheck) -> bool:
+    """Whether a path is better than another: clear of the limits by :data:`LIMIT_CLEARANCE`
+    first, then the larger smallest σ_min(J) along it."""
+    clear = check.limit_margin >= LIMIT_CLEARANCE
+    if clear != (than.limit_margin >= LIMIT_CLEARANCE):
+        return clear
+    return check.sigma_min > than.sigma_min
+
+
 def place_circle(
     robot, q0: np.ndarray, radius: float | None = None, period: float = PERIOD
 ) -> tuple[Circle, PathCheck]:
@@ -247,9 +261,7 @@ def place_circle(
             circle = Circle.starting_at(start, size, period, eye[u], eye[v])
             circle = with_orientation(robot, circle, q0)
             check = check_path(robot, q0, circle, period)
-            if check.problem(reach_radius) is None and (
-                best is None or check.sigma_min > best[1].sigma_min
-            ):
+            if check.problem(reach_radius) is None and (best is None or _better(check, best[1])):
                 best = (circle, check)
             elif check.problem(reach_radius) is not None:
                 reasons.append(check.problem(reach_radius))

@@ -93,6 +93,7 @@ from nnac.criteria import RedundancyCriterion
 from nnac.criterion_choice import AUTO, criterion_for
 from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.path_start import PathStart, cached_start_for_path, choose_start_for_path
+from nnac.placement import LIMIT_CLEARANCE, check_path
 from nnac.robot import Robot
 from nnac.robot_cache import load_robot
 from nnac.scenario_path import build_trajectory, path_given
@@ -214,8 +215,10 @@ class Scenario:
     def _search_path_start(self, robot: Robot) -> PathStart | None:
         if not path_given(self.trajectory):
             try:  # the default path: placed around the arm's own start where it fits there
-                self.build_trajectory(robot, robot.start_posture)
-                return None
+                own = robot.start_posture
+                check = check_path(robot, own, self.build_trajectory(robot, own), self.duration)
+                if check.limit_margin >= LIMIT_CLEARANCE:
+                    return None
             except TrajectoryError:
                 pass
         return choose_start_for_path(

@@ -8,7 +8,7 @@ import warnings
 import pytest
 
 from nnac.exceptions import FrameNotFoundError
-from nnac.robot_cache import cached_loads, load_robot
+from nnac.robot_cache import CACHED_LOADS, cached_loads, load_robot
 
 INERTIA = "breaks the triangle inequality"
 
@@ -34,7 +34,9 @@ def test_an_arm_loads_once_and_its_warnings_come_at_every_use(odd_arm):
     assert len(first) == 1 and second == first
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        assert cached_loads() == before + 1 and _load(odd_arm) is _load(odd_arm)
+        # one more kept, unless the suite's earlier tests have filled the cache already
+        assert cached_loads() == min(before + 1, CACHED_LOADS)
+        assert _load(odd_arm) is _load(odd_arm)
 
 
 def test_under_the_default_action_each_warning_shows_once(odd_arm):

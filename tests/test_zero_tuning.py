@@ -400,12 +400,15 @@ def test_auto_gains_guard_the_rest_posture_at_the_limits_and_the_papers_do_not(r
 
 
 def test_the_guard_keeps_a_light_joint_off_its_limit(tmp_path):
-    """random3's rest posture weighs its last joint at 0.1: without the guard that joint drifts to
-    its stop within 6 s; with the default guard the run completes and stays off every limit."""
+    """random3's rest posture weighs its last joint at 0.1: from the arm's own start (the default
+    path's start moves off it, for clearance), without the guard that joint drifts to its stop
+    within 6 s; with the default guard the run completes and stays off every limit."""
     entry = random_arms(tmp_path, 4)[3]
+    start = load(entry).start_posture
     runs = {}
     for guard in (0.0, "auto"):
-        prepared = replace(_augmented(entry, limit_guard=guard), duration=6.0).prepare()
+        scenario = replace(_augmented(entry, limit_guard=guard), duration=6.0, q0=start)
+        prepared = scenario.prepare()
         try:
             runs[guard] = prepared.run()
         except SimulationDivergedError as error:  # the unguarded run diverges after the stop
