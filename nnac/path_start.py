@@ -23,7 +23,7 @@ from weakref import WeakKeyDictionary
 
 import numpy as np
 
-from nnac.exceptions import NnacError, TrajectoryError
+from nnac.exceptions import TrajectoryError
 from nnac.placement import (
     GRAVITY_LIMIT,
     LIMIT_CLEARANCE,
@@ -106,10 +106,11 @@ def choose_start_for_path(
             _within_reach(robot, trajectory, duration)
             q = _onto_path(robot, start, trajectory, report.reach)
             check = check_path(robot, q, trajectory, duration)
-        except (_UnfitError, NnacError) as error:
-            misses.append(
-                error.miss if isinstance(error, _UnfitError) else _Miss(str(error), np.inf)
-            )
+        except _UnfitError as error:
+            misses.append(error.miss)
+            continue
+        except TrajectoryError as error:  # no such path suits this start (a wrong entry raises)
+            misses.append(_Miss(str(error), np.inf))
             continue
         miss = _problem(check, report.reach)
         if miss is not None:

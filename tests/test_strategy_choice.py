@@ -199,3 +199,12 @@ def test_strategy_auto_prepares_an_augmented_task_on_a_redundant_arm(tmp_path):
     assert not isinstance(
         replace(scenario, strategy={"kind": "cartesian"}).prepare().task, AugmentedTask
     ) and isinstance(prepared.task.cartesian, CartesianTask)
+
+
+def test_a_wrong_path_entry_is_refused_as_itself_not_as_no_start_found(tmp_path):
+    scenario = _scenario(_random_arm(tmp_path, 214))
+    asked = apply_overrides(scenario, {"trajectory": {"radius": 0.05, "bogus": 1}})
+    with pytest.raises(
+        ConfigurationError, match=r"^\[trajectory\] \(circle\): unknown key 'bogus'"
+    ):
+        asked.prepare()
