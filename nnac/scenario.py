@@ -53,7 +53,7 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
     kind = "auto"              # strategy 2 where the arm is redundant for its task (n > m), else
                                # strategy 1; "cartesian" is strategy 1 (τ = Jᵀu), "augmented"
                                # strategy 2 (h = Nᵀ∇Ω driven to 0). The paper's scenario (no robot
-                               # named, or planar3r) runs strategy 1, as the paper's section 4
+                               # named, or planar3r) names "cartesian", as its section 4 runs
     criterion = "joint_displacement"   # or "rest_posture", "joint_limits"
     rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
     weights = 1.0              # rest_posture: diagonal of W (default with auto gains:
@@ -187,8 +187,9 @@ class Scenario:
 
     def initial_configuration(self, robot: Robot) -> np.ndarray:
         """q0 for ``robot`` [rad], shape (n,): the scenario's (inside the limits); else the arm's
-        start posture, or where the scenario asks for a path (a radius, a plane, a line) that
-        posture does not carry, one chosen for the path (:func:`path_start`).
+        start posture, or one chosen for the path where the scenario asks for a path of its own
+        (a radius, a plane, a line) or the default path does not keep clear of the limits around
+        the arm's start (:meth:`path_start`).
 
         Raises:
             ConfigurationError: a q0 of the wrong size, non-finite, or outside the URDF limits.
@@ -202,7 +203,8 @@ class Scenario:
     def path_start(self, robot: Robot) -> PathStart | None:
         """The start posture chosen for this scenario's path (:mod:`nnac.path_start`), or None where
         the arm's own start serves: a q0 or a catalog start given, or the default path placed
-        around the arm's start. Chosen once per arm and path.
+        around the arm's start clear of the limits (:data:`nnac.placement.LIMIT_CLEARANCE`).
+        Chosen once per arm and path.
 
         Raises:
             TrajectoryError: where no start posture tried carries the path asked.
@@ -228,9 +230,14 @@ class Scenario:
     def build_trajectory(self, robot: Robot, q0: np.ndarray | None = None) -> Trajectory:
         """The desired trajectory for ``robot`` starting from q0 [rad], (n,) (default: this
         scenario's start), placed by :mod:`nnac.placement` where its radius or plane is
-        ``"auto"``; for a pose task, with its orientation profile."""
-        q0 = self.initial_configuration(robot) if q0 is None else np.asarray(q0, dtype=float)
-        return build_trajectory(self.trajectory, robot, q0)
+        ``"auto"``; for a pose task, with its orientation profile. At the scenario's own start
+        chosen for the path, the path that choice checked."""
+        if q0 is None:
+            chosen = self.path_start(robot)
+            if chosen is not None:
+                return chosen.trajectory
+            q0 = self.initial_configuration(robot)
+        return build_trajectory(self.trajectory, robot, np.asarray(q0, dtype=float))
 
     def criterion(self, robot: Robot, q0: np.ndarray | None = None) -> RedundancyCriterion:
         """The strategy-2 criterion Ω for ``robot`` at the start q0 [rad] (default: this scenario's
