@@ -3,9 +3,9 @@
     python benchmarks/arms_table.py [--duration 20] [--out docs/arms_table.md]
 
 For each arm (planar3r with the paper's scenario; Panda, UR5 and xArm7 with the presets of
-``nnac.presets.ROBOT_PRESETS``) and each strategy: RMS tool error over the last 5 s, peak |τ| as a
+``nnac.setup.presets.ROBOT_PRESETS``) and each strategy: RMS tool error over the last 5 s, peak |τ| as a
 fraction of the URDF effort limit (and the steps the limit clipped), the steps the plant held a joint
-at a position limit, the run's verdict (:mod:`nnac.verdict`), max |h| over the last 5 s, the mean
+at a position limit, the run's verdict (:mod:`nnac.sim.verdict`), max |h| over the last 5 s, the mean
 and max of the strategy-2 criterion Ω along the run (evaluated on strategy 1's joints too, so the two
 rows compare), and wall time per simulated second. Writes the markdown table and prints it.
 """
@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 from environment import environment_line, table_header
 
-from nnac.catalog import preset_names
-from nnac.presets import scenario_for
+from nnac.model.catalog import preset_names
+from nnac.setup.presets import scenario_for
 
 
 def row(name: str, kind: str, scenario) -> str:

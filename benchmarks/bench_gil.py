@@ -11,7 +11,7 @@ times a prepared run of each scenario three ways, alternately, several times, an
 - alone;
 - beside a thread that wants the GIL 50 times a second (as a worker's event loop does);
 - beside that thread, with the task rows taken through a fancy index again (one release a step,
-  as before :mod:`nnac.row_selection`).
+  as before :mod:`nnac.model.row_selection`).
 
     python benchmarks/bench_gil.py [--repeats 5] [--duration 10]
 """
@@ -28,8 +28,8 @@ from contextlib import nullcontext
 import numpy as np
 from environment import environment_line
 
-from nnac.row_selection import RowSelection
-from nnac.scenario_file import scenario_from_table
+from nnac.model.row_selection import RowSelection
+from nnac.setup.scenario_file import scenario_from_table
 
 SCENARIOS = {
     "planar3r, strategy 1": {},

@@ -2,7 +2,7 @@
 
 The bare loop is what any simulated controller pays: the tool's kinematics, a Cartesian PD
 (τ = Jᵀ(−K_p e − K_d ė)), and the same plant step (ABA, RK4, torque held). The closed loop is a
-prepared scenario's run (``nnac.simulation.simulate`` with the neural adaptive controller, logging,
+prepared scenario's run (``nnac.sim.simulation.simulate`` with the neural adaptive controller, logging,
 the log's Ω and verdict); the preparation before it (start posture, gains, path check, once per
 run) is timed apart. Both loops are timed in this process, alternately, several times; the script
 prints medians and their ratio.
@@ -34,7 +34,7 @@ import numpy as np
 from environment import environment_line
 from numba import njit
 
-from nnac.scenario import default_scenario
+from nnac.setup.scenario import default_scenario
 
 
 def bare_loop(scenario, duration: float) -> float:
@@ -69,7 +69,7 @@ def closed_loop(scenario, duration: float) -> tuple[float, float]:
 
 def call_costs(scenario, calls: int) -> dict[str, float]:
     """Wall time [s] of ``calls`` calls each of the bare kernel, ``compute`` and ``ClosedLoop.step``."""
-    from nnac.controllers.base import TaskSignals
+    from nnac.control.controllers.base import TaskSignals
 
     prepared = scenario.prepare()
     controller, q = prepared.controller, prepared.q0
@@ -144,8 +144,8 @@ def jitter_reference(p50_us: float, calls: int = 5000) -> tuple[float, float]:
 
 def per_arm(duration: float, repeats: int) -> list[str]:
     """The per-arm markdown table (rows as strings)."""
-    from nnac.catalog import preset_names
-    from nnac.presets import scenario_for
+    from nnac.model.catalog import preset_names
+    from nnac.setup.presets import scenario_for
 
     rows = [
         "| arm | strategy | closed loop [us/step] | / bare | / strategy 1 | control step p50 [us] "

@@ -5,9 +5,9 @@ after another in one process, and what the machine itself allows.
 
 Three ways of running the same cases, each started cold, are timed ``--repeat`` times:
 
-- one after another: :func:`nnac.sweep_case.run_case` on every case in a fresh process (its
+- one after another: :func:`nnac.sweep.case.run_case` on every case in a fresh process (its
   start, imports, robot load and compiled functions' cache included, once);
-- local cluster: :func:`nnac.sweep.run_sweep` on a fresh LocalCluster (starting and closing it, and
+- local cluster: :func:`nnac.sweep.run.run_sweep` on a fresh LocalCluster (starting and closing it, and
   writing results.csv, summary.md and the figure, included);
 - plain processes: the cases dealt out to as many fresh processes as the cluster has workers,
   started together, no Dask: what the machine's cores give at that time with nothing of Dask's in
@@ -32,15 +32,15 @@ from pathlib import Path
 
 from environment import environment_line
 
-from nnac.sweep import run_sweep
-from nnac.sweep_spec import load_spec
+from nnac.sweep.run import run_sweep
+from nnac.sweep.spec import load_spec
 
 #: One process running the ``part``-th of ``share`` consecutive runs of the SPEC's cases, one after
 #: another (consecutive: a grid's last key varies fastest, so each part gets every value of it).
 SEQUENTIAL = """
 import json, sys
-from nnac.sweep_case import run_case
-from nnac.sweep_spec import load_spec
+from nnac.sweep.case import run_case
+from nnac.sweep.spec import load_spec
 spec, part, share = load_spec(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3])
 size = -(-len(spec.cases) // share)
 cases = spec.cases[part * size : (part + 1) * size]

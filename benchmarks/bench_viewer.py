@@ -17,8 +17,8 @@ import time
 
 from environment import environment_line
 
-from nnac.scenario import default_scenario
-from nnac.visualization import Viewer
+from nnac.setup.scenario import default_scenario
+from nnac.viewer.meshcat_viewer import Viewer
 
 
 def main() -> None:

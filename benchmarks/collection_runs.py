@@ -1,5 +1,5 @@
 """What the collection benchmarks (zero_tuning.py, pose_collection.py) share: their options, the
-arms they run (every arm of nnac.collection and random arms), the runs spread over processes, and
+arms they run (every arm of nnac.model.collection and random arms), the runs spread over processes, and
 the table written out.
 """
 
@@ -13,7 +13,7 @@ from pathlib import Path
 
 from environment import table_header
 
-from nnac.collection import example_robot_data_arms, random_arms
+from nnac.model.collection import example_robot_data_arms, random_arms
 
 
 def arguments(description: str, default_out: str) -> argparse.Namespace:

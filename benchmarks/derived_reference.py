@@ -4,7 +4,7 @@
 
 Zero tuning means an arm's start posture, path and gains come from its URDF and the code alone, so
 the same install anywhere must derive the same ones. This writes them for a fixed set of arms
-(:data:`ARMS` of nnac.collection and random arms of :data:`RANDOM_SEEDS`), as ``nnac run --urdf F
+(:data:`ARMS` of nnac.model.collection and random arms of :data:`RANDOM_SEEDS`), as ``nnac run --urdf F
 --tool T --axes A`` prepares them (the default strategy), with the environment line;
 ``tests/test_derived_reference.py`` derives them again and compares within tolerance. Regenerate it
 only on purpose, for a change that is meant to move them, and say so in the commit.
@@ -21,10 +21,10 @@ from pathlib import Path
 import numpy as np
 from environment import environment_line
 
-from nnac.collection import example_robot_data_arms, random_arms
 from nnac.exceptions import NnacError
-from nnac.presets import scenario_for
-from nnac.scenario_file import apply_overrides
+from nnac.model.collection import example_robot_data_arms, random_arms
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.presets import scenario_for
 
 #: Arms of example-robot-data in the reference: 5 to 10 joints, with and without a rest posture of
 #: the self-motion, and the two whose posture round-off once moved (icub_left_arm, a1_leg).
@@ -35,7 +35,7 @@ DEFAULT_OUT = Path(__file__).resolve().parent.parent / "tests" / "data" / "deriv
 
 
 def trial_arms(folder: Path) -> list:
-    """The reference's arms (:class:`nnac.collection.ArmEntry`), random ones written to ``folder``."""
+    """The reference's arms (:class:`nnac.model.collection.ArmEntry`), random ones written to ``folder``."""
     chosen = [entry for entry in example_robot_data_arms() if entry.name in ARMS]
     return chosen + random_arms(folder, len(RANDOM_SEEDS), RANDOM_SEEDS[0])
 

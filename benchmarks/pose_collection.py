@@ -1,4 +1,4 @@
-"""Pose tasks on arms nobody tuned: every arm of nnac.collection with the joints for one, and random
+"""Pose tasks on arms nobody tuned: every arm of nnac.model.collection with the joints for one, and random
 arms, both strategies, nothing but the URDF.
 
     python benchmarks/pose_collection.py [--random 30] [--duration 20] [--out docs/pose_collection.md]
@@ -21,8 +21,8 @@ from collection_runs import arguments, arm_rows, arms, write_table
 from environment import environment_line
 
 from nnac.exceptions import NnacError, SimulationDivergedError
-from nnac.presets import scenario_for
-from nnac.scenario_file import apply_overrides
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.presets import scenario_for
 
 TASKS = ("pose", "pose5")
 

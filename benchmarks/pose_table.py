@@ -23,8 +23,8 @@ import numpy as np
 from environment import environment_line, table_header
 from matplotlib.figure import Figure
 
-from nnac.plots import save_figure
-from nnac.presets import scenario_for
+from nnac.output.plots import save_figure
+from nnac.setup.presets import scenario_for
 
 RUNS = tuple((name, strategy, "pose") for name, strategy in (
     ("panda", "cartesian"), ("panda", "augmented"), ("xarm7", "cartesian"), ("xarm7", "augmented"),

@@ -14,9 +14,9 @@ from dataclasses import replace
 import numpy as np
 from environment import environment_line
 
-from nnac.controllers import NeuralGains
+from nnac.control.controllers import NeuralGains
 from nnac.exceptions import SimulationDivergedError
-from nnac.scenario import default_scenario
+from nnac.setup.scenario import default_scenario
 
 
 def rms_between(log, start: float, end: float) -> float:

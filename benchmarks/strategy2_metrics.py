@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 from environment import environment_line
 
-from nnac.presets import scenario_for
-from nnac.scenario import default_scenario
+from nnac.setup.presets import scenario_for
+from nnac.setup.scenario import default_scenario
 
 
 def describe(label: str, log, criterion: np.ndarray) -> None:

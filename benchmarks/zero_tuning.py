@@ -1,4 +1,4 @@
-"""Arms nobody tuned: every arm of nnac.collection and random arms, the default strategy, nothing but the URDF.
+"""Arms nobody tuned: every arm of nnac.model.collection and random arms, the default strategy, nothing but the URDF.
 
     python benchmarks/zero_tuning.py [--random 30] [--first-seed 0] [--duration 20]
                                      [--out docs/zero_tuning.md]
@@ -28,8 +28,8 @@ from collection_runs import arguments, arm_rows, arms, write_table
 from environment import environment_line
 
 from nnac.exceptions import NnacError, SimulationDivergedError
-from nnac.presets import scenario_for
-from nnac.scenario_file import apply_overrides
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.presets import scenario_for
 
 
 def run_arm(entry, duration: float) -> list[dict]:

@@ -12,9 +12,9 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from nnac.presets import scenario_for
-from nnac.screenshot import screenshot
-from nnac.visualization import Viewer
+from nnac.setup.presets import scenario_for
+from nnac.viewer.meshcat_viewer import Viewer
+from nnac.viewer.screenshot import screenshot
 
 HERE = Path(__file__).resolve().parent
 

@@ -19,10 +19,10 @@ from nnac import (
     NeuralAdaptiveController,
     NeuralGains,
     Robot,
-    plots,
     simulate,
 )
-from nnac.criteria import RedundancyCriterion
+from nnac.output import plots
+from nnac.tasks.criteria import RedundancyCriterion
 from nnac.trajectories import Circle
 
 

@@ -18,14 +18,14 @@ from dataclasses import replace
 import numpy as np
 
 from nnac import NnacError
-from nnac.presets import scenario_for
+from nnac.setup.presets import scenario_for
 
 
 class StandInArm:
     """The simulated arm behind a driver's interface: ``read_state()`` and ``send_torque(tau)``.
 
     Args:
-        plant: The :class:`nnac.plant.Plant` that plays the arm.  q0: its initial posture [rad].
+        plant: The :class:`nnac.sim.plant.Plant` that plays the arm.  q0: its initial posture [rad].
     """
 
     def __init__(self, plant, q0: np.ndarray):

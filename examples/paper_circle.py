@@ -9,8 +9,8 @@ import argparse
 from dataclasses import replace
 from pathlib import Path
 
-from nnac import plots
-from nnac.scenario import default_scenario
+from nnac.output import plots
+from nnac.setup.scenario import default_scenario
 
 
 def main() -> None:

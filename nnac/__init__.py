@@ -4,9 +4,8 @@ An implementation of Benallegue, Daachi and M'Sirdi, "Stable Neural Network Adap
 Redundant Robot Manipulators", on any serial URDF arm loaded with Pinocchio.
 """
 
-from nnac.augmented import AugmentedTask
-from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
-from nnac.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.control.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
+from nnac.control.loop import ClosedLoop
 from nnac.exceptions import (
     ConfigurationError,
     ControlLoopError,
@@ -22,13 +21,14 @@ from nnac.exceptions import (
     UrdfError,
     ViewerStoppedError,
 )
-from nnac.log import SimulationLog
-from nnac.loop import ClosedLoop
-from nnac.plant import Plant
-from nnac.robot import Robot
-from nnac.simulation import simulate
-from nnac.task_models import CartesianModel, OperationalSpaceModel
-from nnac.tasks import CartesianTask
+from nnac.model.robot import Robot
+from nnac.model.task_models import CartesianModel, OperationalSpaceModel
+from nnac.sim.log import SimulationLog
+from nnac.sim.plant import Plant
+from nnac.sim.simulation import simulate
+from nnac.tasks.augmented import AugmentedTask
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
 
 __version__ = "0.1.0"
 

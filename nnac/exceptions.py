@@ -166,7 +166,7 @@ class SimulationDivergedError(NnacError):
     Attributes:
         time: Simulated time at which the run stopped [s].
         cause: A short description of the likely cause.
-        log: The log up to the last finite step (a :class:`nnac.log.SimulationLog`), or None.
+        log: The log up to the last finite step (a :class:`nnac.sim.log.SimulationLog`), or None.
     """
 
     def __init__(self, time: float, cause: str, log: object | None = None):
@@ -180,7 +180,7 @@ class ViewerStoppedError(NnacError):
     """A run stopped because its observer (a live viewer) failed and was asked to stop the run.
 
     Attributes:
-        log: The run up to the stop (a :class:`nnac.log.SimulationLog`).
+        log: The run up to the stop (a :class:`nnac.sim.log.SimulationLog`).
         cause: The observer's error.
     """
 

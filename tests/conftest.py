@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from nnac import Robot
-from nnac.catalog import shipped_robots_dir
-from nnac.criteria import RedundancyCriterion
+from nnac.model.catalog import shipped_robots_dir
+from nnac.tasks.criteria import RedundancyCriterion
 
 
 @functools.cache

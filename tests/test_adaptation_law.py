@@ -9,8 +9,13 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from nnac import networks
-from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains, TaskSignals
+from nnac.control import networks
+from nnac.control.controllers import (
+    NetworkShape,
+    NeuralAdaptiveController,
+    NeuralGains,
+    TaskSignals,
+)
 
 N, M = 3, 2
 SHAPE = NetworkShape(hidden_m=5, hidden_c=4, hidden_h=3)

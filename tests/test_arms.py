@@ -13,11 +13,11 @@ import numpy as np
 import pytest
 
 from nnac import ConfigurationError, UrdfError
-from nnac.catalog import preset_names, robot_names
-from nnac.cli import main
+from nnac.app.cli import main
 from nnac.exceptions import NnacWarning
-from nnac.presets import scenario_for
-from nnac.simulation import SimulationLog
+from nnac.model.catalog import preset_names, robot_names
+from nnac.setup.presets import scenario_for
+from nnac.sim.simulation import SimulationLog
 
 STRATEGIES = ("cartesian", "augmented")
 
@@ -160,7 +160,7 @@ def test_mesh_paths_resolve_relative_to_the_urdf(tmp_path):
 
 
 def test_package_uris_resolve_through_package_dirs_and_ancestors(tmp_path):
-    from nnac.meshes import resolve_mesh_uri
+    from nnac.model.meshes import resolve_mesh_uri
 
     package = tmp_path / "my_arm_description"
     (package / "meshes").mkdir(parents=True)
@@ -296,7 +296,7 @@ def test_implicit_plant_matches_rk4_where_both_are_stable():
 
 def test_semi_implicit_euler_has_its_own_stability_limit():
     # Euler's friction mode is q̇ ← (1 − λh) q̇: unstable past λh = 2, where RK4 still holds (2.78)
-    from nnac.plant import Plant
+    from nnac.sim.plant import Plant
 
     robot = scenario_for("xarm7").robot()
     q0 = robot.start_posture

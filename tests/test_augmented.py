@@ -13,10 +13,10 @@ import pytest
 from conftest import load_robot, random_configuration
 
 from nnac import ConfigurationError, Robot
-from nnac.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
-from nnac.criteria import JointDisplacement, RestPosture
-from nnac.scenario import default_scenario
-from nnac.tasks import CartesianTask
+from nnac.setup.scenario import default_scenario
+from nnac.tasks.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import JointDisplacement, RestPosture
 from nnac.trajectories import Circle
 
 
@@ -172,7 +172,7 @@ def test_criterion_for_another_robot_is_refused():
 
 def test_non_redundant_task_is_refused(tmp_path):
     from nnac import Robot
-    from nnac.catalog import resolve
+    from nnac.model.catalog import resolve
 
     arm = Robot(
         resolve("planar3r").urdf, tool_frame="tool", axes="xz", locked_joints={"joint3": 0.0}
@@ -183,7 +183,7 @@ def test_non_redundant_task_is_refused(tmp_path):
 
 @pytest.fixture(scope="module")
 def panda_logs():
-    from nnac.presets import scenario_for
+    from nnac.setup.presets import scenario_for
 
     scenario = scenario_for("panda")
     return scenario.with_strategy("cartesian").run(), scenario.with_strategy("augmented").run()
@@ -208,7 +208,7 @@ def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(pa
     assert _rest_omega(augmented, weights).max() < 1.0
     assert augmented.rms_error(5.0) <= 10e-3
     # h is driven to zero: at the end it is a small share of what strategy 1's joints give it
-    from nnac.presets import scenario_for
+    from nnac.setup.presets import scenario_for
 
     task = scenario_for("panda").with_strategy("augmented").prepare().task
     task.reset(cartesian.q[0])
@@ -221,8 +221,8 @@ def test_panda_strategy_2_keeps_the_rest_posture_criterion_bounded_and_tracks(pa
 
 def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):
     from nnac import SimulationDivergedError
-    from nnac.controllers import NeuralAdaptiveController
-    from nnac.simulation import simulate
+    from nnac.control.controllers import NeuralAdaptiveController
+    from nnac.sim.simulation import simulate
 
     task = AugmentedTask(CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement())
     task.reset(np.array([0.3, 0.9, 0.9]))
@@ -245,7 +245,7 @@ def test_a_singular_j_mid_run_is_named_and_the_log_kept(planar3r):
 
 
 def test_per_row_gains_of_an_augmented_task_list_its_tool_rows(planar3r):
-    from nnac.controllers import NeuralAdaptiveController, NeuralGains
+    from nnac.control.controllers import NeuralAdaptiveController, NeuralGains
 
     task = AugmentedTask(CartesianTask(planar3r, Circle([0.3, 0.8], 0.1, 5.0)), JointDisplacement())
     gains = NeuralGains(kv=(20.0, 15.0), lam=(10.0, 8.0), h_kv=3.0, h_lam=4.0)

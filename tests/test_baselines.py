@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
-from nnac.cli import main
-from nnac.controllers import CartesianPD, OperationalSpaceController, PDGravity, SlotineLi
-from nnac.controllers.slotine_li import mixed_regressor, true_parameters
-from nnac.plant import Plant
-from nnac.scenario import default_scenario
-from nnac.sensors import VelocityNoise
-from nnac.simulation import simulate
-from nnac.tasks import CartesianTask
+from nnac.app.cli import main
+from nnac.control.controllers import CartesianPD, OperationalSpaceController, PDGravity, SlotineLi
+from nnac.control.controllers.slotine_li import mixed_regressor, true_parameters
+from nnac.setup.scenario import default_scenario
+from nnac.sim.plant import Plant
+from nnac.sim.sensors import VelocityNoise
+from nnac.sim.simulation import simulate
+from nnac.tasks.cartesian import CartesianTask
 from nnac.trajectories import MinimumJerkLine
 
 
@@ -126,7 +126,7 @@ def test_compare_writes_the_table_with_osc_best_and_pd_worst(tmp_path, capsys):
 
 
 def test_learned_model_errors_start_at_one_and_the_bias_is_learned():
-    from nnac.diagnostics import learned_model_errors
+    from nnac.output.diagnostics import learned_model_errors
 
     scenario = replace(default_scenario(), duration=10.0)
     robot = scenario.robot()

@@ -1,4 +1,4 @@
-"""Arms by name: every arm of nnac.collection resolves and loads by its name, ``nnac info --list``
+"""Arms by name: every arm of nnac.model.collection resolves and loads by its name, ``nnac info --list``
 lists them all, and an unknown name says where to look."""
 
 from __future__ import annotations
@@ -9,15 +9,16 @@ import warnings
 import pytest
 from conftest import load_robot
 
-from nnac import Robot, catalog, posture
-from nnac.catalog import preset_names, resolve, robot_names
-from nnac.cli import main
-from nnac.collection import example_robot_data_arms
+from nnac import Robot
+from nnac.app.cli import main
 from nnac.exceptions import ConfigurationError, NnacError, UnknownRobotError
-from nnac.presets import ROBOT_PRESETS
-from nnac.scenario_file import load_scenario
-from nnac.sweep_spec import spec_from_tables
-from nnac.tasks import reach
+from nnac.model import catalog, posture
+from nnac.model.catalog import preset_names, resolve, robot_names
+from nnac.model.collection import example_robot_data_arms
+from nnac.model.reach import reach
+from nnac.setup.presets import ROBOT_PRESETS
+from nnac.setup.scenario_file import load_scenario
+from nnac.sweep.spec import spec_from_tables
 
 COLLECTION = example_robot_data_arms()
 

@@ -14,10 +14,10 @@ import numpy as np
 import pytest
 
 from nnac import ConfigurationError, ShapeError, SimulationDivergedError, TrajectoryError
-from nnac.controllers import NeuralAdaptiveController, NeuralGains
-from nnac.scenario import default_scenario
-from nnac.simulation import simulate
-from nnac.tasks import CartesianTask
+from nnac.control.controllers import NeuralAdaptiveController, NeuralGains
+from nnac.setup.scenario import default_scenario
+from nnac.sim.simulation import simulate
+from nnac.tasks.cartesian import CartesianTask
 from nnac.trajectories import Circle
 
 
@@ -28,7 +28,7 @@ def run(scenario):
 def independent_rate(robot, q0, shape, kv: float) -> float:
     """λ_max(M⁻¹ Jᵀ D J) [1/s] with D = K_v + K_θ(‖θ̂₀‖ + θ_max) (the paper's K_θ, θ_max), through
     the symmetric form L⁻¹ Jᵀ D J L⁻ᵀ (M = L Lᵀ), not the code's eigen-solve."""
-    from nnac.networks import NetworkWeights
+    from nnac.control.networks import NetworkWeights
 
     lower = np.linalg.cholesky(robot.mass_matrix(q0))
     jacobian = robot.jacobian(q0)
@@ -151,8 +151,8 @@ def test_gains_the_loop_cannot_hold_are_refused_before_the_run():
 
 
 def test_gains_near_the_limit_are_warned_about():
+    from nnac.control.stability import loop_stiffness
     from nnac.exceptions import NnacWarning
-    from nnac.stability import loop_stiffness
 
     scenario = replace(default_scenario(), duration=0.05, gains=NeuralGains(kv=400.0))
     with pytest.warns(
@@ -257,8 +257,8 @@ def test_bad_duration_and_period(planar3r, value):
 
 
 def test_a_criterion_undefined_mid_run_is_named(planar3r):
-    from nnac.augmented import AugmentedTask
-    from nnac.criteria import JointDisplacement
+    from nnac.tasks.augmented import AugmentedTask
+    from nnac.tasks.criteria import JointDisplacement
 
     q0 = np.array([0.3, 0.9, 0.9])
 
@@ -279,7 +279,7 @@ def test_a_criterion_undefined_mid_run_is_named(planar3r):
 
 
 def test_progress_bar_reports_on_stderr(capsys):
-    from nnac.simulation import _Progress
+    from nnac.sim.simulation import _Progress
 
     bar = _Progress(20.0, enabled=True, after=0.0)
     bar.update(5.0)

@@ -10,14 +10,14 @@ import pytest
 from conftest import load_robot
 
 from nnac import ConfigurationError
-from nnac.criteria import (
+from nnac.tasks.criteria import (
     JointDisplacement,
     JointLimits,
     LimitGuard,
     RedundancyCriterion,
     RestPosture,
 )
-from nnac.criteria.limit_guard import STIFFNESS
+from nnac.tasks.criteria.limit_guard import STIFFNESS
 
 
 class ElbowUp(RedundancyCriterion):
@@ -154,7 +154,7 @@ def test_check_names_wrong_size_shape_and_non_finite_gradients():
 
 @pytest.mark.parametrize("criterion", criteria_for(7)[:4], ids=lambda c: type(c).__name__)
 def test_shipped_criteria_rebuild_from_their_description(criterion, rng):
-    from nnac.criteria import from_dict
+    from nnac.tasks.criteria import from_dict
 
     rebuilt = from_dict(criterion.to_dict())
     q = rng.uniform(-1.5, 1.5, 7)

@@ -21,14 +21,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnac.cli import main
+from nnac.app.cli import main
 from nnac.exceptions import NnacWarning
-from nnac.log import SimulationLog
-from nnac.plant import Plant
-from nnac.results import LOCK_NAME, ResultsFolder
-from nnac.screenshot import free_port
+from nnac.output.results import LOCK_NAME, ResultsFolder
+from nnac.sim.log import SimulationLog
+from nnac.sim.plant import Plant
+from nnac.viewer.screenshot import free_port
 
-NNAC = [sys.executable, "-m", "nnac.cli"]
+NNAC = [sys.executable, "-m", "nnac.app.cli"]
 
 
 def _wait_for(predicate, timeout: float, what: str) -> None:
@@ -169,7 +169,7 @@ def test_a_run_without_figures_leaves_no_stale_ones(tmp_path):
 def test_a_figure_interrupted_mid_write_leaves_the_old_one_whole(tmp_path, monkeypatch):
     from matplotlib.figure import Figure
 
-    from nnac import plots
+    from nnac.output import plots
 
     path = tmp_path / "figure.png"
     path.write_bytes(b"the previous figure")
@@ -223,7 +223,7 @@ def test_joints_stop_at_their_limits_and_lose_the_velocity_into_them(planar3r):
 
 def test_a_run_that_keeps_hitting_the_joint_limits_is_degraded():
     # strategy 1 leaves the Panda's self-motion to gravity: it falls into its joint limits
-    from nnac.presets import scenario_for
+    from nnac.setup.presets import scenario_for
 
     with pytest.warns(NnacWarning, match="self-motion of panda .* it is not at rest there"):
         log = replace(scenario_for("panda"), duration=1.0).with_strategy("cartesian").run()

@@ -3,7 +3,7 @@
 NumPy lets go of the GIL around fancy indexing, ``take``, ``dot``, ``norm``, ``argmax``, ``svd`` and
 random draws, whatever the size. A thread that waits for the GIL meanwhile (a Dask worker's event
 loop, a thread of the caller's own) is then woken at each release and loses the GIL again at once;
-the step's thread pays for every one of those wake-ups (:mod:`nnac.row_selection`). The waiter here
+the step's thread pays for every one of those wake-ups (:mod:`nnac.model.row_selection`). The waiter here
 wants the GIL 50 times a second and counts its own wake-ups (Linux's per-thread context switches):
 a few per run when the steps keep the GIL, about one per step when a step lets go of it.
 """
@@ -17,8 +17,8 @@ import threading
 import numpy as np
 import pytest
 
-from nnac.scenario_file import scenario_from_table
-from nnac.sensors import VelocityNoise
+from nnac.setup.scenario_file import scenario_from_table
+from nnac.sim.sensors import VelocityNoise
 
 pytestmark = pytest.mark.skipif(
     not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
@@ -95,7 +95,7 @@ def test_a_runs_steps_do_not_let_go_of_the_gil(table):
 
 def test_the_waiter_sees_a_step_that_lets_go_of_the_gil(monkeypatch):
     """The measure can fail: one fancy index per step (as the task rows were taken before)."""
-    from nnac.row_selection import RowSelection
+    from nnac.model.row_selection import RowSelection
 
     take = RowSelection.take
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnac.cli import main
+from nnac.app.cli import main
 
 CLI_CASES = {
     "negative seed": (["--seed", "-1"], r"seed: must be a whole number >= 0, got -1"),

@@ -23,13 +23,13 @@ import numpy as np
 import pytest
 
 from nnac import Robot, UrdfError
-from nnac.catalog import preset_names, resolve
-from nnac.cli import main
-from nnac.collection import example_robot_data_arms, random_arms
+from nnac.app.cli import main
 from nnac.exceptions import NnacWarning
-from nnac.meshes import resolve_mesh_uri, visual_meshes
-from nnac.urdf import read_urdf
-from nnac.urdf_checks import MAX_JOINTS, MAX_URDF_BYTES
+from nnac.model.catalog import preset_names, resolve
+from nnac.model.collection import example_robot_data_arms, random_arms
+from nnac.model.meshes import resolve_mesh_uri, visual_meshes
+from nnac.model.urdf import read_urdf
+from nnac.model.urdf_checks import MAX_JOINTS, MAX_URDF_BYTES
 
 LIMIT = '<limit lower="-3" upper="3" effort="10" velocity="5"/>'
 MEMORY_LIMIT = 2 << 30  # [bytes] for the child processes
@@ -179,7 +179,7 @@ CHILD = textwrap.dedent(
     """
     import contextlib, io, json, sys, time
     from nnac import Robot, NnacError
-    from nnac.cli import main
+    from nnac.app.cli import main
     path, tool, axes = sys.argv[1:4]
     start = time.perf_counter()
     try:
@@ -270,7 +270,7 @@ def test_a_description_built_by_hand_around_a_loop_cannot_hang_chain_to():
     code = textwrap.dedent(
         """
         import json
-        from nnac.urdf import UrdfDescription, UrdfJoint
+        from nnac.model.urdf import UrdfDescription, UrdfJoint
         joints = {n: UrdfJoint(n, "revolute", p, c, 1.0, -1.0, 1.0)
                   for n, p, c in (("jx", "x", "y"), ("jy", "y", "x"))}
         description = UrdfDescription(None, "r", "", "base", ("base", "x", "y"), joints)

@@ -1,6 +1,6 @@
 """Strategy 2 with derived gains keeps a joint that starts near its limit off its stop (issue #25).
 
-The arm is random arm 285 with 5 joints (``nnac.collection.random_arm_urdf(285, 5)``), from the
+The arm is random arm 285 with 5 joints (``nnac.model.collection.random_arm_urdf(285, 5)``), from the
 start the posture search chose for it (given here, so that a change to that search does not
 change the test): its light last joint, weighed 0.11 by the rest posture, starts 0.115 rad (2 % of
 its range) from its upper limit, and the circle takes it there within a second. With the guard's
@@ -17,10 +17,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from nnac.collection import random_arm_urdf
 from nnac.exceptions import NnacWarning
-from nnac.presets import scenario_for
-from nnac.scenario_file import apply_overrides
+from nnac.model.collection import random_arm_urdf
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.presets import scenario_for
 
 #: The posture search's start for random arm 285 (5 joints) [rad].
 START = [0.25702668992283834, 0.9060072640484772, -1.1537938006471697, 0.07858101883745819,

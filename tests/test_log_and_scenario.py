@@ -13,10 +13,10 @@ import pytest
 from conftest import ElbowAt
 
 from nnac import ConfigurationError, NnacError
-from nnac.cli import main
-from nnac.scenario import default_scenario
-from nnac.scenario_file import load_scenario
-from nnac.simulation import SimulationLog
+from nnac.app.cli import main
+from nnac.setup.scenario import default_scenario
+from nnac.setup.scenario_file import load_scenario
+from nnac.sim.simulation import SimulationLog
 
 
 @pytest.fixture(scope="module")
@@ -82,11 +82,11 @@ def test_omega_is_the_runs_own_criterion_under_either_strategy(kind, tmp_path):
 
 
 def test_the_omega_figure_draws_a_users_criterion_on_both_runs(tmp_path, monkeypatch):
-    from nnac import plots
-    from nnac.augmented import AugmentedTask
-    from nnac.controllers import NeuralAdaptiveController
-    from nnac.simulation import simulate
-    from nnac.tasks import CartesianTask
+    from nnac.control.controllers import NeuralAdaptiveController
+    from nnac.output import plots
+    from nnac.sim.simulation import simulate
+    from nnac.tasks.augmented import AugmentedTask
+    from nnac.tasks.cartesian import CartesianTask
     from nnac.trajectories import Circle
 
     robot = default_scenario().robot()
@@ -111,7 +111,7 @@ def test_the_omega_figure_draws_a_users_criterion_on_both_runs(tmp_path, monkeyp
 
 def test_importing_the_figures_leaves_the_users_matplotlib_backend_alone():
     code = (
-        "import matplotlib; matplotlib.use('svg'); import nnac.plots, nnac.compare, nnac.commands; "
+        "import matplotlib; matplotlib.use('svg'); import nnac.output.plots, nnac.app.compare, nnac.app.commands; "
         "print(matplotlib.get_backend())"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -366,8 +366,8 @@ def test_a_damaged_log_is_a_clear_error(tmp_path):
 
 
 def test_the_disturbance_table_reaches_the_plant_and_is_checked():
-    from nnac.presets import scenario_for
-    from nnac.scenario_file import apply_overrides
+    from nnac.setup.overrides import apply_overrides
+    from nnac.setup.presets import scenario_for
 
     base = apply_overrides(scenario_for("planar3r"), {"simulation": {"duration": 1.0}})
     plain = base.run()
@@ -387,7 +387,7 @@ def test_log_rows_are_written_alike_compiled_or_not():
     """LogRecorder.record writes a row of arrays in one compiled call, and vectors of other types
     (a list, a strided view) through numpy: the rows are the same; a vector of the wrong
     size is refused, not written past."""
-    from nnac.log import NOTHING, LogRecorder
+    from nnac.sim.log import NOTHING, LogRecorder
 
     rng = np.random.default_rng(3)
     fields = {"e": 2, "norm": None}

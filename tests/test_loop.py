@@ -8,11 +8,16 @@ import pytest
 from conftest import ElbowAt
 
 from nnac import ClosedLoop, ConfigurationError, NnacError, SignalError, TrajectoryError
-from nnac.augmented import AugmentedTask
-from nnac.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains, TaskSignals
-from nnac.criteria import JointDisplacement
-from nnac.scenario import default_scenario
-from nnac.tasks import CartesianTask
+from nnac.control.controllers import (
+    NetworkShape,
+    NeuralAdaptiveController,
+    NeuralGains,
+    TaskSignals,
+)
+from nnac.setup.scenario import default_scenario
+from nnac.tasks.augmented import AugmentedTask
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import JointDisplacement
 from nnac.trajectories import Circle, Transition
 
 
@@ -210,7 +215,7 @@ def test_weights_of_another_controller_or_a_bad_file_are_refused(planar3r, tmp_p
         _loop(planar3r).load_weights(tmp_path / "junk.npz")
     with pytest.raises(NnacError, match="no such weights file"):
         _loop(planar3r).load_weights(tmp_path / "absent.npz")
-    from nnac.controllers import PDGravity
+    from nnac.control.controllers import PDGravity
 
     pd = ClosedLoop(_loop(planar3r).task, PDGravity(planar3r), 1e-3)
     pd.reset(planar3r.start_posture)
@@ -333,7 +338,7 @@ def test_the_loop_check_puts_the_limit_where_the_simulated_loop_goes_unstable(pl
     while high / low > 1.005:
         middle = np.sqrt(low * high)
         low, high = (low, middle) if _grows(planar3r, middle) else (middle, high)
-    from nnac.stability import loop_stiffness
+    from nnac.control.stability import loop_stiffness
 
     q0 = planar3r.start_posture
     task = CartesianTask(planar3r, Transition(planar3r.position(q0), planar3r.position(q0), 1.0))
@@ -409,8 +414,10 @@ def test_the_compiled_stop_clip_and_health_checks_match_numpy(rng):
 WARM_CHECK = """
 import numpy as np, warnings
 warnings.simplefilter("ignore")
-from nnac import _fast, _kernel, _null_space
-from nnac.presets import scenario_for
+from nnac import _fast
+from nnac.control import neural_kernel as _kernel
+from nnac.tasks.cartesian import null_space_kernel as _null_space
+from nnac.setup.presets import scenario_for
 hot = [_fast.settle_torque, _fast.state_health, _fast.hessian_rows, _kernel.neural_step,
        _null_space.augmented_signals]
 prepared = scenario_for("panda").with_strategy("augmented").prepare()

@@ -7,7 +7,10 @@ import pytest
 from conftest import load_robot, random_configuration
 
 from nnac import ConfigurationError
-from nnac._null_space import (
+from nnac.tasks.augmented import SINGULAR_TOLERANCE, AugmentedTask, NullSpace, h_jacobian
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import JointDisplacement, RestPosture
+from nnac.tasks.null_space_kernel import (
     ALIGNED,
     DEGENERATE,
     SINGULAR,
@@ -15,9 +18,6 @@ from nnac._null_space import (
     row_space,
     symmetric_eigen,
 )
-from nnac.augmented import SINGULAR_TOLERANCE, AugmentedTask, NullSpace, h_jacobian
-from nnac.criteria import JointDisplacement, RestPosture
-from nnac.tasks import CartesianTask
 from nnac.trajectories import Circle
 
 

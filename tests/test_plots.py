@@ -9,10 +9,11 @@ import numpy as np
 import pytest
 from conftest import load_robot
 
-from nnac import NnacError, plots
+from nnac import NnacError
 from nnac.exceptions import ShapeError
-from nnac.log import SimulationLog
-from nnac.path_plane import FLATNESS, fit_view, path_view, task_positions
+from nnac.output import plots
+from nnac.output.path_plane import FLATNESS, fit_view, path_view, task_positions
+from nnac.sim.log import SimulationLog
 from nnac.trajectories import Circle
 
 TIMES = np.linspace(0.0, 4.0, 401)  # [s]

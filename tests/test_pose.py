@@ -16,14 +16,14 @@ import pytest
 from conftest import random_configuration
 
 from nnac import Robot
-from nnac.augmented import AugmentedTask, NullSpace
-from nnac.cli import main
-from nnac.controllers.base import TaskSignals
-from nnac.criteria import RestPosture
+from nnac.app.cli import main
+from nnac.control.controllers.base import TaskSignals
 from nnac.exceptions import ConfigurationError, TaskAxesError
-from nnac.orientation import rotation_difference
-from nnac.presets import scenario_for
-from nnac.tasks import CartesianTask
+from nnac.model.orientation import rotation_difference
+from nnac.setup.presets import scenario_for
+from nnac.tasks.augmented import AugmentedTask, NullSpace
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import RestPosture
 from nnac.trajectories import (
     Circle,
     ConstantOrientation,
@@ -206,7 +206,7 @@ def test_a_pose_run_logs_the_orientation_error_it_had(tmp_path):
     goal = pin.log3(pin.exp3(np.array([0.2, 0.0, -0.1])) @ pin.exp3(start)).tolist()
     table = {"robot": {"name": "ur5", "task": "pose"},
              "trajectory": {"orientation_goal": goal, "orientation_duration": 0.4}}  # fmt: skip
-    from nnac.scenario_file import apply_overrides
+    from nnac.setup.overrides import apply_overrides
 
     scenario = replace(apply_overrides(scenario_for("ur5"), table), duration=0.6)
     prepared = scenario.prepare()
@@ -233,7 +233,7 @@ def test_a_pose_run_logs_the_orientation_error_it_had(tmp_path):
 
 
 def test_orientation_keys_need_a_pose_task():
-    from nnac.scenario_file import apply_overrides
+    from nnac.setup.overrides import apply_overrides
 
     scenario = apply_overrides(scenario_for("ur5"), {"trajectory": {"orientation_goal": [0, 0, 1]}})
     with pytest.raises(ConfigurationError, match="orientation_goal: needs a pose task"):
@@ -258,7 +258,7 @@ def test_nnac_run_and_info_take_a_pose_task(tmp_path, capsys):
 def test_pose_gains_keep_the_design_bandwidth_inside_the_loop_margin(name, strategy):
     from test_zero_tuning import independent_loop_rate
 
-    from nnac import tuning
+    from nnac.setup import tuning
 
     scenario = replace(scenario_for(name), task_kind="pose").with_strategy(strategy)
     prepared = scenario.prepare()
@@ -279,7 +279,7 @@ def test_pose_gains_keep_the_design_bandwidth_inside_the_loop_margin(name, strat
 
 
 def test_compare_runs_the_baselines_on_a_pose_task(tmp_path):
-    from nnac.compare import compare
+    from nnac.app.compare import compare
 
     scenario = replace(scenario_for("ur5"), task_kind="pose", duration=0.3)
     rows = compare(scenario, tmp_path)
@@ -293,7 +293,7 @@ def test_compare_runs_the_baselines_on_a_pose_task(tmp_path):
 
 
 def test_the_pd_baseline_is_softer_on_orientation_rows():
-    from nnac.controllers.pd import ROTATION_SHARE, CartesianPD
+    from nnac.control.controllers.pd import ROTATION_SHARE, CartesianPD
 
     robot = pose_robot("ur5")
     task = CartesianTask(robot, _hold_still(robot, robot.start_posture))
@@ -390,7 +390,7 @@ def test_nnac_runs_an_axis_task(tmp_path, capsys):
 
 
 def test_an_orientation_the_arm_cannot_take_is_refused_before_the_run():
-    from nnac.scenario_file import apply_overrides
+    from nnac.setup.overrides import apply_overrides
 
     robot = pose_robot("panda")
     flipped = pin.log3(

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from nnac import posture
-from nnac.collection import example_robot_data_arms
-from nnac.robot import Robot
+from nnac.model import posture
+from nnac.model.collection import example_robot_data_arms
+from nnac.model.robot import Robot
 
 ARMS = {entry.name: entry for entry in example_robot_data_arms()}
 #: The arms whose posture moved with the OpenBLAS kernel, and a 7-joint arm that rests.

@@ -7,8 +7,8 @@ import pytest
 from conftest import load_robot, random_configuration
 
 from nnac import Robot
-from nnac.catalog import robot_names
-from nnac.urdf import yourdfpy_tool_position
+from nnac.model.catalog import robot_names
+from nnac.model.urdf import yourdfpy_tool_position
 
 L1, L2, L3 = 0.5, 0.4, 0.3
 
@@ -122,7 +122,7 @@ def test_jacobian_derivatives_take_one_pass_and_match_on_every_collection_and_ra
     import warnings
 
     from nnac import Robot
-    from nnac.collection import example_robot_data_arms, random_arms
+    from nnac.model.collection import example_robot_data_arms, random_arms
 
     entries = example_robot_data_arms() + random_arms(tmp_path, 6, first_seed=40)
     for entry in entries:
@@ -137,7 +137,8 @@ def test_jacobian_derivatives_take_one_pass_and_match_on_every_collection_and_ra
 
 
 def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, rng):
-    from nnac import Robot, jacobian_derivatives
+    from nnac import Robot
+    from nnac.model import jacobian_derivatives
 
     monkeypatch.setattr(
         jacobian_derivatives, "_arranged", lambda buffer, layout, n: np.zeros((n, 6, n))
@@ -153,7 +154,7 @@ def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, 
 def test_a_kinematic_hessian_with_honest_strides_is_read_as_given(monkeypatch, rng):
     """A binding that hands over the tensor with strides that say its layout ("strided") gives the
     same task rows of ∂J/∂q as the column-major reading does on this one."""
-    from nnac import jacobian_derivatives
+    from nnac.model import jacobian_derivatives
 
     buffer_of = jacobian_derivatives._hessian_buffer
 
@@ -213,7 +214,7 @@ def test_cartesian_model_is_spd_and_consistent_with_joint_dynamics(rng):
     # planar3r with two task axes has a redundant J; a two-axis task on the first two joints of a
     # square arm is built from the same URDF by locking joint 3.
     from nnac import Robot
-    from nnac.catalog import resolve
+    from nnac.model.catalog import resolve
 
     arm = Robot(
         resolve("planar3r").urdf, tool_frame="tool", axes="xz", locked_joints={"joint3": 0.4}

@@ -8,7 +8,7 @@ import warnings
 import pytest
 
 from nnac.exceptions import FrameNotFoundError
-from nnac.robot_cache import CACHED_LOADS, cached_loads, load_robot
+from nnac.model.robot_cache import CACHED_LOADS, cached_loads, load_robot
 
 INERTIA = "breaks the triangle inequality"
 
@@ -84,7 +84,7 @@ def test_a_load_that_fails_still_gives_its_warnings_and_is_not_kept(odd_arm):
 
 
 def test_a_warning_from_a_file_of_no_module_still_comes_at_every_use(monkeypatch, odd_arm):
-    import nnac.robot_cache as cache
+    import nnac.model.robot_cache as cache
 
     monkeypatch.setattr(cache, "_modules_by_file", dict)  # no module owns the warning's file
     assert [len(shown) for shown in _given("always", odd_arm)] == [1, 1]

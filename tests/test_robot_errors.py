@@ -17,7 +17,7 @@ from nnac import (
     UnknownRobotError,
     UrdfError,
 )
-from nnac.catalog import resolve
+from nnac.model.catalog import resolve
 
 INERTIAL = (
     '<inertial><mass value="1"/>'

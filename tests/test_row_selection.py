@@ -10,7 +10,7 @@ import pytest
 from conftest import random_configuration
 
 from nnac import Robot
-from nnac.row_selection import RowSelection
+from nnac.model.row_selection import RowSelection
 
 _EVERY_ORDER = [rows for count in (1, 2, 3) for rows in itertools.permutations(range(6), count)]
 _EVERY_ORDER += [(0, 1, 2, 3, 4, 5), (0, 2, 4), (5, 3, 1), (0, 1, 2, 4, 3, 5)]

@@ -8,18 +8,19 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nnac import placement
-from nnac.augmented import AugmentedTask
-from nnac.cli import main
-from nnac.collection import random_arm_urdf
+from nnac.app.cli import main
 from nnac.exceptions import ConfigurationError, NnacWarning, TrajectoryError
-from nnac.path_start import PathStart, _best
-from nnac.placement import PathCheck, check_path
-from nnac.presets import scenario_for
-from nnac.robot import Robot
-from nnac.scenario import Scenario, default_scenario
-from nnac.scenario_file import apply_overrides, scenario_from_table
-from nnac.tasks import CartesianTask
+from nnac.model.collection import random_arm_urdf
+from nnac.model.robot import Robot
+from nnac.setup import placement
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.path_start import PathStart, _best
+from nnac.setup.placement import PathCheck, check_path
+from nnac.setup.presets import scenario_for
+from nnac.setup.scenario import Scenario, default_scenario
+from nnac.setup.scenario_file import scenario_from_table
+from nnac.tasks.augmented import AugmentedTask
+from nnac.tasks.cartesian import CartesianTask
 
 
 def _random_arm(tmp_path, seed: int, joints: int | None = None) -> str:

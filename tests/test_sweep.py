@@ -15,12 +15,12 @@ from pathlib import Path
 import pytest
 
 from nnac.exceptions import ConfigurationError
-from nnac.screenshot import free_port
-from nnac.sweep import run_sweep
-from nnac.sweep_case import run_case
-from nnac.sweep_spec import load_spec, spec_from_tables
+from nnac.sweep.case import run_case
+from nnac.sweep.run import run_sweep
+from nnac.sweep.spec import load_spec, spec_from_tables
+from nnac.viewer.screenshot import free_port
 
-NNAC = [sys.executable, "-m", "nnac.cli"]
+NNAC = [sys.executable, "-m", "nnac.app.cli"]
 SHORT = {"simulation": {"duration": 0.3}}
 #: Columns that depend on the machine's load, not on the computation.
 TIMING = {"wall_time_s"}
@@ -91,7 +91,7 @@ def test_a_bad_spec_is_one_error_before_any_case_runs(sweep, message):
 
 
 def test_a_spec_file_needs_a_sweep_table_and_bad_ones_exit_2(tmp_path, capsys):
-    from nnac.cli import main
+    from nnac.app.cli import main
 
     with pytest.raises(ConfigurationError, match=r"no \[sweep\] table"):
         load_spec(_spec(tmp_path, "[simulation]\nduration = 1.0\n"))
@@ -124,7 +124,7 @@ def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
 
 
 def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path, monkeypatch):
-    from nnac import sweep
+    from nnac.sweep.run import run as sweep
 
     monkeypatch.setattr(sweep, "_write", lambda *args: None)  # the cluster closes during the report
     before = {child.pid for child in _alive(_children(os.getpid()))}
@@ -137,7 +137,7 @@ def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path,
 def test_the_figure_modules_load_while_the_last_case_runs(tmp_path, monkeypatch):
     """Once a worker has no case left, matplotlib's import for the report starts in a thread on
     the core it leaves free: after the next-to-last row, before the last; never with one worker."""
-    from nnac import sweep
+    from nnac.sweep.run import run as sweep
 
     finished, seen = [], []
     row_of = sweep._row
@@ -153,7 +153,7 @@ def test_the_figure_modules_load_while_the_last_case_runs(tmp_path, monkeypatch)
 
 
 def test_the_local_cluster_runs_with_its_settings():
-    from nnac import sweep
+    from nnac.sweep.run import run as sweep
 
     client, cluster = sweep._connect(2, None)
     try:
@@ -187,7 +187,7 @@ def test_the_local_cluster_runs_with_its_settings():
 #: A script that starts the local cluster and asks its worker which heavy modules it has loaded.
 WORKER_MODULES = """
 import sys
-from nnac import sweep
+from nnac.sweep.run import run as sweep
 
 if __name__ == "__main__":
     client, cluster = sweep._connect(1, None)
@@ -354,8 +354,8 @@ def test_the_example_sweeps_are_valid_specs():
 UNGUARDED_SCRIPT = """
 import sys
 from nnac.exceptions import NnacError
-from nnac.sweep import run_sweep
-from nnac.sweep_spec import spec_from_tables
+from nnac.sweep.run import run_sweep
+from nnac.sweep.spec import spec_from_tables
 
 
 def sweep():
@@ -382,7 +382,7 @@ except NnacError as error:
 @pytest.mark.parametrize("call", ["sweep()", DIRECT_CALL], ids=["in a function", "directly"])
 def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path, call):
     """Called from the script's top level (directly or not), not under `if __name__ == ...`."""
-    from nnac.sweep import UNGUARDED
+    from nnac.sweep.run import UNGUARDED
 
     script = tmp_path / "unguarded.py"
     script.write_text(UNGUARDED_SCRIPT + call + "\n", encoding="utf-8")
@@ -396,7 +396,7 @@ def test_a_script_calling_run_sweep_unguarded_gets_one_line_per_process(tmp_path
 
 
 def test_progress_rewrites_one_line_on_a_terminal_and_writes_tenths_to_a_log():
-    from nnac.sweep import _progress_line
+    from nnac.sweep.run import _progress_line
 
     assert [_progress_line(n, 25, True) for n in (1, 2)] == [
         "\rnnac: 1/25 cases",
@@ -429,8 +429,8 @@ def test_every_case_on_an_arm_reports_the_warnings_of_its_load(odd_arm):
 
 CHILD_SCRIPT = """
 import multiprocessing, sys
-from nnac.sweep import run_sweep
-from nnac.sweep_spec import spec_from_tables
+from nnac.sweep.run import run_sweep
+from nnac.sweep.spec import spec_from_tables
 
 
 def sweep_in_a_child(out):  # this script's function, run as a spawned process's target

@@ -7,9 +7,9 @@ from pathlib import Path
 
 import pytest
 
-from nnac import plots
 from nnac.exceptions import ConfigurationError
-from nnac.sweep_report import LABEL_CHARS, MAX_LABELS, tick_labels, write_figure
+from nnac.output import plots
+from nnac.sweep.report import LABEL_CHARS, MAX_LABELS, tick_labels, write_figure
 
 
 def test_values_that_are_short_are_their_own_labels():

@@ -13,11 +13,11 @@ import pytest
 from conftest import load_robot
 
 from nnac.exceptions import NnacWarning, ViewerStoppedError
-from nnac.log import SimulationLog
-from nnac.observer import Observer
-from nnac.presets import scenario_for
-from nnac.scenario import default_scenario
-from nnac.screenshot import chromium, free_port, read_png, screenshot
+from nnac.setup.presets import scenario_for
+from nnac.setup.scenario import default_scenario
+from nnac.sim.log import SimulationLog
+from nnac.sim.observer import Observer
+from nnac.viewer.screenshot import chromium, free_port, read_png, screenshot
 
 pytestmark = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
@@ -32,7 +32,7 @@ def changed(a: np.ndarray, b: np.ndarray, threshold: int = 40) -> np.ndarray:
 
 @pytest.mark.parametrize("name", ["planar3r", "panda"])
 def test_the_viewer_draws_the_arm_and_follows_the_simulation(name, tmp_path):
-    from nnac.visualization import Viewer
+    from nnac.viewer.meshcat_viewer import Viewer
 
     robot = load_robot(name)
     meshes = robot.visual_geometry().ngeoms
@@ -62,7 +62,7 @@ def test_the_viewer_draws_the_arm_and_follows_the_simulation(name, tmp_path):
 
 
 def test_exported_html_plays_offline(tmp_path):
-    from nnac.visualization import Viewer
+    from nnac.viewer.meshcat_viewer import Viewer
 
     robot = load_robot("planar3r")
     log = replace(default_scenario(), duration=2.0).run()
@@ -81,7 +81,7 @@ def test_exported_html_plays_offline(tmp_path):
 def test_the_readmes_export_command_writes_the_page_outside_the_results_folder(
     tmp_path, monkeypatch, capsys
 ):
-    from nnac.cli import main
+    from nnac.app.cli import main
 
     monkeypatch.chdir(tmp_path)  # `nnac run --duration 0.5 --export-html run.html`, as printed
     code = main(
@@ -93,7 +93,7 @@ def test_the_readmes_export_command_writes_the_page_outside_the_results_folder(
 
 
 def test_a_port_in_use_is_a_clear_error():
-    from nnac.visualization import Viewer, ViewerError
+    from nnac.viewer.meshcat_viewer import Viewer, ViewerError
 
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
@@ -128,7 +128,7 @@ def listening_addresses(port: int) -> set[str]:
 
 @pytest.mark.skipif(not os.path.exists("/proc/net/tcp"), reason="reads Linux's socket tables")
 def test_the_viewer_listens_on_loopback_only():
-    from nnac.visualization import Viewer
+    from nnac.viewer.meshcat_viewer import Viewer
 
     port = free_port()
     with Viewer(load_robot("planar3r"), port=port):
@@ -137,7 +137,7 @@ def test_the_viewer_listens_on_loopback_only():
 
 
 def test_a_log_of_another_robot_is_refused(tmp_path):
-    from nnac.visualization import Viewer, ViewerError
+    from nnac.viewer.meshcat_viewer import Viewer, ViewerError
 
     log = replace(default_scenario(), duration=0.1).run()
     with (
@@ -151,7 +151,7 @@ def test_a_log_of_another_robot_is_refused(tmp_path):
 
 
 def test_replay_from_a_saved_log_through_the_cli(tmp_path):
-    from nnac.cli import main
+    from nnac.app.cli import main
 
     log = replace(default_scenario(), duration=0.5).run()
     log.save(tmp_path / "log")
@@ -181,7 +181,7 @@ def test_a_failing_viewer_never_loses_the_run():
 
 
 def test_cli_runs_on_without_a_viewer_that_cannot_start(tmp_path, capsys):
-    from nnac.cli import main
+    from nnac.app.cli import main
 
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))
@@ -200,7 +200,7 @@ def test_cli_runs_on_without_a_viewer_that_cannot_start(tmp_path, capsys):
 def test_meshcat_absent_is_a_clear_error(monkeypatch):
     import sys
 
-    from nnac.visualization import Viewer, ViewerError
+    from nnac.viewer.meshcat_viewer import Viewer, ViewerError
 
     monkeypatch.setitem(sys.modules, "meshcat", None)  # import meshcat now fails
     with pytest.raises(ViewerError, match=r"the viewer needs meshcat"):
@@ -212,12 +212,12 @@ def test_a_pose_task_shows_the_tool_and_desired_frames(tmp_path):
     import pinocchio as pin
 
     from nnac import Robot
-    from nnac.visualization import Viewer
+    from nnac.viewer.meshcat_viewer import Viewer
 
     robot = Robot.load("ur5", orientation="full")
     start = robot.position(robot.start_posture)[3:]
     goal = pin.log3(pin.exp3(np.array([0.0, 0.4, 0.0])) @ pin.exp3(start))
-    from nnac.scenario_file import apply_overrides
+    from nnac.setup.overrides import apply_overrides
 
     scenario = apply_overrides(
         replace(scenario_for("ur5"), task_kind="pose", duration=1.0),

@@ -1,6 +1,6 @@
 """Any serial arm with nothing tuned by hand: start posture, path, gains and the checks before a run.
 
-The collection is every serial arm of example-robot-data (``nnac.collection``) and random arms; the
+The collection is every serial arm of example-robot-data (``nnac.model.collection``) and random arms; the
 checks here are independent of the code they test where they can be: σ_min(J) from finite
 differences of the tool position, gravity from finite differences of yourdfpy's potential energy, the
 loop's fastest rate from a Cholesky-symmetrised eigenproblem.
@@ -16,13 +16,13 @@ import numpy as np
 import pytest
 
 from nnac import ConfigurationError, Robot
-from nnac.cli import main
-from nnac.collection import example_robot_data_arms, random_arm_urdf, random_arms
+from nnac.app.cli import main
 from nnac.exceptions import NnacWarning, SimulationDivergedError
-from nnac.presets import scenario_for
-from nnac.scenario import Scenario
-from nnac.scenario_file import apply_overrides
-from nnac.simulation import SimulationLog
+from nnac.model.collection import example_robot_data_arms, random_arm_urdf, random_arms
+from nnac.setup.overrides import apply_overrides
+from nnac.setup.presets import scenario_for
+from nnac.setup.scenario import Scenario
+from nnac.sim.simulation import SimulationLog
 
 ARMS = {entry.name: entry for entry in example_robot_data_arms()}
 
@@ -243,7 +243,7 @@ def test_a_q0_outside_the_urdf_limits_is_refused_with_the_joint_named(tmp_path, 
 
 
 def test_the_default_circle_is_sized_to_the_arm_and_a_given_radius_wins():
-    from nnac.placement import check_path
+    from nnac.setup.placement import check_path
 
     for name in ("so101", "ur10"):
         entry = ARMS[name]
@@ -292,7 +292,7 @@ def test_the_stiffness_refusal_names_the_joint_and_options_that_exist(tmp_path, 
 
 
 def test_a_warning_never_suggests_a_longer_period():
-    from nnac.stability import MARGINAL, UNSTABLE, LoopStiffness
+    from nnac.control.stability import MARGINAL, UNSTABLE, LoopStiffness
 
     for product in (1.2, 1.9):  # warned, not refused: 2/λ would be longer than dt
         stiffness = LoopStiffness(product / 1e-3, 1e-3, "j", np.array([product / 1e-3]))
@@ -338,8 +338,8 @@ def test_derived_gains_are_printed_and_kept_in_the_log(tmp_path, capsys):
 
 
 def test_the_papers_scenario_keeps_the_papers_gains():
-    from nnac.controllers import NeuralGains
-    from nnac.scenario import default_scenario
+    from nnac.control.controllers import NeuralGains
+    from nnac.setup.scenario import default_scenario
 
     prepared = default_scenario().prepare()
     assert prepared.tuning is None and prepared.controller.gains == NeuralGains()
@@ -386,7 +386,7 @@ def _augmented(entry, **strategy) -> Scenario:
 
 
 def test_auto_gains_guard_the_rest_posture_at_the_limits_and_the_papers_do_not(random_collection):
-    from nnac.criteria import LimitGuard, RestPosture
+    from nnac.tasks.criteria import LimitGuard, RestPosture
 
     entry = random_collection[1]
     robot = load(entry)

@@ -4,7 +4,7 @@ A pose task's desired samples have six rows: the position x_d [m] (and its ẋ_d
 orientation as a rotation vector r_d = log₃(R_d) in world axes [rad], whose velocity and
 acceleration rows are the angular velocity ω_d [rad/s] and acceleration ω̇_d [rad/s²] in world axes
 (not the time derivatives of r_d, which jump where r_d wraps). The task compares orientations on
-SO(3) (:func:`nnac.orientation.rotation_difference`).
+SO(3) (:func:`nnac.model.orientation.rotation_difference`).
 """
 
 from __future__ import annotations

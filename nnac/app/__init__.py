@@ -1,0 +1,1 @@
+"""The command line: ``nnac run``, ``replay``, ``compare``, ``sweep`` and ``info``."""

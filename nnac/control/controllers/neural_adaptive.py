@@ -1,0 +1,189 @@
+"""The paper's controller: stable neural-network adaptive control in Cartesian space (section 4)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from nnac.checks import positive
+from nnac.control import networks
+from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
+from nnac.control.controllers.gains import NetworkShape, NeuralGains
+from nnac.exceptions import ConfigurationError, SignalError
+
+if TYPE_CHECKING:
+    from nnac.tasks.cartesian import Task
+
+BACKENDS = ("compiled", "numpy")
+
+
+class NeuralAdaptiveController(Controller):
+    """u = M̂*ẍ_r + Ĉ*ẋ_r + Ĥ* − K_v s + w,  w = −K_θ(‖θ̂‖_F + θ_max)s,  τ = Jᵀu  (eqs. 9, 10, 17).
+
+    Three row-stacked one-hidden-layer networks learn M*, C* and H* on line with the Lyapunov-derived
+    law of eq. 11 (with e-modification), integrated by an explicit Euler step at the control period.
+    Nothing is inverted and no dynamic model is used: the controller sees only q, q̇, x, J and the
+    desired trajectory. It is :class:`~nnac.control.controllers.base.Diagnosed`,
+    :class:`~nnac.control.controllers.base.TaskDamped` and :class:`~nnac.control.controllers.base.Adaptive`
+    (``adapting = False`` freezes the weights).
+
+    Args:
+        gains: All gains; the paper's by default.
+        shape: Hidden sizes and initialisation; the paper's (5 neurons, seed 0) by default.
+        backend: ``"compiled"`` (numba kernel, the default) or ``"numpy"`` (the readable reference in
+            :mod:`nnac.control.networks`). Both compute the same equations; a test holds them to 1e-12.
+    """
+
+    def __init__(
+        self,
+        gains: NeuralGains | None = None,
+        shape: NetworkShape | None = None,
+        backend: str = "compiled",
+    ):
+        self.gains = gains or NeuralGains()
+        self.shape = shape or NetworkShape()
+        if backend not in BACKENDS:
+            raise ConfigurationError(
+                "backend", f"unknown {backend!r}; valid: {', '.join(BACKENDS)}"
+            )
+        self.backend = backend
+        self.weights: networks.NetworkWeights | None = None
+        self.adapting = True
+
+    def reset(self, task: Task, period: float) -> None:
+        """Fresh weights (seeded) and per-row gains for the task's n joints and m rows.
+
+        Rows after the task's tool rows (strategy 2's h rows) take the gains' ``h_kv`` and ``h_lam``.
+
+        Raises:
+            ConfigurationError: a non-positive period, or per-row gains of the wrong length.
+        """
+        period = positive(period, "period", "s")
+        n, m = task.robot.n, task.dimension
+        self.n, self.m, self.period = n, m, period
+        self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
+        self.weights = networks.NetworkWeights.initial(n, m, self.shape)
+        self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
+        self._gamma_hidden = np.ascontiguousarray(self.gains.hidden_gammas(), dtype=np.float64)
+        self._gamma_output = np.ascontiguousarray(self.gains.output_gammas(m))
+        self._kappa = self.gains.kappa_rows(m)
+        self._sign = self.gains.regressor_sign_value
+        self._shapes = signal_shapes(n, m)
+        self._tau = np.zeros(n)
+        self._diag = np.zeros(3 * m + 1)
+        if self.backend == "compiled":
+            from nnac.control.neural_kernel import neural_step
+
+            self._kernel = neural_step
+            self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Call the kernel once on scratch copies, so that loading it (numba's cache, ~0.2 s) happens
+        here and not in the first step of a real-time loop."""
+        g, n, m = self.gains, self.n, self.m
+        zeros_n, zeros_m = np.zeros(n), np.zeros(m)
+        self._kernel(
+            self.weights.theta.copy(), self.weights.offsets, self._hidden, n, m, zeros_n, zeros_n,
+            zeros_m, np.zeros((m, n)), zeros_m, zeros_m, zeros_m, self.lam, self.kv,
+            self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, self._kappa, self._sign,
+            0.0, np.zeros(n), np.zeros(3 * m + 1),
+        )  # fmt: skip
+
+    def compute(self, signals: TaskSignals) -> np.ndarray:
+        """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period unless frozen.
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+            SignalError: for a signal of the wrong shape or with a non-finite entry (then the
+                weights are left as they were).
+        """
+        if self.weights is None:
+            raise ConfigurationError("controller", "call reset(task, period) before compute")
+        if self.backend == "numpy":
+            return self._compute_reference(checked_signals(signals, self._shapes))
+        try:  # the kernel's signature takes only C-contiguous float64 signals; it checks the rest
+            bad = self._step(signals)
+        except TypeError:  # another type, dtype or layout: converted (or refused), then again
+            signals = checked_signals(signals, self._shapes, finite=False)
+            bad = self._step(signals)
+        if bad < 0:  # a shape that n and m do not allow: named by the conversion's checks
+            checked_signals(signals, self._shapes, finite=False)
+            raise SignalError("signals", f"do not have the shapes {self._shapes}")
+        if bad:
+            name = TaskSignals._fields[bad - 1]
+            raise SignalError(
+                name, f"has a non-finite entry: {np.round(signals[bad - 1], 6).tolist()}"
+            )
+        return self._tau.copy()
+
+    def _step(self, signals: TaskSignals) -> int:
+        """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
+        g = self.gains
+        return self._kernel(
+            self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
+            self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
+            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
+        )  # fmt: skip
+
+    def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
+        x_dot = signals.jacobian @ signals.qd
+        tracking = networks.tracking_signals(
+            signals.x, x_dot, signals.xd, signals.xd_dot, signals.xd_ddot, self.lam
+        )
+        theta_norm = self.weights.norm()
+        outputs = networks.evaluate(self.weights, signals.q, signals.qd)
+        u = networks.control_force(outputs, tracking, self.kv, self.gains, theta_norm)
+        if self.adapting:
+            rates = networks.weight_rates(
+                self.weights, signals.q, signals.qd, outputs, tracking, self.gains
+            )
+            self.weights.theta += self.period * rates.theta
+        m = self.m
+        self._diag[:m], self._diag[m : 2 * m], self._diag[2 * m : 3 * m] = tracking.e, tracking.s, u
+        self._diag[3 * m] = theta_norm
+        return signals.jacobian.T @ u
+
+    def state(self) -> np.ndarray:
+        """A copy of θ̂, the flat weight vector, shape (N,)."""
+        return self.weights.theta.copy()
+
+    def load_state(self, state: np.ndarray) -> None:
+        """Continue from the weights θ̂ ``state`` (from :meth:`state`) after :meth:`reset`.
+
+        Raises:
+            ConfigurationError: before reset, or for weights of another size or not finite.
+        """
+        if self.weights is None:
+            raise ConfigurationError("controller", "call reset(task, period) before load_state")
+        state = np.asarray(state, dtype=float)
+        if state.shape != self.weights.theta.shape:
+            raise ConfigurationError(
+                "weights",
+                f"{state.size} weights, but this controller on {self.n} joints and {self.m} task "
+                f"rows with hidden sizes {tuple(self.shape.hidden_sizes())} has "
+                f"{self.weights.theta.size}",
+            )
+        if not np.all(np.isfinite(state)):
+            raise ConfigurationError("weights", "have a non-finite entry")
+        self.weights.theta[:] = state
+
+    def feedback_damping(self) -> np.ndarray:
+        """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s."""
+        return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
+
+    def diagnostic_fields(self) -> dict[str, int | None]:
+        """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar)."""
+        return {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
+
+    @property
+    def diagnostic_vector(self) -> np.ndarray:
+        return self._diag
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": "neural_adaptive",
+            "gains": self.gains.to_dict(),
+            "shape": self.shape.to_dict(),
+            "backend": self.backend,
+        }

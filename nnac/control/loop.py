@@ -1,0 +1,386 @@
+"""The control loop a user drives on a real arm: ``tau = loop.step(q, qd)`` once per period.
+
+:class:`ClosedLoop` is everything between the arm's sensors and its actuators: it measures the task
+once, samples the desired motion at the loop's time, builds the :class:`TaskSignals`, calls the
+controller, and clips τ to the effort limits. It sees only what a real controller sees; the
+simulation (:func:`nnac.sim.simulation.simulate`) is this loop with a plant behind it.
+"""
+
+from __future__ import annotations
+
+import json
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from nnac._fast import settle_torque
+from nnac.atomic import AtomicFile
+from nnac.checks import positive
+from nnac.control.controllers.base import (
+    _FLOAT,
+    Adaptive,
+    Controller,
+    Diagnosed,
+    JointDamped,
+    TaskDamped,
+    TaskSignals,
+    checked_state,
+)
+from nnac.control.stability import (
+    MARGINAL,
+    UNSTABLE,
+    LoopStiffness,
+    joint_loop_stiffness,
+    loop_stiffness,
+)
+from nnac.exceptions import (
+    ConfigurationError,
+    ControlLoopError,
+    NnacError,
+    NnacWarning,
+    SignalError,
+)
+from nnac.tasks.cartesian import Task
+from nnac.trajectories import Trajectory, Transition
+
+#: Steps of desired motion sampled at once beyond a reset's horizon (a trajectory costs nothing
+#: per step).
+BLOCK = 1000
+
+
+class ClosedLoop:
+    """The controller on a task at a fixed control period, driven one step at a time.
+
+    ``reset(q0)`` once, then ``tau = step(q, qd)`` at every period: the loop's time advances by one
+    period per step, from 0 at the reset.
+
+    Args:
+        task: What is controlled (a :class:`~nnac.tasks.cartesian.CartesianTask`, or strategy 2's
+            :class:`~nnac.tasks.augmented.AugmentedTask`) and its desired motion.
+        controller: Any :class:`~nnac.control.controllers.Controller`.
+        period: The control period dt [s].
+        limit_effort: Clip τ to the URDF's effort limits (:attr:`saturated` says when it did).
+
+    Attributes:
+        signals: The last step's :class:`TaskSignals` (what the controller saw).
+        saturated: Whether the last step's τ was clipped.
+        stiffness: The digital-loop check at the reset (:class:`~nnac.control.stability.LoopStiffness`),
+            or None for a controller that does not say its damping.
+    """
+
+    def __init__(self, task: Task, controller: Controller, period: float, *, limit_effort=True):
+        self.task, self.controller = task, controller
+        self.robot = task.robot
+        self.period = positive(period, "period", "s")
+        self.limit_effort = bool(limit_effort)
+        self._upper = np.asarray(self.robot.effort_limits, dtype=float)
+        self._lower = -self._upper
+        self._shape = (self.robot.n,)
+        self._k: int | None = None
+        self.signals: TaskSignals | None = None
+        self.saturated = False
+        self.stiffness: LoopStiffness | None = None
+        self._relative = bool(task.relative_rows)
+
+    # ------------------------------------------------------------------ running
+
+    def reset(self, q0, *, horizon: float | None = None) -> LoopStiffness | None:
+        """Start at q0 [rad], (n,): the task and the controller reset, the loop's time at 0.
+
+        Checks, before any torque is sent, that the digital loop can hold the controller's
+        velocity feedback at q0 (refused above λ·dt = 2, a warning above 1).
+
+        Args:
+            horizon: Sample (and check) the desired motion over this many seconds now, so that a
+                trajectory the arm cannot reach is refused here rather than mid-run.
+
+        Returns:
+            The loop-stiffness figures, or None.
+
+        Raises:
+            ConfigurationError: bad q0, gains the loop cannot hold, or a controller that refuses the
+                task. TrajectoryError: a desired point out of reach within ``horizon``.
+        """
+        q0 = self.robot.check_configuration(q0, "q0")
+        self.task.reset(q0)
+        self.controller.reset(self.task, self.period)
+        # the compiled checks on scratch values: their compiling or loading happens here, not in
+        # the first step of a real-time loop
+        checked_state(q0.copy(), np.zeros(self.robot.n), self._shape)
+        settle_torque(np.zeros(self.robot.n), self._lower, self._upper, self.limit_effort)
+        self.stiffness = check_loop(self.task, self.controller, q0, self.period)
+        self._k, self._origin = 0, 0
+        steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)
+        self._sample(0, steps + 1)
+        self.signals, self.saturated = None, False
+        return self.stiffness
+
+    def step(self, q, qd) -> np.ndarray:
+        """One control period: τ [N·m], (n,), to hold until the next step.
+
+        Args:
+            q: Measured joint positions [rad], (n,).  qd: measured joint velocities [rad/s], (n,).
+
+        Raises:
+            ConfigurationError: before :meth:`reset`.
+            SignalError: a q or q̇ of the wrong shape or not finite (nothing is computed).
+            ControlLoopError: the task or the controller gave a non-finite value, or refused;
+                stop sending torques.
+            TrajectoryError: the desired motion went out of reach.
+        """
+        if self._k is None:
+            raise ConfigurationError("ClosedLoop", "call reset(q0) before step")
+        q, qd = checked_state(q, qd, self._shape)
+        k = self._k
+        row = k - self._first
+        if row >= self._xd.shape[0]:
+            self._sample(k, BLOCK)
+            row = 0
+        try:
+            x, jacobian = self.task.measure(q)
+            xd = self._xd[row]
+            if self._relative:  # a pose task: orientation rows as the error against zero
+                x, xd = self.task.relative(x, xd)
+            signals = TaskSignals(q, qd, x, jacobian, xd, self._xd_dot[row], self._xd_ddot[row])
+            self.signals = signals
+            tau = self.controller.compute(signals)
+        except SignalError as error:
+            raise ControlLoopError(k * self.period, self._non_finite_cause(error, q)) from None
+        except ControlLoopError:
+            raise
+        except NnacError as error:  # the task or controller refused mid-run
+            raise ControlLoopError(k * self.period, str(error)) from None
+        tau = self._torque(tau, k)
+        self._k = k + 1
+        return tau
+
+    def _torque(self, tau, k: int) -> np.ndarray:
+        """The controller's τ as the loop's own float64 copy (clipping must not touch the
+        controller's buffer), checked for shape and finiteness, clipped if the loop limits effort
+        (:attr:`saturated`)."""
+        if type(tau) is np.ndarray and tau.dtype == _FLOAT and tau.shape == self._shape:
+            tau = tau.copy()  # C-contiguous, as the compiled check needs
+        else:
+            try:
+                tau = np.array(tau, dtype=np.float64)
+            except (TypeError, ValueError):
+                tau = None
+            if tau is None or tau.shape != self._shape:
+                shape = "not numbers" if tau is None else f"shape {tau.shape}"
+                raise ControlLoopError(k * self.period, f"the controller returned a torque of "
+                                                        f"{shape}, not {self._shape}")  # fmt: skip
+        status = settle_torque(tau, self._lower, self._upper, self.limit_effort)
+        if status < 0:
+            raise ControlLoopError(k * self.period, self.diagnose("the controller returned a "
+                                                                 "non-finite torque"))  # fmt: skip
+        self.saturated = status == 1
+        return tau
+
+    @property
+    def time(self) -> float:
+        """The loop's time [s]: the time of the next step (0 after a reset)."""
+        return 0.0 if self._k is None else self._k * self.period
+
+    @property
+    def steps(self) -> int:
+        """Steps taken since the reset."""
+        return 0 if self._k is None else self._k
+
+    # ------------------------------------------------------------------ desired motion
+
+    def set_trajectory(self, trajectory: Trajectory, *, horizon: float | None = None) -> None:
+        """Follow ``trajectory`` from the next step on; its time 0 is the loop's current time.
+
+        The switch is as smooth as the two trajectories make it (use :meth:`move_to` for a
+        guaranteed smooth one).
+
+        Args:
+            horizon: Sample (and check) the new motion over this many seconds now.
+
+        Raises:
+            ConfigurationError: before reset, or a trajectory of another dimension.
+            TrajectoryError: a desired point out of reach within the horizon; the loop then keeps
+                its previous trajectory.
+        """
+        if self._k is None:
+            raise ConfigurationError("ClosedLoop", "call reset(q0) before set_trajectory")
+        previous, origin = self.task.trajectory, self._origin
+        self.task.replace_trajectory(trajectory)
+        self._origin = self._k
+        steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)
+        try:
+            self._sample(self._k, steps + 1)
+        except NnacError:
+            self.task.replace_trajectory(previous)
+            self._origin = origin
+            self._sample(self._k, BLOCK)
+            raise
+
+    def move_to(self, goal, duration: float) -> Transition:
+        """Move the tool to the setpoint ``goal`` [m], (tool rows,), in ``duration`` [s], smoothly.
+
+        The new desired motion is a :class:`~nnac.trajectories.Transition` from the current desired
+        position, velocity and acceleration to ``goal`` at rest, then holds it. Returns it.
+
+        Raises:
+            ConfigurationError: before reset, a bad goal or duration, or a pose task.
+                TrajectoryError: a goal out of reach (the previous motion is kept).
+        """
+        if self._k is None:
+            raise ConfigurationError("ClosedLoop", "call reset(q0) before move_to")
+        if self._relative:  # a Transition's rates are not angular velocities
+            raise ConfigurationError(
+                "ClosedLoop.move_to",
+                "moves a position task's tool; for a pose task give set_trajectory a "
+                "PoseTrajectory (a MinimumJerkLine with a MinimumJerkSlerp)",
+            )
+        tool = self.task.tool_dimension
+        row = self._k - self._first
+        if row >= self._xd.shape[0]:
+            self._sample(self._k, BLOCK)
+            row = 0
+        transition = Transition(self._xd[row, :tool], goal, duration,
+                                self._xd_dot[row, :tool], self._xd_ddot[row, :tool])  # fmt: skip
+        self.set_trajectory(transition, horizon=duration)
+        return transition
+
+    def _sample(self, first: int, count: int) -> None:
+        """The desired motion of steps first … first + count − 1 of the current trajectory."""
+        times = (np.arange(first, first + count) - self._origin) * self.period
+        self._xd, self._xd_dot, self._xd_ddot = self.task.desired(times)
+        self._first = first
+
+    # ------------------------------------------------------------------ learning
+
+    @property
+    def adapting(self) -> bool:
+        """Whether the controller's learnt state advances (False: frozen); False if it does not learn."""
+        return isinstance(self.controller, Adaptive) and bool(self.controller.adapting)
+
+    @adapting.setter
+    def adapting(self, value: bool) -> None:
+        self._adaptive("freeze or resume").adapting = bool(value)
+
+    def save_weights(self, path: str | Path) -> Path:
+        """Write the controller's learnt state to ``path`` (.npz), atomically; returns the file.
+
+        Raises:
+            ConfigurationError: for a controller that does not learn, or before reset.
+        """
+        controller = self._adaptive("save")
+        if self._k is None:
+            raise ConfigurationError("ClosedLoop", "call reset(q0) before save_weights")
+        path = Path(path).with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        description = json.dumps(self._description())
+        with AtomicFile(path, "wb") as handle:
+            np.savez(handle, state=controller.state(), description=np.array(description))
+        return path
+
+    def load_weights(self, path: str | Path) -> None:
+        """Continue from a state :meth:`save_weights` wrote, for the same controller on the same arm.
+
+        Call it after :meth:`reset` (a reset starts from fresh weights).
+
+        Raises:
+            NnacError: a missing or unreadable file. ConfigurationError: weights of another
+                controller, arm or task, or before reset.
+        """
+        controller = self._adaptive("load")
+        if self._k is None:
+            raise ConfigurationError("ClosedLoop", "call reset(q0) before load_weights")
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                state, saved = data["state"], json.loads(str(data["description"]))
+        except FileNotFoundError:
+            raise NnacError(f"{path}: no such weights file") from None
+        except Exception as error:  # zip, key and JSON errors all mean the same here
+            raise NnacError(f"{path}: not an nnac weights file ({type(error).__name__})") from None
+        mine = self._description()
+        for key in ("controller", "joint_names", "task_rows"):
+            if saved.get(key) != mine[key]:
+                raise ConfigurationError(
+                    "weights", f"{path} holds {key} {saved.get(key)}, this loop has {mine[key]}"
+                )
+        controller.load_state(state)
+
+    def _description(self) -> dict:
+        kind = self.controller.to_dict()
+        kind = {k: v for k, v in kind.items() if k in ("kind", "shape")}
+        return {
+            "controller": kind,
+            "joint_names": list(self.robot.joint_names),
+            "task_rows": [self.task.tool_dimension, self.task.dimension],
+        }
+
+    def _adaptive(self, what: str):
+        if not isinstance(self.controller, Adaptive):
+            raise ConfigurationError(
+                "ClosedLoop", f"cannot {what} the weights of {type(self.controller).__name__}: "
+                "it does not learn",
+            )  # fmt: skip
+        return self.controller
+
+    # ------------------------------------------------------------------ checks
+
+    def _non_finite_cause(self, error: SignalError, q: np.ndarray) -> str:
+        if error.signal in ("x", "jacobian"):
+            return (
+                f"the task's coordinates or Jacobian became non-finite at q = "
+                f"{np.round(q, 4).tolist()} (for strategy 2: is the criterion defined there, e.g. "
+                "inside its joint-limit barrier?)"
+            )
+        return str(error)
+
+    def diagnose(self, what: str) -> str:
+        """``what`` went wrong, with the likely cause spelt out (‖θ̂‖, the loop's stiffness)."""
+        hints = []
+        controller = self.controller
+        if isinstance(controller, Diagnosed) and "theta_norm" in controller.diagnostic_fields():
+            offset = 0
+            for name, size in controller.diagnostic_fields().items():
+                if name == "theta_norm":
+                    hints.append(f"‖θ̂‖ = {controller.diagnostic_vector[offset]:.3g}")
+                offset += 1 if size is None else size
+        if self.stiffness is not None:
+            hints.append(f"at the start {self.stiffness.describe()}")
+        hints.append(
+            "likely gains too stiff for the control period (lower K_v, Λ or Γ, or shorten the "
+            "period) or a singular configuration"
+        )
+        return f"{what}; " + "; ".join(hints)
+
+
+def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
+    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness.
+
+    The controller must have been reset for this task and period; the task is only peeked at.
+
+    Raises:
+        ConfigurationError: above λ·dt = 2, with the figure, the joint and what to change.
+    """
+    _, jacobian = task.peek(q0)
+    if isinstance(controller, JointDamped):
+        stiffness = joint_loop_stiffness(
+            task.robot, controller.joint_damping(q0, jacobian), q0, period
+        )
+    elif isinstance(controller, TaskDamped):
+        stiffness = loop_stiffness(task.robot, jacobian, controller.feedback_damping(), q0, period)
+    else:
+        return None
+    if stiffness.product > UNSTABLE:
+        raise ConfigurationError(
+            "gains",
+            f"too stiff for the control period: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+        )
+    if stiffness.product > MARGINAL:
+        warnings.warn(
+            f"gains close to what the control period can hold: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+            NnacWarning,
+            stacklevel=3,
+        )
+    return stiffness

@@ -1,0 +1,161 @@
+"""The task coordinates of the tool and their derivatives: what a real controller can compute.
+
+:class:`TaskKinematics` is the half of :class:`nnac.model.robot.Robot` that a controller may use: the task
+coordinates x(q) (the tool frame's position along the task axes; for a pose task its orientation as
+a rotation vector, or for an axis task its approach axis in a chart), the task Jacobian J(q), its
+time derivative J̇(q, q̇) and every ∂J/∂q_k. Jacobians are rows of Pinocchio's
+``LOCAL_WORLD_ALIGNED`` frame Jacobian (world-axes linear and angular velocity), or for an axis task
+built exactly from them (:mod:`nnac.model.approach_axis`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from nnac.model import approach_axis
+from nnac.model.jacobian_derivatives import HessianLayout
+from nnac.model.orientation import rotation_difference
+from nnac.trajectories import DesiredSamples
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+class TaskKinematics:
+    """Kinematics of the task. Mixed into :class:`nnac.model.robot.Robot`, which provides ``model``,
+    ``data``, ``n``, ``m``, ``position_rows``, ``orientation``, ``tool_frame_id``, ``_rows``,
+    ``_hessians``, ``_axis_frame``, ``_choosing`` and ``start_posture``."""
+
+    def position(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
+        then for a pose task the rotation vector log₃(R) of its orientation [rad]."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self._coordinates(self.data.oMf[self.tool_frame_id])
+
+    def _coordinates(self, placement: pin.SE3) -> np.ndarray:
+        position = self._position_rows_of.take(placement.translation)
+        if self.orientation == "none":
+            return position
+        if self.orientation == "axis":
+            turn = approach_axis.coordinates(placement.rotation, self._chart(placement.rotation))
+            return np.concatenate([position, turn])
+        return np.concatenate([position, pin.log3(placement.rotation)])
+
+    def _chart(self, rotation: np.ndarray) -> np.ndarray:
+        """The axis task's chart: the start posture's, or the current axis's while choosing it."""
+        if self._axis_frame is None:
+            if self._choosing:
+                return approach_axis.chart(rotation[:, approach_axis.APPROACH])
+            _ = self.start_posture  # chooses it (if need be) and fixes the chart
+        return self._axis_frame
+
+    def task_samples(self, samples: DesiredSamples) -> DesiredSamples:
+        """A trajectory's samples as task coordinates: an axis task's orientation columns (r_d,
+        ω_d, ω̇_d, each (N, 3)) become its axis rows (N, 2); other tasks' are unchanged.
+
+        Raises:
+            TrajectoryError: a desired approach axis outside the axis task's chart.
+        """
+        if self.orientation != "axis":
+            return samples
+        frame = self._chart(np.eye(3))
+        turn = approach_axis.desired(frame, tuple(array[:, 3:] for array in samples))
+        return DesiredSamples(
+            *(np.hstack([a[:, :3], b]) for a, b in zip(samples, turn, strict=True))
+        )
+
+    def tool_rotation(self, q: np.ndarray) -> np.ndarray:
+        """The tool frame's rotation R in world axes, shape (3, 3)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_frame_id].rotation.copy()
+
+    def task_difference(self, target: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """target − x for task coordinates, (m,) or (N, m): position rows subtracted [m]; orientation
+        rows as the rotation vector log₃(R_target Rᵀ) [rad] that turns x's rotation into the
+        target's (world axes), continuous however the two rotation vectors were written."""
+        difference = np.array(target, dtype=float) - x
+        if self.orientation != "full":  # positions, or the axis task's chart: plain differences
+            return difference
+        p = self.position_rows
+        rows = difference.reshape(-1, self.m)
+        targets, xs = np.reshape(target, (-1, self.m)), np.reshape(x, (-1, self.m))
+        for k in range(rows.shape[0]):
+            rows[k, p:] = rotation_difference(targets[k, p:], xs[k, p:])
+        return rows.reshape(difference.shape)
+
+    def tool_position(self, q: np.ndarray) -> np.ndarray:
+        """The tool frame's full position in the base frame [m], shape (3,)."""
+        pin.framesForwardKinematics(self.model, self.data, q)
+        return self.data.oMf[self.tool_frame_id].translation.copy()
+
+    def kinematics(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """x(q) [m], shape (m,), and J(q) [m/rad], shape (m, n), in one pass (the control hot path)."""
+        jacobian = pin.computeFrameJacobian(self.model, self.data, q, self.tool_frame_id, _LWA)
+        # (6, n) even for n = 1, where Pinocchio hands back a vector
+        return self._task_rows(self.data.oMf[self.tool_frame_id], jacobian.reshape(6, self.n))
+
+    def _task_rows(self, placement: pin.SE3, jacobian: np.ndarray):
+        """x and J from the tool frame's placement and its whole world-aligned Jacobian (6, n)."""
+        if self.orientation == "none":
+            position = self._position_rows_of.take(placement.translation)
+            return position, self._task_rows_of.take(jacobian)
+        if self.orientation == "axis":
+            return self._coordinates(placement), self._axis_jacobian(placement.rotation, jacobian)
+        return self._coordinates(placement), self._task_rows_of.take(jacobian)
+
+    def _axis_jacobian(self, rotation: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
+        rows = approach_axis.jacobian_rows(rotation, jacobian[3:], self._chart(rotation))
+        return np.vstack([jacobian[:3], rows])
+
+    def _frame_state(self, data: pin.Data) -> tuple[np.ndarray, np.ndarray]:
+        """R (3, 3) and the whole world-aligned frame Jacobian (6, n) from ``data``, whose joint
+        Jacobians and frame placements a pass at q has already computed (nothing is recomputed)."""
+        jacobian = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA)
+        return data.oMf[self.tool_frame_id].rotation.copy(), jacobian.reshape(6, self.n)
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian J = ∂x/∂q [m/rad], shape (m, n)."""
+        return self.kinematics(q)[1]
+
+    def jacobian_time_derivative(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """J̇(q, q̇) = Σ_k ∂J/∂q_k q̇_k [m/(rad·s)], shape (m, n)."""
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, qd)
+        pin.updateFramePlacements(self.model, self.data)
+        dj = pin.getFrameJacobianTimeVariation(self.model, self.data, self.tool_frame_id, _LWA)
+        dj = dj.reshape(6, self.n)
+        if self.orientation != "axis":
+            return self._task_rows_of.take(dj)
+        rotation, jacobian = self._frame_state(self.data)  # the pass above computed both
+        rows = approach_axis.time_derivative_rows(rotation, jacobian[3:], dj[3:], qd,
+                                                  self._chart(rotation))  # fmt: skip
+        return np.vstack([dj[:3], rows])
+
+    def jacobian_derivatives(self, q: np.ndarray) -> np.ndarray:
+        """All partial derivatives ∂J/∂q_k [m/rad²], shape (n, m, n); entry k is ∂J/∂q_k.
+
+        Exact, in one pass of the kinematics (:mod:`nnac.model.jacobian_derivatives`).
+        """
+        if self._hessians is None:
+            self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
+        if self.orientation != "axis":
+            return self._hessians.derivatives(q, self._task_rows_of)
+        return self._task_derivatives(self._hessians.derivatives(q))
+
+    def kinematics_and_derivatives(self, q: np.ndarray):
+        """x(q) (m,), J(q) (m, n) and every ∂J/∂q_k (n, m, n), as :meth:`kinematics` and
+        :meth:`jacobian_derivatives` give them, from the one pass of the kinematics the derivatives
+        need (strategy 2's hot path)."""
+        derivatives = self.jacobian_derivatives(q)
+        if self._hessians.layout == "n-pass":  # its passes leave no Jacobian at q behind
+            return (*self.kinematics(q), derivatives)
+        data = self._hessians.data
+        jacobian = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA)
+        x, jacobian = self._task_rows(data.oMf[self.tool_frame_id], jacobian.reshape(6, self.n))
+        return x, jacobian, derivatives
+
+    def _task_derivatives(self, derivatives: np.ndarray) -> np.ndarray:
+        """The axis task's rows of ∂J/∂q from the frame's (n, 6, n), from the Hessian's pass."""
+        rotation, jacobian = self._frame_state(self._hessians.data)  # the Hessian's pass at q
+        rows = approach_axis.derivative_rows(rotation, jacobian[3:], derivatives[:, 3:, :],
+                                             self._chart(rotation))  # fmt: skip
+        return np.concatenate([derivatives[:, :3, :], rows], axis=1)

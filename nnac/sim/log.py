@@ -1,0 +1,400 @@
+"""The record of a run: one row per control instant, its metrics, and its files (written atomically).
+
+:class:`LogRecorder` fills preallocated rows while a loop runs; :class:`SimulationLog` is what it
+hands back, with the metrics (RMS error, Ω), :meth:`SimulationLog.save` / :meth:`SimulationLog.load`
+and :func:`write_results` (the log, its summary and the figures in one folder).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from nnac._fast import log_row
+from nnac.atomic import AtomicFile
+from nnac.exceptions import NnacError
+
+
+@dataclass
+class SimulationLog:
+    """Everything recorded during a run, one row per control instant (the last row: final state).
+
+    Attributes:
+        t: Times [s], shape (N,).
+        q: Joint positions [rad], (N, n).  qd: joint velocities [rad/s], (N, n).
+        x: Task coordinates [m], (N, m).  xd: desired task coordinates [m], (N, m). For a pose
+            task rows 3–5 are what the controller saw: the orientation error e_o = log₃(R R_dᵀ)
+            [rad] in ``x`` and zeros in ``xd`` (:meth:`nnac.tasks.cartesian.Task.relative`).
+        tau: Torque applied over [t_k, t_k+1) [N·m], (N, n) (the last row repeats the one before).
+        saturated: Whether the commanded torque was clipped at step k, (N,).
+        stopped: Whether the plant held a joint at a position limit to reach row k, (N,); None
+            for a log of a run without joint stops (or from before they existed).
+        diagnostics: The controller's per-step quantities (for the neural controller e, s, u and
+            theta_norm), each (N, size) or (N,).
+        task_values: The task's per-step quantities (for the augmented task h and the criterion's
+            value), each (N, size) or (N,).
+        omega: The run's criterion Ω(q) per row, (N,), where the run has one: the augmented task's
+            (taken from ``task_values``), or the one :meth:`attach_criterion` evaluated; else None.
+            ½qᵀq is :attr:`half_q_squared`, whatever the criterion.
+        metadata: Scenario, robot and controller description (JSON-serialisable).
+        status: ``"complete"``; ``"degraded"`` (it ended, but unhealthy: :mod:`nnac.sim.verdict`,
+            the reasons in ``metadata["verdict"]``); ``"interrupted"`` (Ctrl-C, SIGTERM, SIGHUP);
+            ``"diverged"``.
+        snapshots: Where asked for, the controller's state at sampled times: ``t`` (K,) and
+            ``state`` (K, dim).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    x: np.ndarray
+    xd: np.ndarray
+    tau: np.ndarray
+    saturated: np.ndarray
+    diagnostics: dict[str, np.ndarray] = field(default_factory=dict)
+    task_values: dict[str, np.ndarray] = field(default_factory=dict)
+    omega: np.ndarray | None = None
+    metadata: dict = field(default_factory=dict)
+    status: str = "complete"
+    snapshots: dict[str, np.ndarray] = field(default_factory=dict)
+    stopped: np.ndarray | None = None
+
+    def __post_init__(self):
+        if self.omega is None and "criterion" in self.task_values:
+            self.omega = self.task_values["criterion"]
+
+    def attach_criterion(self, criterion) -> None:
+        """Evaluate ``criterion`` (a :class:`~nnac.tasks.criteria.RedundancyCriterion`) along the run as Ω.
+
+        For a run whose task does not log a criterion (strategy 1), so that it compares with a
+        strategy-2 run of the same criterion. A log that already has Ω keeps it.
+        """
+        if self.omega is not None:
+            return
+        self.omega = criterion.values(self.q)
+        self.metadata["criterion"] = criterion.to_dict()
+
+    @property
+    def criterion_description(self) -> dict | None:
+        """The description (``to_dict``) of the criterion :attr:`omega` is of, where known."""
+        task = self.metadata.get("task", {})
+        return task.get("criterion") or self.metadata.get("criterion")
+
+    @property
+    def half_q_squared(self) -> np.ndarray:
+        """½qᵀq [rad²] per row, (N,)."""
+        return 0.5 * np.sum(self.q**2, axis=1)
+
+    @property
+    def position_rows(self) -> int:
+        """How many leading rows of x are the tool's position (all but a pose task's last 3)."""
+        return int(self.metadata.get("position_rows", self.x.shape[1]))
+
+    @property
+    def e(self) -> np.ndarray:
+        """Tool position error x − x_d [m], (N, position rows)."""
+        p = self.position_rows
+        return self.x[:, :p] - self.xd[:, :p]
+
+    @property
+    def e_orientation(self) -> np.ndarray | None:
+        """A pose task's orientation error log₃(R R_dᵀ) [rad], (N, 3), or an axis task's approach-
+        axis error in its chart (≈ the angle between the axes for small errors), (N, 2); None for
+        a position task."""
+        p = self.position_rows
+        if p == self.x.shape[1]:
+            return None
+        return self.x[:, p:] - self.xd[:, p:]
+
+    @property
+    def s(self) -> np.ndarray | None:
+        """The sliding variable s [m/s], (N, m), where the controller logged it."""
+        return self.diagnostics.get("s")
+
+    @property
+    def h(self) -> np.ndarray | None:
+        """The augmented task's h = Nᵀ∇Ω, (N, n − m), where the task logged it."""
+        return self.task_values.get("h")
+
+    @property
+    def theta_norm(self) -> np.ndarray | None:
+        """‖θ̂‖_F per step, (N,), where the controller logged it."""
+        return self.diagnostics.get("theta_norm")
+
+    @property
+    def duration(self) -> float:
+        """Simulated time covered [s]."""
+        return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
+
+    # ----------------------------------------------------------------- metrics
+
+    def window(self, seconds: float) -> np.ndarray:
+        """Boolean mask of the rows within the last ``seconds`` of the run."""
+        return self.t >= self.t[-1] - seconds - 1e-12
+
+    def rms_error(self, last: float = 5.0) -> float:
+        """RMS of the tool-position error ‖x − x_d‖ over the last ``last`` seconds [m]."""
+        error = self.e[self.window(last)]
+        return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
+
+    def rms_orientation_error(self, last: float = 5.0) -> float | None:
+        """RMS of a pose task's orientation error angle ‖log₃(R R_dᵀ)‖ over the last ``last``
+        seconds [rad]; None for a position task."""
+        error = self.e_orientation
+        if error is None:
+            return None
+        return float(np.sqrt(np.mean(np.sum(error[self.window(last)] ** 2, axis=1))))
+
+    def summary(self, last: float = 5.0) -> dict:
+        """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion)."""
+        norm = np.linalg.norm(self.e, axis=1)
+        summary = {
+            "status": self.status,
+            "duration_s": self.duration,
+            "steps": int(self.t.size - 1),
+            f"rms_error_last_{last:g}s_m": self.rms_error(last),
+            "peak_error_m": float(norm.max()),
+            "final_error_m": float(norm[-1]),
+            "peak_torque_Nm": float(np.abs(self.tau).max()),
+            "saturated_steps": int(self.saturated.sum()),
+        }
+        if self.e_orientation is not None:
+            angle = np.linalg.norm(self.e_orientation, axis=1)
+            summary.update({
+                f"rms_orientation_error_last_{last:g}s_rad": self.rms_orientation_error(last),
+                "peak_orientation_error_rad": float(angle.max()),
+                "final_orientation_error_rad": float(angle[-1]),
+            })  # fmt: skip
+        if self.stopped is not None:
+            summary["stopped_steps"] = int(self.stopped.sum())
+        if self.metadata.get("verdict"):
+            summary["verdict"] = list(self.metadata["verdict"])
+        if self.omega is not None:
+            summary.update(omega_mean=float(self.omega.mean()), omega_final=float(self.omega[-1]))
+        summary["half_q_squared_mean"] = float(self.half_q_squared.mean())
+        if self.theta_norm is not None:
+            window = self.window(last)
+            start = float(self.theta_norm[window][0])
+            summary.update(
+                theta_norm_final=float(self.theta_norm[-1]),
+                theta_norm_growth_last_window=float(self.theta_norm[-1] / start - 1.0)
+                if start
+                else 0.0,
+            )
+        if self.h is not None:
+            h_norm = np.linalg.norm(self.h, axis=1)
+            summary.update(
+                h_final_abs=float(h_norm[-1]),
+                h_max_abs_last_window=float(h_norm[self.window(last)].max()),
+            )
+        summary.update({k: v for k, v in self.metadata.items() if k == "wall_time_s"})
+        return summary
+
+    # ----------------------------------------------------------------- files
+
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``<path>.npz`` (arrays) and ``<path>.json`` (summary and metadata), atomically.
+
+        Each file is written to a temporary name in the same folder and then renamed, so an
+        interrupted save never leaves a torn file. Returns the two paths.
+        """
+        base = _stem(path)
+        base.parent.mkdir(parents=True, exist_ok=True)
+        arrays = {
+            "t": self.t, "q": self.q, "qd": self.qd, "x": self.x, "xd": self.xd,
+            "tau": self.tau, "saturated": self.saturated,
+        }  # fmt: skip
+        if self.omega is not None:
+            arrays["omega"] = self.omega
+        if self.stopped is not None:
+            arrays["stopped"] = self.stopped
+        arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
+        arrays.update({f"task_{k}": v for k, v in self.task_values.items()})
+        arrays.update({f"snap_{k}": v for k, v in self.snapshots.items()})
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        with AtomicFile(npz_path, "wb") as handle:
+            np.savez(handle, **arrays)
+        document = {"summary": self.summary(), "metadata": self.metadata, "status": self.status}
+        with AtomicFile(json_path, "w") as handle:
+            json.dump(document, handle, indent=2, default=json_default)
+        return npz_path, json_path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationLog:
+        """Read a log written by :meth:`save` (give either file or the common stem).
+
+        Raises:
+            NnacError: if the files are missing or not an nnac log.
+        """
+        base = _stem(path)
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        if not npz_path.is_file():
+            raise NnacError(f"{npz_path}: no such log file")
+        try:
+            with np.load(npz_path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            document = json.loads(json_path.read_text()) if json_path.is_file() else {}
+            problem = _log_problem(arrays, document)
+            if problem:
+                raise NnacError(f"{npz_path}: not a valid nnac log: {problem}")
+
+            def prefixed(prefix):
+                return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
+
+            return cls(
+                t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
+                tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays.get("omega"),
+                stopped=arrays.get("stopped"), diagnostics=prefixed("diag_"), task_values=prefixed("task_"),
+                metadata=document.get("metadata", {}),
+                status=document.get("status", "complete"), snapshots=prefixed("snap_"),
+            )  # fmt: skip
+        except NnacError:
+            raise
+        except Exception as error:  # zip, pickle, JSON and shape errors all mean the same here
+            raise NnacError(
+                f"{npz_path}: not a readable nnac log ({type(error).__name__}: {error})"
+            ) from None
+
+
+_REQUIRED = ("t", "q", "qd", "x", "xd", "tau", "saturated")
+_STATUSES = ("complete", "degraded", "interrupted", "diverged")
+
+
+def _log_problem(arrays: dict, document) -> str | None:
+    """What makes these arrays and this JSON document not a log :meth:`SimulationLog.save` wrote."""
+    missing = [k for k in _REQUIRED if k not in arrays]
+    if missing:
+        return f"no {', '.join(missing)} array"
+    if not isinstance(document, dict) or not isinstance(document.get("metadata", {}), dict):
+        return "its JSON summary is not a table with a metadata table"
+    if document.get("status", "complete") not in _STATUSES:
+        return f"unknown status {document.get('status')!r}"
+    t = arrays["t"]
+    if t.ndim != 1 or t.size == 0:
+        return f"t must be a non-empty 1-D array, got shape {t.shape}"
+    rows = t.size
+    for name, value in arrays.items():
+        if value.dtype.kind not in "fiub":
+            return f"{name} holds {value.dtype} values, not numbers"
+        if value.ndim == 0 or value.shape[0] != rows:
+            return f"{name} has shape {value.shape}, not {rows} rows like t"
+        if name in ("snap_t", "snap_state"):
+            continue
+        if not np.all(np.isfinite(value)):
+            row = int(np.argwhere(~np.isfinite(value))[0][0])
+            return f"{name} has a non-finite value at row {row}"
+    if np.any(np.diff(t) <= 0):
+        return "t does not increase"
+    n, m = arrays["q"].shape[1:] or (0,), arrays["x"].shape[1:] or (0,)
+    for name, width in (("q", n), ("qd", n), ("tau", n), ("x", m), ("xd", m)):
+        if arrays[name].ndim != 2 or arrays[name].shape[1:] != width or width[0] < 1:
+            return f"{name} has shape {arrays[name].shape}, expected ({rows}, {width[0]})"
+    return None
+
+
+def _stem(path: str | Path) -> Path:
+    base = Path(path)
+    return base.with_suffix("") if base.suffix in (".npz", ".json") else base
+
+
+#: The per-step vector of a task or controller that logs nothing.
+NOTHING = np.zeros(0)
+
+
+class LogRecorder:
+    """Preallocated rows for a run of ``steps`` control periods (``steps + 1`` rows).
+
+    Args:
+        steps: Control periods in the run.
+        n: Joints.  tool: tool rows of the task (the log's x).
+        diagnostic_fields, task_fields: What the controller's and the task's per-step vectors hold
+            (name → size, None for a scalar).
+    """
+
+    def __init__(self, steps: int, n: int, tool: int, diagnostic_fields: dict, task_fields: dict):
+        rows = steps + 1
+        self.diagnostic_fields, self.task_fields = diagnostic_fields, task_fields
+        self.q, self.qd = np.empty((rows, n)), np.empty((rows, n))
+        self.x, self.xd, self.tau = (
+            np.empty((rows, tool)),
+            np.empty((rows, tool)),
+            np.empty((rows, n)),
+        )
+        self.diagnostics = np.empty((rows, field_width(diagnostic_fields)))
+        self.task = np.empty((rows, field_width(task_fields)))
+        self.saturated = np.zeros(rows, dtype=bool)
+        self.stopped = np.zeros(rows, dtype=bool)
+        self.snapshot_t: list[float] = []
+        self.snapshot_state: list[np.ndarray] = []
+        self._write_row = log_row()
+
+    def record(self, k: int, q, qd, x, xd, tau, saturated: bool, task=NOTHING, diagnostics=NOTHING):
+        """Write row k: the joint state, the task's x and x_d (their tool rows), τ, whether τ was
+        clipped, the task's and the controller's per-step vectors (empty when they log none).
+
+        One compiled call when every vector is a contiguous float64 array, numpy otherwise.
+        """
+        self.saturated[k] = saturated
+        try:
+            if self._write_row(k, q, qd, x, xd, tau, task, diagnostics, self.q, self.qd, self.x,
+                               self.xd, self.tau, self.task, self.diagnostics):  # fmt: skip
+                return
+        except TypeError:  # a vector of another type or layout: numpy converts it
+            pass
+        tool = self.x.shape[1]
+        self.q[k], self.qd[k], self.tau[k] = q, qd, tau
+        self.x[k], self.xd[k] = x[:tool], xd[:tool]
+        self.task[k], self.diagnostics[k] = task, diagnostics
+
+    def task_values(self, k: int) -> dict[str, np.ndarray | float]:
+        """The task's quantities of row k by name (a scalar for a size-None field)."""
+        return {name: v[0] for name, v in unpack(self.task[k : k + 1], self.task_fields).items()}
+
+    def log(self, times: np.ndarray, rows: int, status: str, metadata: dict) -> SimulationLog:
+        """The first ``rows`` rows (only complete ones, at least 1) as a :class:`SimulationLog`."""
+        rows = max(rows, 1)
+        log = SimulationLog(
+            t=times[:rows], q=self.q[:rows], qd=self.qd[:rows], x=self.x[:rows], xd=self.xd[:rows],
+            tau=self.tau[:rows], saturated=self.saturated[:rows], stopped=self.stopped[:rows],
+            diagnostics=unpack(self.diagnostics[:rows], self.diagnostic_fields),
+            task_values=unpack(self.task[:rows], self.task_fields), metadata=metadata, status=status,
+        )  # fmt: skip
+        kept = [i for i, t in enumerate(self.snapshot_t) if t <= log.t[-1] + 1e-12]
+        if kept:
+            log.snapshots = {
+                "t": np.array(self.snapshot_t)[kept],
+                "state": np.array(self.snapshot_state)[kept],
+            }
+        return log
+
+
+def field_width(fields: dict[str, int | None]) -> int:
+    """The length of a flat vector packed as ``fields`` says."""
+    return sum(1 if size is None else size for size in fields.values())
+
+
+def unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.ndarray]:
+    """Split a (N, width) block into named arrays: (N, size), or (N,) for a scalar (size None)."""
+    out, offset = {}, 0
+    for name, size in fields.items():
+        if size is None:
+            out[name] = block[:, offset].copy()
+            offset += 1
+        else:
+            out[name] = block[:, offset : offset + size].copy()
+            offset += size
+    return out
+
+
+def json_default(value):
+    """JSON for numpy arrays and scalars and for paths (``json.dump(..., default=json_default)``)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    if isinstance(value, Path):
+        return str(value)
+    raise TypeError(f"cannot serialise {type(value).__name__}")

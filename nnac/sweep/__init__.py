@@ -1,0 +1,1 @@
+"""Sweeps: a grid of scenarios run on Dask, their results table resumed and reported."""

@@ -1,0 +1,279 @@
+"""``nnac sweep``: every case of a SPEC on Dask distributed, local by default, resumable.
+
+:func:`run_sweep` takes a :class:`~nnac.sweep.spec.SweepSpec` and a results folder. It submits
+every case not already in the folder's ``results.csv`` (keyed by the hash of its scenario) to a
+Dask cluster: by default an embedded ``LocalCluster`` of worker processes (one thread each, one per
+core unless ``workers`` says otherwise) bound to 127.0.0.1 with no dashboard; or, with
+``scheduler``, an existing cluster at that address. Each case runs in a worker
+(:func:`nnac.sweep.case.run_case`); its row is on disk within :data:`WRITE_EVERY`. A case that
+fails is a row, and the sweep goes on. Ctrl-C, SIGTERM and SIGHUP cancel what has not finished, keep every
+finished row, and close the local cluster; its processes also end at once if nnac is killed
+(Dask's nannies are children of nnac that end with their parent; a test kills nnac to check).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from nnac.exceptions import ConfigurationError
+from nnac.output.results import ResultsFolder
+from nnac.sweep.case import run_case
+from nnac.sweep.report import (
+    done_keys,
+    load_figure_modules,
+    read_rows,
+    write_figure,
+    write_rows,
+    write_summary,
+)
+from nnac.sweep.spec import SweepSpec
+
+#: Seconds to wait for a given scheduler to answer.
+CONNECT_TIMEOUT = 10.0
+#: results.csv is rewritten whole, at most this often while cases come in [s], and at the end (a
+#: signal included): a SIGKILL loses at most this much of the finished cases, which a rerun redoes.
+WRITE_EVERY = 1.0
+#: Dask settings of the local cluster (its scheduler and workers). A case is a Python loop of tens
+#: of microseconds a step, which the statistical profiler's stack sample every 10 ms, the event
+#: loop's 20 ms tick and the monitors' wake-ups interrupt (benchmarks/bench_sweep.py: 1.44-1.50x over
+#: one process with them, 1.55-1.7x without). Cases are alike and independent, so work stealing only
+#: moves them about. (For a cluster of your own, the same settings go into its scheduler's and
+#: workers' environment: DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED=False, and so on.)
+WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    # The system monitor feeds the dashboard, which the local cluster has not. Its samples (/proc
+    # reads, each a wait for the GIL that the running case holds) come once an hour, not every 2 s:
+    # with them every 2 s the two workers' cases took 4-7 % longer in two of three paired trials.
+    "distributed.admin.system-monitor.interval": "1h",
+    "distributed.worker.memory.monitor-interval": "1s",
+    "distributed.scheduler.work-stealing": False,
+    # One case at a time per worker thread (Dask's default, 1.1, gives each a second one in wait):
+    # at the end no worker sits idle while another still has a case queued.
+    "distributed.scheduler.worker-saturation": 1.0,
+}
+
+
+#: What a worker process says as it stops, when the script it re-runs as it starts (Python's
+#: ``spawn``) calls run_sweep outside ``if __name__ == "__main__":``.
+UNGUARDED = (
+    "nnac: the script calls run_sweep where each worker process, re-running it as it starts, "
+    'calls it again: put the call under `if __name__ == "__main__":`'
+)
+
+
+@dataclass
+class SweepResult:
+    """What a sweep did.
+
+    Attributes:
+        rows: Every finished case's row (this run's and the earlier ones kept), by case.
+        ran: Cases this run ran.  skipped: cases an earlier run had finished.
+        interrupted: Whether a signal stopped it before every case finished.
+        folder: The results folder.
+    """
+
+    rows: list[dict]
+    ran: int
+    skipped: int
+    interrupted: bool
+    folder: Path
+
+    @property
+    def statuses(self) -> dict[str, int]:
+        """Finished cases by status."""
+        counts: dict[str, int] = {}
+        for row in self.rows:
+            counts[row["status"]] = counts.get(row["status"], 0) + 1
+        return counts
+
+
+def run_sweep(
+    spec: SweepSpec,
+    out: str | Path,
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    keep_logs: bool = False,
+    progress: bool = True,
+) -> SweepResult:
+    """Run the cases of ``spec`` not yet in ``out``; write results.csv, summary.md, figure.png.
+
+    Args:
+        workers: Worker processes of the local cluster (default: one per core). Not with
+            ``scheduler``.
+        scheduler: The address of an existing Dask scheduler, e.g. ``tcp://host:8786``.
+        keep_logs: Also keep each case's log in ``out/cases/<case key>/``.
+        progress: A count of finished cases on stderr (on a terminal, at every case; otherwise a
+            line at each tenth of the cases).
+
+    Raises:
+        ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
+            that does not answer, a local cluster whose workers do not start, a results folder
+            another nnac uses, or one whose results.csv holds cases this SPEC does not have (they
+            would be lost).
+        SystemExit: called by a script's top level outside ``if __name__ == "__main__":``, in
+            each worker process that re-runs the script as it starts (:data:`UNGUARDED` says so;
+            the call in the main process then fails with the ConfigurationError above).
+    """
+    if _called_as_a_spawned_process_starts():
+        raise SystemExit(UNGUARDED)
+    if workers is not None and scheduler is not None:
+        raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
+    if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
+        raise ConfigurationError("--workers", f"must be a whole number 1–1024, got {workers!r}")
+    with ResultsFolder(out) as folder:
+        earlier = read_rows(folder / "results.csv")
+        finished = done_keys(earlier)
+        index = {case.key: case.index for case in spec.cases}
+        foreign = [row for row in earlier if row.get("case_key") not in index]
+        if foreign:  # rewriting results.csv for this spec would drop them
+            raise ConfigurationError(
+                "--out", f"{folder}/results.csv holds {len(foreign)} case(s) this SPEC does not "
+                "have: give the sweep its own folder, or a SPEC that includes them",
+            )  # fmt: skip
+        rows = [{**row, "case": index[row["case_key"]]} for row in earlier
+                if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
+        todo = [case for case in spec.cases if case.key not in finished]
+        interrupted, waiting = False, []
+        try:
+            if todo:
+                interrupted, waiting = _run_cases(spec, todo, rows, folder, workers, scheduler,
+                                                  keep_logs, progress)  # fmt: skip
+            _write(spec, rows, folder)  # while the local cluster's processes end
+        finally:
+            for thread in waiting:
+                thread.join()
+        return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
+
+
+def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress):
+    """Submit ``todo`` and collect rows as they come.
+
+    Returns:
+        Whether a signal stopped it, and the threads to join: the one closing the client and the
+        local cluster (the worker processes have ended when it has), and the figure modules'
+        import if it started.
+    """
+    from distributed import as_completed
+
+    client, cluster = _connect(workers, scheduler)
+    futures = {}
+    progress = progress and sys.stderr is not None  # none under pythonw, or a daemon's
+    terminal = progress and sys.stderr.isatty()
+    # Not a daemon: interrupted, the process still waits for the import at exit, never cuts it.
+    preloading = threading.Thread(target=load_figure_modules, name="nnac-sweep-preload")
+    try:
+        for case in todo:
+            logs = str(folder / "cases" / case.key) if keep_logs else None
+            future = client.submit(run_case, case.table, logs, key=f"nnac-case-{case.key}",
+                                   pure=False)  # fmt: skip
+            futures[future] = case
+        written = time.monotonic()
+        threads = sum(worker["nthreads"] for worker in client.scheduler_info()["workers"].values())
+        for count, future in enumerate(as_completed(futures), start=1):
+            case = futures[future]
+            rows.append(_row(case, future))
+            if len(todo) - count == threads - 1 and threads > 1:  # a worker has no case left
+                preloading.start()
+            if time.monotonic() - written >= WRITE_EVERY:  # the whole table: not per case
+                write_rows(folder / "results.csv", spec.keys, rows)
+                written = time.monotonic()
+            line = _progress_line(count, len(todo), terminal) if progress else None
+            if line:
+                sys.stderr.write(line)
+                sys.stderr.flush()
+        interrupted = False
+    except KeyboardInterrupt:
+        client.cancel(list(futures))
+        interrupted = True
+    except BaseException:
+        _close(client, cluster)
+        if preloading.ident is not None:
+            preloading.join()
+        raise
+    finally:
+        if progress and terminal:
+            print(file=sys.stderr)
+    # Closing takes about half a second of waiting on the workers: the report is written meanwhile.
+    # Not a daemon thread: should a second signal stop the join, Python still waits for it at exit.
+    closing = threading.Thread(target=_close, args=(client, cluster), name="nnac-sweep-close")
+    closing.start()
+    return interrupted, [closing] + ([preloading] if preloading.ident is not None else [])
+
+
+def _progress_line(count: int, total: int, terminal: bool) -> str | None:
+    """What the progress shows once ``count`` of ``total`` cases are done: on a terminal, the count
+    rewritten in place at every case; in a log (a file, a pipe), a line at each tenth of them."""
+    if terminal:
+        return f"\rnnac: {count}/{total} cases"
+    if count == total or count * 10 // total != (count - 1) * 10 // total:
+        return f"nnac: {count}/{total} cases\n"
+    return None
+
+
+def _close(client, cluster) -> None:
+    client.close()
+    if cluster is not None:
+        cluster.close()
+
+
+def _row(case, future) -> dict:
+    try:
+        result = future.result()
+    except Exception as error:  # the worker died, or the task could not be run at all
+        result = {"status": "error", "message": f"{type(error).__name__}: {error}"[:500]}
+    return {"case": case.index, "case_key": case.key, **case.values, **result}
+
+
+def _connect(workers: int | None, scheduler: str | None):
+    """A Dask client, and the local cluster it owns (None for a given scheduler)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
+        except (OSError, TimeoutError) as error:
+            raise ConfigurationError(
+                "--scheduler", f"no Dask scheduler answers at {scheduler}: {error}"
+            ) from None
+    import dask
+
+    # Dask's own log silenced through ERROR: closing, a worker's heartbeat in flight as the
+    # scheduler ends is logged with a traceback. A case's failure is its row, and so is a lost
+    # worker's (its case's future fails with the message).
+    with dask.config.set(WORKER_CONFIG):  # the nannies hand it to the worker processes
+        try:
+            cluster = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1, threads_per_worker=1, processes=True,
+                host="127.0.0.1", dashboard_address=None, silence_logs=logging.CRITICAL,
+            )  # fmt: skip
+        except RuntimeError as error:  # Dask's "Nanny failed to start.", "Cluster failed to …"
+            raise ConfigurationError("local cluster", f"did not start ({error})") from error
+    return Client(cluster), cluster
+
+
+def _called_as_a_spawned_process_starts() -> bool:
+    """Whether the call comes from the main script's top level as a spawned child process re-runs
+    it (Python names the script ``__mp_main__`` then): a run_sweep there would start a cluster of
+    its own in every worker. A function of the script that a child process runs as its target,
+    the script's top level not on the stack, may call run_sweep."""
+    frame = sys._getframe(1)
+    while frame is not None:
+        if frame.f_code.co_name == "<module>" and frame.f_globals.get("__name__") == "__mp_main__":
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> None:
+    write_rows(folder / "results.csv", spec.keys, rows)
+    write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases))
+    if rows:
+        write_figure(folder / "figure.png", spec.keys, rows)

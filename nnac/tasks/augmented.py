@@ -1,0 +1,269 @@
+"""Strategy 2: the augmented task X = (x, h), h = Nᵀ∇Ω(q), driven to h = 0 (paper eqs. 23–31).
+
+N ∈ R^{n×(n−m)} is an orthonormal basis of the null space of the task Jacobian J, from its SVD.
+Minimising Ω under the constraint x = φ(q) requires Nᵀ∇Ω = 0 (eq. 27), so tracking h_d = 0 makes the
+redundant joints minimise Ω while the tool tracks x_d. The controller of strategy 1 runs unchanged on
+X with the square Jacobian J_e = [J; J_h].
+
+Two details decide whether this works:
+
+* **Continuity.** An SVD gives the null space up to sign (and up to a rotation when n − m > 1). Each
+  new basis is aligned with the previous one by orthogonal Procrustes, N ← N·U Wᵀ with
+  U Σ Wᵀ = svd(Nᵀ N_prev), so h is continuous in time. The result is polar(P N_prev), P the
+  null-space projector, whichever basis the SVD gave; the control loop computes it that way, compiled
+  (:mod:`nnac.tasks.null_space_kernel`), and :class:`NullSpace` remains the reference and the first step.
+* **The exact J_h.** ∂N/∂q is not zero. For the aligned basis ∂N/∂q_k = −J⁺ (∂J/∂q_k) N, hence
+  J_h e_k = Nᵀ ∇²Ω e_k − Nᵀ (∂J/∂q_k)ᵀ (J⁺)ᵀ ∇Ω, with ∂J/∂q_k exact from Pinocchio and J⁺ from the
+  same SVD (no matrix is inverted).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from nnac.checks import positive
+from nnac.exceptions import ConfigurationError
+from nnac.tasks.cartesian import CartesianTask, Task
+from nnac.tasks.criteria import RedundancyCriterion
+from nnac.tasks.null_space_kernel import ALIGNED, augmented_signals
+from nnac.trajectories import DesiredSamples
+
+#: Smallest singular value of J, relative to the largest, below which J counts as singular.
+SINGULAR_TOLERANCE = 1e-6
+
+
+class NullSpace:
+    """An SVD of J with its null-space basis aligned to a previous one.
+
+    Attributes:
+        basis: N, shape (n, n − m), orthonormal, J N = 0.
+        pseudo_inverse: J⁺, shape (n, m), from the same SVD.
+        singular_values: Of J, shape (m,), descending.
+    """
+
+    def __init__(
+        self, jacobian: np.ndarray, previous: np.ndarray | None = None, q: np.ndarray | None = None
+    ):
+        """Raises ConfigurationError if J is singular (at ``q`` [rad], named in the message)."""
+        m = jacobian.shape[0]
+        u, singular, vt = np.linalg.svd(jacobian)
+        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+            where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"J became singular{where} (singular values {np.round(singular, 6).tolist()}): "
+                "the null space, h and J_h are undefined there",
+            )
+        basis = vt[m:].T
+        if previous is not None:
+            overlap = basis.T @ previous
+            if overlap.shape == (1, 1):  # Procrustes in one dimension is a sign
+                if overlap[0, 0] < 0:
+                    basis = -basis
+            else:
+                left, _, right_t = np.linalg.svd(overlap)
+                basis = basis @ (left @ right_t)
+        elif basis.shape[1] == 1 and np.linalg.det(np.vstack([jacobian, basis.T])) < 0:
+            # a fixed orientation for the first basis of a one-dimensional null space
+            basis = -basis
+        self.basis = basis
+        self.singular_values = singular
+        self.pseudo_inverse = (vt[:m].T / singular) @ u.T
+
+
+def criterion_h(criterion: RedundancyCriterion, basis: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """h = Nᵀ∇Ω(q), shape (n − m,)."""
+    return basis.T @ criterion.gradient(q)
+
+
+def h_jacobian(
+    criterion: RedundancyCriterion,
+    null_space: NullSpace,
+    jacobian_derivatives: np.ndarray,
+    q: np.ndarray,
+    gradient: np.ndarray | None = None,
+    hessian: np.ndarray | None = None,
+) -> np.ndarray:
+    """J_h = ∂h/∂q for the aligned basis, shape (n − m, n).
+
+    Args:
+        jacobian_derivatives: ∂J/∂q_k for every k, shape (n, m, n).
+        gradient, hessian: ∇Ω(q) and ∇²Ω(q) if already computed.
+    """
+    basis = null_space.basis
+    gradient = criterion.gradient(q) if gradient is None else gradient
+    w = null_space.pseudo_inverse.T @ gradient  # (J⁺)ᵀ∇Ω, (m,)
+    # column k of the second term is Nᵀ (∂J/∂q_k)ᵀ w; (w @ ∂J)[k] = (∂J/∂q_k)ᵀ w
+    transport = (w @ jacobian_derivatives).T
+    hessian = criterion.hessian(q) if hessian is None else hessian
+    return basis.T @ (hessian - transport)
+
+
+class AugmentedTask(Task):
+    """X = (x, h), J_e = [J; J_h], X_d = (x_d, 0): the paper's strategy 2.
+
+    The h rows are rows m..n−1 of the task (its ``tool_dimension`` is m); their gains are the
+    controller's (:attr:`nnac.control.controllers.NeuralGains.h_kv` and ``h_lam``). The task is
+    :class:`~nnac.tasks.cartesian.Logged`: it logs h and Ω(q).
+
+    Args:
+        cartesian: The tool task (its robot, axes and trajectory).
+        criterion: Ω, the function the redundant joints minimise.
+        scale: The factor c on the controlled rows, X = (x, c·h): the units of h are the criterion's,
+            and c makes them commensurate with the tool rows (:mod:`nnac.setup.tuning` derives it). The
+            log keeps h = Nᵀ∇Ω itself. Paper: 1.
+
+    Raises:
+        ConfigurationError: a task that is not redundant, a non-positive scale, or (at the start of
+            a run) a criterion of the wrong size or with a non-finite gradient, or a singular J.
+    """
+
+    def __init__(
+        self, cartesian: CartesianTask, criterion: RedundancyCriterion, scale: float = 1.0
+    ):
+        robot = cartesian.robot
+        self.redundancy = robot.n - cartesian.dimension
+        if self.redundancy < 1:
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"the task {robot.axes!r} has {cartesian.dimension} rows and the arm {robot.n} "
+                "joints: there is no redundancy to resolve",
+            )
+        self.scale = positive(scale, "AugmentedTask.scale", "")
+        self.cartesian = cartesian
+        self.robot = robot
+        self.criterion = criterion
+        self.dimension = robot.n
+        self.tool_dimension = cartesian.dimension
+        self.relative_rows = cartesian.relative_rows
+        self._previous: np.ndarray | None = None
+        self._log = np.zeros(self.redundancy + 1)
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Check the criterion and J at q0, and forget the previous null-space basis.
+
+        Raises:
+            ConfigurationError: wrong criterion size or gradient, or J singular at q0.
+        """
+        self.criterion.check(q0)
+        _, jacobian = self.robot.kinematics(q0)
+        singular = np.linalg.svd(jacobian, compute_uv=False)
+        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+            raise ConfigurationError(
+                "AugmentedTask",
+                f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
+                f"{np.round(singular, 6).tolist()}): its null space is not of dimension "
+                f"{self.redundancy}; start from another posture",
+            )
+        self._previous = None
+        self._warm_up(q0)
+
+    def _warm_up(self, q0: np.ndarray) -> None:
+        """One compiled step at q0 on scratch results, so that compiling or loading it happens here
+        and not in the second step of a real-time loop (seconds on a fresh install)."""
+        _, _, basis, _ = self._evaluate(q0)  # no previous basis: the numpy path
+        self._previous = basis
+        try:
+            self._evaluate(q0)  # the compiled path, aligned to that basis
+        finally:
+            self._previous = None
+
+    @property
+    def trajectory(self):
+        """The tool's desired trajectory (the Cartesian task's)."""
+        return self.cartesian.trajectory
+
+    def replace_trajectory(self, trajectory) -> None:
+        """Follow ``trajectory`` with the tool from now on (h_d stays 0).
+
+        Raises:
+            ConfigurationError: for a trajectory of another dimension than the tool's.
+        """
+        self.cartesian.replace_trajectory(trajectory)
+
+    def measure(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X = (x, h) and J_e = [J; J_h]; advances the aligned null-space basis by one step."""
+        x_e, j_e, basis, h = self._evaluate(q)
+        self._previous = basis
+        self._log[:-1] = h
+        self._log[-1] = self.criterion.value(q)
+        return x_e, j_e
+
+    def peek(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X and J_e at q with the basis aligned to the last measured one, which is kept."""
+        x_e, j_e, _, _ = self._evaluate(q)
+        return x_e, j_e
+
+    def _evaluate(self, q: np.ndarray):
+        """X, J_e, the aligned basis and h at q: compiled once a previous basis exists
+        (:mod:`nnac.tasks.null_space_kernel`), the numpy SVD for the first basis and where the compiled
+        path declines (a singular J, raised from here with the figures; a basis that lost rank)."""
+        x, jacobian, derivatives = self.robot.kinematics_and_derivatives(q)
+        gradient, hessian = self._criterion_terms(q)
+        if self._previous is not None:
+            status, x_e, j_e, basis, h = augmented_signals(
+                np.ascontiguousarray(x), np.ascontiguousarray(jacobian),
+                np.ascontiguousarray(derivatives), gradient, hessian,
+                np.ascontiguousarray(self._previous), self.scale, SINGULAR_TOLERANCE,
+            )  # fmt: skip
+            if status == ALIGNED:
+                return x_e, j_e, basis, h
+        null_space = NullSpace(jacobian, self._previous, q)  # raises for a singular J
+        h = null_space.basis.T @ gradient
+        j_h = h_jacobian(self.criterion, null_space, derivatives, q, gradient, hessian)
+        x_e = np.concatenate([x, self.scale * h])
+        return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
+
+    def _criterion_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """∇Ω(q) (n,) and ∇²Ω(q) (n, n) as C-contiguous float64.
+
+        Raises:
+            ConfigurationError: a criterion whose gradient or Hessian has the wrong shape.
+        """
+        n = self.dimension
+        gradient = np.ascontiguousarray(self.criterion.gradient(q), dtype=np.float64)
+        hessian = np.ascontiguousarray(self.criterion.hessian(q), dtype=np.float64)
+        if gradient.shape != (n,) or hessian.shape != (n, n):
+            raise ConfigurationError(
+                type(self.criterion).__name__,
+                f"gave a gradient of shape {gradient.shape} and a Hessian of shape "
+                f"{hessian.shape} at q = {np.round(q, 4).tolist()}, expected {(n,)} and {(n, n)}",
+            )
+        return gradient, hessian
+
+    def relative(self, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The tool rows as the Cartesian task relates them (a pose task's orientation error);
+        the h rows unchanged."""
+        if not self.relative_rows:
+            return x, xd
+        tool = self.tool_dimension
+        x_tool, xd_tool = self.cartesian.relative(x[:tool], xd[:tool])
+        return np.concatenate([x_tool, x[tool:]]), np.concatenate([xd_tool, xd[tool:]])
+
+    def desired(self, times: np.ndarray) -> DesiredSamples:
+        """(x_d, 0), (ẋ_d, 0), (ẍ_d, 0): h_d = ḣ_d = ḧ_d = 0 (eq. 29)."""
+        position, velocity, acceleration = self.cartesian.desired(times)
+        zeros = np.zeros((len(times), self.redundancy))
+        return DesiredSamples(
+            np.hstack([position, zeros]),
+            np.hstack([velocity, zeros]),
+            np.hstack([acceleration, zeros]),
+        )
+
+    def log_fields(self) -> dict[str, int | None]:
+        """h (n − m) and the criterion's value Ω(q) (a scalar)."""
+        return {"h": self.redundancy, "criterion": None}
+
+    @property
+    def log_vector(self) -> np.ndarray:
+        return self._log
+
+    def to_dict(self) -> dict:
+        return {
+            "kind": "augmented",
+            "axes": self.robot.axes,
+            "orientation": self.robot.orientation,
+            "trajectory": self.trajectory.to_dict(),
+            "criterion": self.criterion.to_dict(),
+            "scale": self.scale,
+        }

@@ -1,0 +1,54 @@
+"""Redundancy criteria Ω(q) for strategy 2 (one class per file).
+
+A new criterion subclasses :class:`RedundancyCriterion` and implements ``value`` and ``gradient``::
+
+    class ElbowUp(RedundancyCriterion):
+        def value(self, q):
+            return 0.5 * (q[1] - 1.0) ** 2
+
+        def gradient(self, q):
+            g = np.zeros_like(q)
+            g[1] = q[1] - 1.0
+            return g
+"""
+
+from nnac.exceptions import ConfigurationError
+from nnac.tasks.criteria.base import RedundancyCriterion
+from nnac.tasks.criteria.joint_displacement import JointDisplacement
+from nnac.tasks.criteria.joint_limits import JointLimits
+from nnac.tasks.criteria.limit_guard import LimitGuard
+from nnac.tasks.criteria.rest_posture import RestPosture
+
+
+def from_dict(spec: dict) -> RedundancyCriterion:
+    """Rebuild a shipped criterion from its ``to_dict()`` (as logs store it).
+
+    Raises:
+        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt)
+            or a description that lacks its parameters.
+    """
+    kind = spec.get("kind")
+    try:
+        if kind == "joint_displacement":
+            return JointDisplacement()
+        if kind == "rest_posture":
+            return RestPosture(spec["rest"], spec["weights"])
+        if kind == "joint_limits":
+            return JointLimits(spec["lower"], spec["upper"])
+        if kind == "limit_guard":
+            base = from_dict(spec["base"])
+            keys = ("lower", "upper", "start", "share", "weights")
+            return LimitGuard(base, *(spec[key] for key in keys))
+    except KeyError as missing:
+        raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
+    raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
+
+
+__all__ = [
+    "JointDisplacement",
+    "JointLimits",
+    "LimitGuard",
+    "RedundancyCriterion",
+    "RestPosture",
+    "from_dict",
+]

@@ -1,0 +1,1 @@
+"""The Meshcat viewer: the arm live in the browser, its server process, replays and screenshots."""
