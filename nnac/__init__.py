@@ -23,6 +23,7 @@ from nnac.exceptions import (
 )
 from nnac.model.robot import Robot
 from nnac.model.task_models import CartesianModel, OperationalSpaceModel
+from nnac.setup.presets import scenario_for
 from nnac.sim.log import SimulationLog
 from nnac.sim.plant import Plant
 from nnac.sim.simulation import simulate
@@ -61,5 +62,6 @@ __all__ = [
     "UnknownRobotError",
     "UrdfError",
     "ViewerStoppedError",
+    "scenario_for",
     "simulate",
 ]
