@@ -17,8 +17,8 @@ signal r that multiplies the output (ẍ_r for M̂*, ẋ_r for Ĉ*, 1 for Ĥ*), 
     Ẇ = −κ Γ_out ‖s‖ W − Γ_out (σ − σ'⊙a) (sᵢ rᵀ)
     V̇ = −κ Γ_hid ‖s‖ V − Γ_hid ξ ((W r) ⊙ σ' sᵢ)ᵀ
 
-The sign in (σ − σ'⊙a) is the one the Lyapunov derivation gives (see README, "The sign in eq. 11");
-the paper prints σ + σ'⊙a, available as ``regressor_sign="paper"``.
+The sign in (σ − σ'⊙a) is the one the Lyapunov derivation gives (docs/mathematics.md, "The sign in
+eq. 11"); the paper prints σ + σ'⊙a, available as ``regressor_sign="paper"``.
 
 :class:`NetworkWeights` is the one place that says where each weight array lives in θ̂ (its
 :attr:`~NetworkWeights.offsets` are what the compiled kernel reads).
