@@ -416,7 +416,7 @@ import numpy as np, warnings
 warnings.simplefilter("ignore")
 from nnac import _fast
 from nnac.control import neural_kernel as _kernel
-from nnac.tasks.cartesian import null_space_kernel as _null_space
+from nnac.tasks import null_space_kernel as _null_space
 from nnac.setup.presets import scenario_for
 hot = [_fast.settle_torque, _fast.state_health, _fast.hessian_rows, _kernel.neural_step,
        _null_space.augmented_signals]

@@ -124,7 +124,7 @@ def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
 
 
 def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path, monkeypatch):
-    from nnac.sweep.run import run as sweep
+    from nnac.sweep import run as sweep
 
     monkeypatch.setattr(sweep, "_write", lambda *args: None)  # the cluster closes during the report
     before = {child.pid for child in _alive(_children(os.getpid()))}
@@ -137,7 +137,7 @@ def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path,
 def test_the_figure_modules_load_while_the_last_case_runs(tmp_path, monkeypatch):
     """Once a worker has no case left, matplotlib's import for the report starts in a thread on
     the core it leaves free: after the next-to-last row, before the last; never with one worker."""
-    from nnac.sweep.run import run as sweep
+    from nnac.sweep import run as sweep
 
     finished, seen = [], []
     row_of = sweep._row
@@ -153,7 +153,7 @@ def test_the_figure_modules_load_while_the_last_case_runs(tmp_path, monkeypatch)
 
 
 def test_the_local_cluster_runs_with_its_settings():
-    from nnac.sweep.run import run as sweep
+    from nnac.sweep import run as sweep
 
     client, cluster = sweep._connect(2, None)
     try:
@@ -187,7 +187,7 @@ def test_the_local_cluster_runs_with_its_settings():
 #: A script that starts the local cluster and asks its worker which heavy modules it has loaded.
 WORKER_MODULES = """
 import sys
-from nnac.sweep.run import run as sweep
+from nnac.sweep import run as sweep
 
 if __name__ == "__main__":
     client, cluster = sweep._connect(1, None)
