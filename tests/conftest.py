@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import functools
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from nnac import Robot
 from nnac.model.catalog import shipped_robots_dir
+from nnac.model.collection import random_arm_urdf
 from nnac.tasks.criteria import RedundancyCriterion
 
 
@@ -16,6 +19,15 @@ from nnac.tasks.criteria import RedundancyCriterion
 def load_robot(name: str) -> Robot:
     """A catalog robot, loaded once and shared (tests must not mutate it)."""
     return Robot.load(name)
+
+
+@functools.cache
+def random_arm(seed: int, joints: int, orientation: str = "none") -> Robot:
+    """Random arm ``seed`` of the collection with ``joints`` joints, task xyz (and ``orientation``),
+    loaded once (its URDF written to a folder of its own)."""
+    urdf = Path(tempfile.mkdtemp(prefix="nnac-random-arm-")) / f"random_{seed}_{joints}.urdf"
+    urdf.write_text(random_arm_urdf(seed, joints), encoding="utf-8")
+    return Robot(urdf, tool_frame="tool", axes="xyz", orientation=orientation)
 
 
 @pytest.fixture

@@ -10,14 +10,14 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from conftest import load_robot, random_configuration
+from conftest import load_robot, random_arm, random_configuration
 
 from nnac import ConfigurationError, Robot
 from nnac.setup.scenario import default_scenario
 from nnac.tasks.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
 from nnac.tasks.cartesian import CartesianTask
 from nnac.tasks.criteria import JointDisplacement, RestPosture
-from nnac.trajectories import Circle
+from nnac.trajectories import Circle, ConstantOrientation, MinimumJerkLine, PoseTrajectory
 
 
 def test_null_space_is_orthonormal_and_annihilated_by_j(rng):
@@ -29,6 +29,53 @@ def test_null_space_is_orthonormal_and_annihilated_by_j(rng):
     np.testing.assert_allclose(jacobian @ basis, 0.0, atol=1e-12)
     np.testing.assert_allclose(basis.T @ basis, np.eye(4), atol=1e-12)
     np.testing.assert_allclose(null_space.pseudo_inverse, np.linalg.pinv(jacobian), atol=1e-12)
+
+
+def _cofactor_null_vector(jacobian):
+    """The null vector c of an (n − 1, n) J by cofactors: c_i = (−1)^(n−1+i) det(J without column
+    i), so that det([J; vᵀ]) = v·c for every v (no SVD involved)."""
+    m, n = jacobian.shape
+    return np.array([(-1) ** (m + i) * np.linalg.det(np.delete(jacobian, i, axis=1))
+                     for i in range(n)])  # fmt: skip
+
+
+@pytest.mark.parametrize("arm", ["planar3r", "panda:pose", "random:4"])
+def test_a_first_one_dimensional_null_space_has_the_stated_orientation(arm, rng):
+    """The first basis of a 1-D null space makes det([J; Nᵀ]) > 0, whichever sign the SVD gave;
+    so a run's first h = Nᵀ∇Ω has one sign for one q0. Checked against the cofactor vector."""
+    name, _, variant = arm.partition(":")
+    if name == "random":
+        robot = random_arm(2, int(variant))
+    else:
+        robot = Robot.load(name, orientation="full") if variant == "pose" else load_robot(name)
+    assert robot.n - robot.m == 1
+    criterion = RestPosture(np.linspace(-0.4, 0.6, robot.n), np.linspace(1.0, 2.0, robot.n))
+    task = AugmentedTask(CartesianTask(robot, _hold(robot)), criterion)
+    svd_flipped = 0
+    for _ in range(12):
+        q = random_configuration(robot, rng, spread=3.0)
+        jacobian = robot.jacobian(q)
+        if np.linalg.svd(jacobian, compute_uv=False)[-1] < 1e-3:
+            continue  # near a singularity the cofactors say little
+        cofactors = _cofactor_null_vector(jacobian)
+        expected = cofactors / np.linalg.norm(cofactors)
+        svd_flipped += np.linalg.svd(jacobian)[2][-1] @ cofactors < 0
+        np.testing.assert_allclose(NullSpace(jacobian).basis[:, 0], expected, atol=1e-9)
+        task.reset(q)
+        x_e, _ = task.measure(q)  # the run's first step
+        np.testing.assert_allclose(x_e[robot.m :], [expected @ criterion.gradient(q)], atol=1e-9)
+        np.testing.assert_allclose(task.log_vector[:1], [expected @ criterion.gradient(q)],
+                                   atol=1e-9)  # fmt: skip
+    assert svd_flipped > 0  # the raw SVD gave the other sign somewhere: the rule was exercised
+
+
+def _hold(robot):
+    """A trajectory of the task's dimension that holds x(0) (any will do for a task's measure)."""
+    start = robot.position(np.zeros(robot.n))
+    if robot.orientation == "full":
+        return PoseTrajectory(MinimumJerkLine(start[:3], start[:3], 1.0),
+                              ConstantOrientation(start[3:]))  # fmt: skip
+    return MinimumJerkLine(start, start, 1.0)
 
 
 def test_alignment_undoes_the_svds_sign_and_rotation(rng):

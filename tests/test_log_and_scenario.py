@@ -40,6 +40,26 @@ def test_log_round_trip(tmp_path, short_log):
     ]  # no temp files left
 
 
+def test_the_summarys_rms_error_is_over_the_last_five_seconds(tmp_path):
+    """Recomputed from the logged x, x_d and t: the rows of the last 5 s counted by step (not by
+    the log's time mask), on a 6 s run whose transient makes 4 s and 5 s disagree."""
+    log = replace(default_scenario(), duration=6.0).run()
+    period = log.t[1] - log.t[0]
+    np.testing.assert_allclose(np.diff(log.t), period, rtol=1e-9)  # a uniform grid
+
+    def rms_over(seconds):
+        rows = round(seconds / period) + 1  # both ends of the window are logged samples
+        error = (log.x - log.xd)[-rows:, : log.position_rows]
+        return float(np.sqrt(np.mean(np.sum(error**2, axis=1))))
+
+    five, four = rms_over(5.0), rms_over(4.0)
+    assert abs(five - four) > 0.05 * five  # the test can tell the windows apart
+    assert log.summary()["rms_error_last_5s_m"] == pytest.approx(five, rel=1e-12)
+    _, saved = log.save(tmp_path / "run")
+    summary = json.loads(saved.read_text())["summary"]
+    assert summary["rms_error_last_5s_m"] == pytest.approx(five, rel=1e-12)
+
+
 def test_a_failed_save_leaves_no_torn_file(tmp_path, short_log):
     replace(short_log, metadata={"tag": "old"}).save(tmp_path / "run")
     broken = replace(short_log, metadata={"bad": object()})  # its JSON cannot be written

@@ -167,6 +167,25 @@ def test_step_checks_the_state_before_anything_is_computed(planar3r):
     assert tau.shape == (3,) and np.all(np.isfinite(tau)) and loop.steps == 1
 
 
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+@pytest.mark.parametrize("form", ["array", "list"])  # the compiled check's case, and the other
+def test_a_non_finite_velocity_alone_is_refused_as_itself_before_the_task_is_measured(
+    planar3r, bad, form, monkeypatch
+):
+    loop = _loop(planar3r)
+    measured = []
+    measure = loop.task.measure
+    monkeypatch.setattr(loop.task, "measure", lambda q: measured.append(q) or measure(q))
+    q = planar3r.start_posture
+    qd = np.array([0.1, bad, -0.2])
+    with pytest.raises(SignalError) as error:
+        loop.step(q, qd if form == "array" else qd.tolist())
+    assert error.value.signal == "qd" and "non-finite" in error.value.reason
+    assert measured == [] and loop.steps == 0  # refused before anything was computed
+    loop.step(q, np.zeros(3))  # and the loop goes on with a good one
+    assert len(measured) == 1 and loop.steps == 1
+
+
 def test_torques_are_clipped_to_the_effort_limits_and_say_so(planar3r):
     loop = _loop(planar3r, kv=200.0)
     q = planar3r.start_posture + 0.3  # far from the path: a large correction
@@ -416,7 +435,7 @@ import numpy as np, warnings
 warnings.simplefilter("ignore")
 from nnac import _fast
 from nnac.control import neural_kernel as _kernel
-from nnac.tasks.cartesian import null_space_kernel as _null_space
+from nnac.tasks import null_space_kernel as _null_space
 from nnac.setup.presets import scenario_for
 hot = [_fast.settle_torque, _fast.state_health, _fast.hessian_rows, _kernel.neural_step,
        _null_space.augmented_signals]

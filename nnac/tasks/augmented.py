@@ -35,6 +35,10 @@ SINGULAR_TOLERANCE = 1e-6
 class NullSpace:
     """An SVD of J with its null-space basis aligned to a previous one.
 
+    Without a previous basis, a one-dimensional null space (n = m + 1) gets the orientation
+    det([J; Nᵀ]) > 0, whichever sign the SVD gave: N is then the normalised cofactor vector of J
+    (for two rows, J₁ × J₂), so a run's first h = Nᵀ∇Ω depends on q0 alone.
+
     Attributes:
         basis: N, shape (n, n − m), orthonormal, J N = 0.
         pseudo_inverse: J⁺, shape (n, m), from the same SVD.
