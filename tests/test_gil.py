@@ -3,9 +3,14 @@
 NumPy lets go of the GIL around fancy indexing, ``take``, ``dot``, ``norm``, ``argmax``, ``svd`` and
 random draws, whatever the size. A thread that waits for the GIL meanwhile (a Dask worker's event
 loop, a thread of the caller's own) is then woken at each release and loses the GIL again at once;
-the step's thread pays for every one of those wake-ups (:mod:`nnac.model.row_selection`). The waiter here
-wants the GIL 50 times a second and counts its own wake-ups (Linux's per-thread context switches):
-a few per run when the steps keep the GIL, about one per step when a step lets go of it.
+the step's thread pays for every one of those wake-ups (:mod:`nnac.model.row_selection`).
+
+The count here is of releases, not of time: the waiter asks for the GIL and lets go of it at once,
+forever, and the switch interval is made longer than any run, so nothing but a release by the
+run's thread ever wakes it (no timer, no forced switch). Its wake-ups (Linux's per-thread context
+switches) then number a handful per run when the steps keep the GIL, whatever the machine's load or
+the run's wall time; load can only merge wake-ups, never add one. What the waiter costs in time
+is measured by ``benchmarks/bench_gil.py``.
 """
 
 from __future__ import annotations
@@ -22,12 +27,15 @@ from nnac.sim.sensors import VelocityNoise
 
 pytestmark = pytest.mark.skipif(
     not sys.platform.startswith("linux") or len(os.sched_getaffinity(0)) < 2,
-    reason="counts a thread's wake-ups in /proc; the waiter needs a core of its own",
+    reason="counts a thread's wake-ups in /proc; the waiter needs a core to be woken on",
 )
 
-#: Wake-ups of the waiter per control step above which a step lets go of the GIL. A step that
-#: keeps it gives about 0.01 (the waiter's own 50 wake-ups a second); one release a step, ~0.5–1.
-LIMIT = 0.1
+#: Wake-ups of the waiter per control step above which a step lets go of the GIL. A run whose steps
+#: keep it gives a few per run (1–8 in 4000 steps here, ~0.002 a step, at a load of 8 on 2 cores as
+#: at none); one release a step, 0.05–1 (the waiter misses releases while it waits for a core).
+LIMIT = 0.01
+#: Longer than any run [s]: a thread waiting for the GIL is never granted it by a timeout.
+NO_FORCED_SWITCH = 1000.0
 
 SCENARIOS = {
     "default": {},
@@ -62,25 +70,29 @@ def _voluntary_switches(thread_id: int) -> int:
 
 
 def _waiter_wakeups_per_step(run) -> float:
-    """Wake-ups per control step of a thread that wants the GIL every 20 ms while ``run()`` runs."""
+    """Wake-ups per control step, while ``run()`` runs, of a thread that only ever waits for the
+    GIL: it lets go of it as soon as it has it, and no switch interval ends its wait."""
     stop, started = threading.Event(), []
 
     def waiter():
         started.append(threading.get_native_id())
-        while not stop.wait(0.02):  # each return asks for the GIL back
-            pass
+        while not stop.is_set():
+            os.sched_yield()  # lets go of the GIL at once, then waits for it again
 
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(NO_FORCED_SWITCH)
     thread = threading.Thread(target=waiter, daemon=True)
     thread.start()
-    while not started:
-        stop.wait(0.001)
-    before = _voluntary_switches(started[0])
     try:
+        while not started:
+            stop.wait(0.001)  # lets the waiter start (a condition, not a duration)
+        before = _voluntary_switches(started[0])
         log = run()
         after = _voluntary_switches(started[0])
     finally:
         stop.set()
         thread.join()
+        sys.setswitchinterval(interval)
     return (after - before) / len(log.t)
 
 
