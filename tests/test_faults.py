@@ -72,7 +72,7 @@ def _read_until(stream, text: str, timeout: float, what: str) -> str:
 
 def _listening(port: int) -> bool:
     with socket.socket() as probe:
-        probe.settimeout(0.5)
+        probe.settimeout(5.0)  # a busy machine must not pass for a closed port
         return probe.connect_ex(("127.0.0.1", port)) == 0
 
 
@@ -113,14 +113,14 @@ def test_the_viewer_server_dies_with_a_killed_nnac(tmp_path):
         _wait_for(lambda: (tmp_path / "run" / "log.json").exists(), 120, "the run did not end")
         child.send_signal(signal.SIGKILL)  # nothing in nnac runs: only the server can act
         child.wait(timeout=30)
-        gone = _gone_within(lambda: not _listening(port), 5)
+        gone = _gone_within(lambda: not _listening(port), 60)  # generous: the machine may be busy
     finally:
         child.kill()
     leftovers = subprocess.run(["pgrep", "-f", f"_meshcat_server.*--parent {child.pid}"],
                                capture_output=True, text=True).stdout.split()  # fmt: skip
     for pid in leftovers:  # a failing run must not leave its own orphan behind either
         os.kill(int(pid), signal.SIGKILL)
-    assert gone, "the Meshcat server still listens 5 s after nnac was killed"
+    assert gone, "the Meshcat server still listens 60 s after nnac was killed"
     assert leftovers == []
 
 

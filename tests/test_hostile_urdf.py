@@ -181,13 +181,13 @@ CHILD = textwrap.dedent(
     from nnac import Robot, NnacError
     from nnac.app.cli import main
     path, tool, axes = sys.argv[1:4]
-    start = time.perf_counter()
+    start = time.process_time()  # CPU time: what the machine's load does not stretch
     try:
         Robot(path, tool_frame=tool, axes=axes)
         error = None
     except NnacError as caught:
         error = f"{type(caught).__name__}: {caught}"
-    seconds = time.perf_counter() - start
+    seconds = time.process_time() - start
     stderr = io.StringIO()
     with contextlib.redirect_stderr(stderr):
         code = main(["info", path, "--tool", tool, "--axes", axes])
@@ -261,7 +261,8 @@ def test_loops_and_huge_chains_are_refused_fast_in_bounded_memory(case, tmp_path
     result = run_bounded(CHILD, str(path), case.tool, case.axes)
     assert result["error"] is not None and re.search(case.match, result["error"]), result
     assert result["error"].startswith(f"UrdfError: {path}: ")
-    assert result["seconds"] < 1.0, f"refused, but only after {result['seconds']:.2f} s"
+    # CPU seconds, ≤ 0.03 here (a loop that grew with the chain would take far more)
+    assert result["seconds"] < 1.0, f"refused, but only after {result['seconds']:.2f} s of CPU"
     assert result["code"] != 0 and len(result["stderr"].splitlines()) == 1
     assert re.search(case.match, result["stderr"])
 

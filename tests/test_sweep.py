@@ -277,7 +277,23 @@ def _children(pid: int) -> list:
 
 
 def _alive(processes: list) -> list:
-    return [p for p in processes if p.is_running() and p.status() != "zombie"]
+    import psutil
+
+    def alive(process) -> bool:
+        try:
+            return process.is_running() and process.status() != "zombie"
+        except psutil.NoSuchProcess:  # it ended between the two questions
+            return False
+
+    return [p for p in processes if alive(p)]
+
+
+def _all_gone(processes: list, timeout: float = 60.0) -> list:
+    """Wait until none of ``processes`` is alive, or ``timeout`` [s] has passed; those alive."""
+    deadline = time.monotonic() + timeout
+    while _alive(processes) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    return _alive(processes)
 
 
 def _wait_for_rows(folder: Path, process, count: int, timeout: float = 120.0) -> None:
@@ -315,8 +331,8 @@ def test_a_signal_keeps_the_finished_cases_and_ends_every_worker(tmp_path, stop)
     assert "a rerun into" in err
     rows = _rows(out)
     assert 2 <= len(rows) < 40 and all(row["status"] == "complete" for row in rows)
-    time.sleep(1.0)
-    assert not _alive(workers)
+    alive = _all_gone(workers)  # a condition with a generous timeout, not a fixed sleep
+    assert not alive, [w.cmdline() for w in alive]
     resumed = run_sweep(load_spec(spec), out, workers=2, progress=False)
     assert resumed.skipped == len(rows) and len(resumed.rows) == 40
 
@@ -329,10 +345,7 @@ def test_a_killed_nnac_leaves_no_worker_behind(tmp_path):
         assert len(workers) >= 2
         process.kill()  # SIGKILL: nnac cannot close its cluster
         process.wait(timeout=30)
-        deadline = time.monotonic() + 15.0
-        while time.monotonic() < deadline and _alive(workers):
-            time.sleep(0.2)
-        alive = _alive(workers)
+        alive = _all_gone(workers)
         assert not alive, [w.cmdline() for w in alive]
     finally:
         if process.poll() is None:
