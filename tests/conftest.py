@@ -24,10 +24,12 @@ def load_robot(name: str) -> Robot:
 @functools.cache
 def random_arm(seed: int, joints: int, orientation: str = "none") -> Robot:
     """Random arm ``seed`` of the collection with ``joints`` joints, task xyz (and ``orientation``),
-    loaded once (its URDF written to a folder of its own)."""
+    loaded once (its URDF written to a folder of its own). Its start posture is given, 0.4 cos(k)
+    rad for joint k = 1…n (inside every random arm's limits), not searched for (a minute)."""
     urdf = Path(tempfile.mkdtemp(prefix="nnac-random-arm-")) / f"random_{seed}_{joints}.urdf"
     urdf.write_text(random_arm_urdf(seed, joints), encoding="utf-8")
-    return Robot(urdf, tool_frame="tool", axes="xyz", orientation=orientation)
+    start = 0.4 * np.cos(np.arange(1.0, joints + 1.0))
+    return Robot(urdf, tool_frame="tool", axes="xyz", orientation=orientation, start_posture=start)
 
 
 @pytest.fixture
