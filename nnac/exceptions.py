@@ -3,12 +3,35 @@
 Every error nnac raises on purpose derives from :class:`NnacError`, so that a caller can catch the
 library's complaints in one ``except`` clause. Each subclass carries the context that a user needs to
 fix the input (the file, the frame, the list of valid names) as attributes as well as in the message.
+
+The classes name what went wrong, not where:
+
+- :class:`ConfigurationError`: an input cannot be used as given; change it. Its subclasses say
+  which kind of input fails which check, with the figures as attributes:
+  :class:`ShapeError` (an array's shape), :class:`JointLimitError` (a joint beyond its URDF position
+  limit), :class:`EffortLimitError` (a joint too weak to hold the arm against gravity),
+  :class:`SingularConfigurationError` (J singular at a posture), :class:`PathOutOfReachError` (a
+  desired path the arm cannot follow; also a :class:`TrajectoryError`) and
+  :class:`WeightsMismatchError` (saved weights that do not fit the controller).
+- :class:`NotResetError`: a :class:`~nnac.control.loop.ClosedLoop` or a controller used before its
+  ``reset``. A mistake in the order of calls, not in any value, so it is not a
+  :class:`ConfigurationError`.
+- :class:`SignalError`, :class:`ControlLoopError`, :class:`SimulationDivergedError`: what a running
+  loop meets.
+
+The rule for a class split out of :class:`ConfigurationError`: it stays a subclass of it where the
+fix is still to change an input (a posture, a path, a file of weights), so that every
+``except ConfigurationError`` written before the split still catches it (``nnac run --strategy
+both`` names the strategy that cannot run that way); it derives from :class:`NnacError` directly
+where no input is wrong (:class:`NotResetError`). Every split-out class keeps the message it had.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
+
+import numpy as np
 
 
 def _names(names: Iterable[str]) -> str:
@@ -124,6 +147,120 @@ class ShapeError(ConfigurationError):
         super().__init__(parameter, f"expected shape {self.expected}, got {self.actual}")
 
 
+class JointLimitError(ConfigurationError):
+    """A posture given (a q0, a start posture) puts a joint outside its URDF position limits.
+
+    Attributes:
+        parameter: The posture's name (``"q0"``, ``"start_posture"``).
+        joint: The first joint outside, by its URDF name.
+        value: Its position [rad; m for a prismatic joint].
+        limit: The limit it passes, in the same unit.
+        side: ``"lower"`` or ``"upper"``: which limit that is.
+        lower: Its lower limit.  upper: its upper limit (same unit).
+    """
+
+    def __init__(self, parameter: str, joint: str, value: float, lower: float, upper: float):
+        self.joint, self.value = joint, float(value)
+        self.lower, self.upper = float(lower), float(upper)
+        self.side = "lower" if self.value < self.lower else "upper"
+        self.limit = self.lower if self.side == "lower" else self.upper
+        super().__init__(
+            parameter,
+            f"joint {joint!r} at {value:.4g} is outside its limits [{lower:.4g}, {upper:.4g}]",
+        )
+
+
+class EffortLimitError(ConfigurationError):
+    """A joint needs more of its URDF effort limit to hold the arm against gravity than leaves room
+    to control it.
+
+    Attributes:
+        parameter: ``"effort"``.
+        joint: The joint, by its URDF name.
+        torque: The gravity torque it needs there [N·m; N for a prismatic joint].
+        limit: Its URDF effort limit, in the same unit.
+        allowed: The share of the limit that gravity may take [-], in (0, 1].
+    """
+
+    def __init__(self, message: str, joint: str, torque: float, limit: float, allowed: float):
+        self.joint = joint
+        self.torque, self.limit, self.allowed = float(torque), float(limit), float(allowed)
+        super().__init__("effort", message)
+
+
+class SingularConfigurationError(ConfigurationError):
+    """The task Jacobian J is singular at a posture: there the tool cannot move along every task
+    axis, and the null space that strategy 2 uses is not of dimension n − m. Raised for a start
+    posture, and by :meth:`nnac.tasks.augmented.AugmentedTask.measure` at one reached mid-run
+    (which :class:`~nnac.control.loop.ClosedLoop` reports as a :class:`ControlLoopError`).
+
+    Attributes:
+        parameter: What was being checked (``"q0"``, ``"AugmentedTask"``, ``"gains"``, …).
+        q: The posture [rad; m for a prismatic joint], shape (n,).
+        singular_values: J's singular values at q, descending, shape (m,) [m/rad for position
+            rows; 1/1 for orientation rows].
+        sigma_min: The smallest of them, in the same unit.
+        threshold: The σ_min below which J counts as singular at q (a relative tolerance times
+            σ_max), in the same unit; None where the singularity showed as a failed inversion.
+    """
+
+    def __init__(
+        self,
+        parameter: str,
+        message: str,
+        q: Iterable[float],
+        singular_values: Iterable[float],
+        threshold: float | None,
+    ):
+        self.q = np.array(q, dtype=float)
+        self.singular_values = np.array(singular_values, dtype=float)
+        self.sigma_min = float(self.singular_values[-1])
+        self.threshold = None if threshold is None else float(threshold)
+        super().__init__(parameter, message)
+
+
+class WeightsMismatchError(ConfigurationError):
+    """Saved weights (a state in memory, or a weights file) that do not fit this controller or loop:
+    another size, another controller, arm or task, or a non-finite entry.
+
+    Attributes:
+        parameter: ``"weights"`` (network weights θ̂) or ``"parameters"`` (an estimate of the
+            dynamic parameters).
+        what: What differs: ``"size"``, ``"finite"``, or the description key
+            (``"controller"``, ``"joint_names"``, ``"task_rows"``).
+        expected: What this controller or loop has (a size, a description), or None.
+        actual: What the weights give, or None.
+        path: The weights file, or None for a state given in memory.
+    """
+
+    def __init__(
+        self,
+        parameter: str,
+        message: str,
+        what: str,
+        expected=None,
+        actual=None,
+        path: str | Path | None = None,
+    ):
+        self.what, self.expected, self.actual = what, expected, actual
+        self.path = None if path is None else Path(path)
+        super().__init__(parameter, message)
+
+
+class NotResetError(NnacError):
+    """A :class:`~nnac.control.loop.ClosedLoop` or a controller was used before its ``reset``.
+
+    Attributes:
+        owner: What was used (``"ClosedLoop"``, ``"controller"``).
+        called: The method that was called (``"step"``, ``"compute"``, …).
+        reset: The call that must come first (``"reset(q0)"``, ``"reset(task, period)"``).
+    """
+
+    def __init__(self, owner: str, called: str, reset: str):
+        self.owner, self.called, self.reset = owner, called, reset
+        super().__init__(f"{owner}: call {reset} before {called}")
+
+
 class SignalError(NnacError):
     """A signal given to a controller or a loop (q, q̇, x, J, a desired value) is unusable.
 
@@ -143,6 +280,22 @@ class SignalError(NnacError):
 
 class TrajectoryError(NnacError):
     """A desired trajectory cannot be followed (for example its start is out of reach)."""
+
+
+class PathOutOfReachError(ConfigurationError, TrajectoryError):
+    """The scenario's desired path misses the arm's reach: offline inverse kinematics cannot put
+    the tool on it. Both a :class:`ConfigurationError` (change the path) and a
+    :class:`TrajectoryError` (it cannot be followed).
+
+    Attributes:
+        parameter: ``"trajectory"``.
+        residual: The largest inverse-kinematics miss along the path [m].
+        tolerance: The miss above which the path counts as out of reach [m].
+    """
+
+    def __init__(self, message: str, residual: float, tolerance: float):
+        self.residual, self.tolerance = float(residual), float(tolerance)
+        super().__init__("trajectory", message)
 
 
 class ControlLoopError(NnacError):

@@ -7,7 +7,14 @@ import pinocchio as pin
 import pytest
 from conftest import ElbowAt
 
-from nnac import ClosedLoop, ConfigurationError, NnacError, SignalError, TrajectoryError
+from nnac import (
+    ClosedLoop,
+    ConfigurationError,
+    NnacError,
+    NotResetError,
+    SignalError,
+    TrajectoryError,
+)
 from nnac.control.controllers import (
     NetworkShape,
     NeuralAdaptiveController,
@@ -154,7 +161,7 @@ def _loop(robot, **gains):
 
 def test_step_checks_the_state_before_anything_is_computed(planar3r):
     loop = _loop(planar3r)
-    with pytest.raises(ConfigurationError, match="reset"):
+    with pytest.raises(NotResetError, match="reset"):
         ClosedLoop(loop.task, loop.controller, 1e-3).step(np.zeros(3), np.zeros(3))
     with pytest.raises(SignalError, match=r"qd: expected shape \(3,\), got \(2,\)"):
         loop.step(planar3r.start_posture, np.zeros(2))

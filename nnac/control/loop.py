@@ -39,7 +39,9 @@ from nnac.exceptions import (
     ControlLoopError,
     NnacError,
     NnacWarning,
+    NotResetError,
     SignalError,
+    WeightsMismatchError,
 )
 from nnac.tasks.cartesian import Task
 from nnac.trajectories import Trajectory, Transition
@@ -123,14 +125,14 @@ class ClosedLoop:
             q: Measured joint positions [rad], (n,).  qd: measured joint velocities [rad/s], (n,).
 
         Raises:
-            ConfigurationError: before :meth:`reset`.
+            NotResetError: before :meth:`reset`.
             SignalError: a q or q̇ of the wrong shape or not finite (nothing is computed).
             ControlLoopError: the task or the controller gave a non-finite value, or refused;
                 stop sending torques.
             TrajectoryError: the desired motion went out of reach.
         """
         if self._k is None:
-            raise ConfigurationError("ClosedLoop", "call reset(q0) before step")
+            raise NotResetError("ClosedLoop", "step", "reset(q0)")
         q, qd = checked_state(q, qd, self._shape)
         k = self._k
         row = k - self._first
@@ -199,12 +201,13 @@ class ClosedLoop:
             horizon: Sample (and check) the new motion over this many seconds now.
 
         Raises:
-            ConfigurationError: before reset, or a trajectory of another dimension.
+            NotResetError: before reset.
+            ConfigurationError: a trajectory of another dimension.
             TrajectoryError: a desired point out of reach within the horizon; the loop then keeps
                 its previous trajectory.
         """
         if self._k is None:
-            raise ConfigurationError("ClosedLoop", "call reset(q0) before set_trajectory")
+            raise NotResetError("ClosedLoop", "set_trajectory", "reset(q0)")
         previous, origin = self.task.trajectory, self._origin
         self.task.replace_trajectory(trajectory)
         self._origin = self._k
@@ -224,11 +227,12 @@ class ClosedLoop:
         position, velocity and acceleration to ``goal`` at rest, then holds it. Returns it.
 
         Raises:
-            ConfigurationError: before reset, a bad goal or duration, or a pose task.
+            NotResetError: before reset.
+            ConfigurationError: a bad goal or duration, or a pose task.
                 TrajectoryError: a goal out of reach (the previous motion is kept).
         """
         if self._k is None:
-            raise ConfigurationError("ClosedLoop", "call reset(q0) before move_to")
+            raise NotResetError("ClosedLoop", "move_to", "reset(q0)")
         if self._relative:  # a Transition's rates are not angular velocities
             raise ConfigurationError(
                 "ClosedLoop.move_to",
@@ -266,11 +270,12 @@ class ClosedLoop:
         """Write the controller's learnt state to ``path`` (.npz), atomically; returns the file.
 
         Raises:
-            ConfigurationError: for a controller that does not learn, or before reset.
+            ConfigurationError: for a controller that does not learn.
+            NotResetError: before reset.
         """
         controller = self._adaptive("save")
         if self._k is None:
-            raise ConfigurationError("ClosedLoop", "call reset(q0) before save_weights")
+            raise NotResetError("ClosedLoop", "save_weights", "reset(q0)")
         path = Path(path).with_suffix(".npz")
         path.parent.mkdir(parents=True, exist_ok=True)
         description = json.dumps(self._description())
@@ -284,12 +289,13 @@ class ClosedLoop:
         Call it after :meth:`reset` (a reset starts from fresh weights).
 
         Raises:
-            NnacError: a missing or unreadable file. ConfigurationError: weights of another
-                controller, arm or task, or before reset.
+            NnacError: a missing or unreadable file. WeightsMismatchError: weights of another
+                controller, arm or task. NotResetError: before reset. ConfigurationError: a
+                controller that does not learn.
         """
         controller = self._adaptive("load")
         if self._k is None:
-            raise ConfigurationError("ClosedLoop", "call reset(q0) before load_weights")
+            raise NotResetError("ClosedLoop", "load_weights", "reset(q0)")
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:
@@ -301,8 +307,13 @@ class ClosedLoop:
         mine = self._description()
         for key in ("controller", "joint_names", "task_rows"):
             if saved.get(key) != mine[key]:
-                raise ConfigurationError(
-                    "weights", f"{path} holds {key} {saved.get(key)}, this loop has {mine[key]}"
+                raise WeightsMismatchError(
+                    "weights",
+                    f"{path} holds {key} {saved.get(key)}, this loop has {mine[key]}",
+                    key,
+                    mine[key],
+                    saved.get(key),
+                    path,
                 )
         controller.load_state(state)
 

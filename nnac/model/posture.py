@@ -24,7 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, EffortLimitError
 from nnac.model.reach import reach as reach_of
 from nnac.model.self_motion import at_rest, null_basis, null_space_gravity_share, settle
 
@@ -162,6 +162,8 @@ def choose_start_posture(robot) -> StartPosture:
     Raises:
         ConfigurationError: if no posture in the box moves the tool along every task axis (the
             task axes do not match the arm's motion: a planar arm given ``xyz``, say).
+        EffortLimitError: if the arm holds itself against gravity only where its tool can hardly
+            move.
     """
 
     _, radius = reach_of(robot)
@@ -199,12 +201,15 @@ def _refuse_too_weak(robot, samples: list[np.ndarray], sigma: float, radius: flo
     joint = int(np.argmax(share))
     if share[joint] <= GRAVITY_SHARE:
         return
-    raise ConfigurationError(
-        "effort",
+    raise EffortLimitError(
         f"{robot.name} holds itself against gravity only in postures where its tool can hardly "
         f"move (σ_min(J) = {sigma:.2g} m/rad at best there): where it can, joint "
         f"{robot.joint_names[joint]!r} needs {100 * share[joint]:.0f} % of its effort limit "
         f"({robot.effort_limits[joint]:.3g}); give a stronger joint in the URDF, or a start (--q0)",
+        robot.joint_names[joint],
+        share[joint] * robot.effort_limits[joint],
+        robot.effort_limits[joint],
+        GRAVITY_SHARE,
     )
 
 

@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from nnac.exceptions import (
     ConfigurationError,
+    JointLimitError,
     JointNotFoundError,
     ShapeError,
     TaskAxesError,
@@ -300,16 +301,15 @@ class Robot(TaskKinematics, GroundTruth):
 
         Raises:
             ShapeError: wrong shape.
-            ConfigurationError: a non-finite entry, or a joint outside its limits (named).
+            ConfigurationError: a non-finite entry.
+            JointLimitError: a joint outside its limits (the first one, named).
         """
         array = self.check_configuration(q, name)
         outside = np.flatnonzero((array < self.lower_limits) | (array > self.upper_limits))
         if outside.size:
             k = outside[0]
-            raise ConfigurationError(
-                name,
-                f"joint {self.joint_names[k]!r} at {array[k]:.4g} is outside its limits "
-                f"[{self.lower_limits[k]:.4g}, {self.upper_limits[k]:.4g}]",
+            raise JointLimitError(
+                name, self.joint_names[k], array[k], self.lower_limits[k], self.upper_limits[k]
             )
         return array
 

@@ -10,7 +10,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, SingularConfigurationError
+
+#: The condition number of J above which :func:`cartesian_model` calls J singular [-].
+CONDITION_LIMIT = 1e12
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,9 @@ def cartesian_model(robot, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
     """The paper's Cartesian model M*, C*, H* (eq. 4); needs a square, regular J.
 
     Raises:
-        ConfigurationError: if J is not square or is singular at q.
+        ConfigurationError: if J is not square.
+        SingularConfigurationError: if J is singular at q (condition number over
+            :data:`CONDITION_LIMIT`).
     """
     jacobian = robot.jacobian(q)
     if jacobian.shape[0] != jacobian.shape[1]:
@@ -58,8 +63,15 @@ def cartesian_model(robot, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
             f"needs a square Jacobian, this task's is {jacobian.shape}; use "
             "operational_space_model for a redundant arm",
         )
-    if np.linalg.cond(jacobian) > 1e12:
-        raise ConfigurationError("cartesian_model", f"J is singular at q = {q}")
+    if np.linalg.cond(jacobian) > CONDITION_LIMIT:
+        singular = np.linalg.svd(jacobian, compute_uv=False)
+        raise SingularConfigurationError(
+            "cartesian_model",
+            f"J is singular at q = {q}",
+            q,
+            singular,
+            singular[0] / CONDITION_LIMIT,
+        )
     j_inv = np.linalg.inv(jacobian)
     mass = robot.mass_matrix(q)
     coriolis = robot.coriolis_matrix(q, qd)

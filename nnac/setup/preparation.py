@@ -26,8 +26,11 @@ from nnac.control.controllers import NeuralAdaptiveController
 from nnac.control.loop import ClosedLoop, check_loop
 from nnac.exceptions import (
     ConfigurationError,
+    EffortLimitError,
     NnacWarning,
+    PathOutOfReachError,
     SimulationDivergedError,
+    SingularConfigurationError,
     ViewerStoppedError,
 )
 from nnac.model.posture import StartPosture, describe_posture
@@ -177,16 +180,22 @@ def check_gravity(robot: Robot, share: np.ndarray, where: str) -> None:
     Args:
         share: |g_j| / effort limit per joint, (n,).
         where: Where the posture is, for the message ("at the start posture").
+
+    Raises:
+        EffortLimitError: naming the joint, the torque it needs and its limit.
     """
     joint = int(np.argmax(share))
     if share[joint] > GRAVITY_LIMIT:
         torque = share[joint] * robot.effort_limits[joint]
-        raise ConfigurationError(
-            "effort",
+        raise EffortLimitError(
             f"joint {robot.joint_names[joint]!r} needs {100 * share[joint]:.0f} % of its effort "
             f"limit ({torque:.3g} of {robot.effort_limits[joint]:.3g}) to hold {robot.name} "
             f"against gravity {where}, more than the {100 * GRAVITY_LIMIT:.0f} % that leaves room "
             "to control it; give another start (--q0) or a stronger joint in the URDF",
+            robot.joint_names[joint],
+            torque,
+            robot.effort_limits[joint],
+            GRAVITY_LIMIT,
         )
 
 
@@ -204,24 +213,31 @@ def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: in
 def _check_singular_start(robot: Robot, q0: np.ndarray, start: StartPosture, kind: str) -> None:
     """Refuse a start where J is singular: the tool cannot move along every task axis from there."""
     singular = np.linalg.svd(robot.jacobian(q0), compute_uv=False)
-    if singular[-1] >= SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+    threshold = SINGULAR_TOLERANCE * max(singular[0], 1e-300)
+    if singular[-1] >= threshold:
         return
     consequence = (
         f"its null space is not of dimension {robot.n - robot.m}"
         if kind == "augmented"
         else "the tool cannot move along every task axis from there"
     )
-    raise ConfigurationError(
+    raise SingularConfigurationError(
         "q0",
         f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
         f"{np.round(singular, 6).tolist()}): {consequence}; start from another posture (--q0)",
+        q0,
+        singular,
+        threshold,
     )
 
 
 def _check_path(robot: Robot, path: PathCheck, placed: bool) -> None:
     problem = path.problem(robot.start_report().reach)
-    if path.residual > 1e-4 * robot.start_report().reach:
-        raise ConfigurationError("trajectory", f"the desired path is out of reach: {problem}")
+    tolerance = 1e-4 * robot.start_report().reach
+    if path.residual > tolerance:
+        raise PathOutOfReachError(
+            f"the desired path is out of reach: {problem}", path.residual, tolerance
+        )
     if problem is not None and not placed:
         warnings.warn(f"the desired path: {problem}", NnacWarning, stacklevel=3)
     if path.gravity_share > 1.0:
@@ -233,7 +249,9 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     """Build and check every piece of ``scenario`` on ``robot`` (see the module docstring).
 
     Raises:
-        ConfigurationError, TrajectoryError: for what cannot work, before any simulation.
+        ConfigurationError, TrajectoryError: for what cannot work, before any simulation; among
+            them JointLimitError, EffortLimitError, SingularConfigurationError (a start where J
+            is singular) and PathOutOfReachError.
     """
     kind = scenario.strategy_choice(robot)[0]
     check_run_size(scenario, robot)

@@ -46,7 +46,7 @@ import numpy as np
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.networks import NetworkWeights
 from nnac.control.stability import loop_stiffness
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import SingularConfigurationError
 
 #: Task bandwidth ω [rad/s] and damping ratio ζ of the tool rows.
 BANDWIDTH = 28.0
@@ -238,15 +238,19 @@ def tune(
             (its criterion's J_h at q₀ sets the h rows); None for strategy 1.
 
     Raises:
-        ConfigurationError: if J is singular at q₀ (no task inertia).
+        SingularConfigurationError: if J is singular at q₀ (no task inertia).
     """
     shape = shape or NetworkShape()
     _, jacobian = robot.kinematics(q0)
     try:
         inertia = task_inertia(robot, jacobian, q0)
     except np.linalg.LinAlgError:
-        raise ConfigurationError(
-            "gains", f"J is singular at q0 = {np.round(q0, 4).tolist()}: no task inertia to tune to"
+        raise SingularConfigurationError(
+            "gains",
+            f"J is singular at q0 = {np.round(q0, 4).tolist()}: no task inertia to tune to",
+            q0,
+            np.linalg.svd(jacobian, compute_uv=False),
+            None,  # found by the failed inversion, not by a test of σ_min
         ) from None
     rows = row_inertia(robot, inertia)
     stacked, h_scale, h_rows = jacobian, None, None

@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from nnac.checks import positive
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, SingularConfigurationError
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import RedundancyCriterion
 from nnac.tasks.null_space_kernel import ALIGNED, augmented_signals
@@ -44,15 +44,20 @@ class NullSpace:
     def __init__(
         self, jacobian: np.ndarray, previous: np.ndarray | None = None, q: np.ndarray | None = None
     ):
-        """Raises ConfigurationError if J is singular (at ``q`` [rad], named in the message)."""
+        """Raises SingularConfigurationError if J is singular (at ``q`` [rad], named in the
+        message)."""
         m = jacobian.shape[0]
         u, singular, vt = np.linalg.svd(jacobian)
-        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
+        threshold = SINGULAR_TOLERANCE * max(singular[0], 1e-300)
+        if singular[-1] < threshold:
             where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
-            raise ConfigurationError(
+            raise SingularConfigurationError(
                 "AugmentedTask",
                 f"J became singular{where} (singular values {np.round(singular, 6).tolist()}): "
                 "the null space, h and J_h are undefined there",
+                np.full(jacobian.shape[1], np.nan) if q is None else q,
+                singular,
+                threshold,
             )
         basis = vt[m:].T
         if previous is not None:
@@ -143,17 +148,22 @@ class AugmentedTask(Task):
         """Check the criterion and J at q0, and forget the previous null-space basis.
 
         Raises:
-            ConfigurationError: wrong criterion size or gradient, or J singular at q0.
+            ConfigurationError: wrong criterion size or gradient.
+            SingularConfigurationError: J singular at q0.
         """
         self.criterion.check(q0)
         _, jacobian = self.robot.kinematics(q0)
         singular = np.linalg.svd(jacobian, compute_uv=False)
-        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
-            raise ConfigurationError(
+        threshold = SINGULAR_TOLERANCE * max(singular[0], 1e-300)
+        if singular[-1] < threshold:
+            raise SingularConfigurationError(
                 "AugmentedTask",
                 f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
                 f"{np.round(singular, 6).tolist()}): its null space is not of dimension "
                 f"{self.redundancy}; start from another posture",
+                q0,
+                singular,
+                threshold,
             )
         self._previous = None
         self._warm_up(q0)

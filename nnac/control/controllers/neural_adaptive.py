@@ -10,7 +10,12 @@ from nnac.checks import positive
 from nnac.control import networks
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
-from nnac.exceptions import ConfigurationError, SignalError
+from nnac.exceptions import (
+    ConfigurationError,
+    NotResetError,
+    SignalError,
+    WeightsMismatchError,
+)
 
 if TYPE_CHECKING:
     from nnac.tasks.cartesian import Task
@@ -94,12 +99,12 @@ class NeuralAdaptiveController(Controller):
         """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period unless frozen.
 
         Raises:
-            ConfigurationError: before :meth:`reset`.
+            NotResetError: before :meth:`reset`.
             SignalError: for a signal of the wrong shape or with a non-finite entry (then the
                 weights are left as they were).
         """
         if self.weights is None:
-            raise ConfigurationError("controller", "call reset(task, period) before compute")
+            raise NotResetError("controller", "compute", "reset(task, period)")
         if self.backend == "numpy":
             return self._compute_reference(checked_signals(signals, self._shapes))
         try:  # the kernel's signature takes only C-contiguous float64 signals; it checks the rest
@@ -152,20 +157,24 @@ class NeuralAdaptiveController(Controller):
         """Continue from the weights θ̂ ``state`` (from :meth:`state`) after :meth:`reset`.
 
         Raises:
-            ConfigurationError: before reset, or for weights of another size or not finite.
+            NotResetError: before reset.
+            WeightsMismatchError: for weights of another size or not finite.
         """
         if self.weights is None:
-            raise ConfigurationError("controller", "call reset(task, period) before load_state")
+            raise NotResetError("controller", "load_state", "reset(task, period)")
         state = np.asarray(state, dtype=float)
         if state.shape != self.weights.theta.shape:
-            raise ConfigurationError(
+            raise WeightsMismatchError(
                 "weights",
                 f"{state.size} weights, but this controller on {self.n} joints and {self.m} task "
                 f"rows with hidden sizes {tuple(self.shape.hidden_sizes())} has "
                 f"{self.weights.theta.size}",
+                "size",
+                self.weights.theta.size,
+                state.size,
             )
         if not np.all(np.isfinite(state)):
-            raise ConfigurationError("weights", "have a non-finite entry")
+            raise WeightsMismatchError("weights", "have a non-finite entry", "finite")
         self.weights.theta[:] = state
 
     def feedback_damping(self) -> np.ndarray:

@@ -26,7 +26,7 @@ import pinocchio as pin
 from nnac.checks import positive
 from nnac.control.controllers._common import check_same_arm, task_errors
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, WeightsMismatchError
 from nnac.model.robot import Robot
 
 
@@ -160,13 +160,16 @@ class SlotineLi(Controller):
         """Continue from the estimate ``state`` (from :meth:`state`), (10 n,).
 
         Raises:
-            ConfigurationError: for an estimate of another size or with a non-finite entry.
+            WeightsMismatchError: for an estimate of another size or with a non-finite entry.
         """
         state = np.asarray(state, dtype=float)
         if state.shape != self.initial_parameters.shape or not np.all(np.isfinite(state)):
-            raise ConfigurationError(
+            raise WeightsMismatchError(
                 "parameters",
                 f"expected {self.initial_parameters.size} finite values, got shape {state.shape}",
+                "size" if state.shape != self.initial_parameters.shape else "finite",
+                self.initial_parameters.shape,
+                state.shape,
             )
         self.parameters = state.copy()
 
