@@ -196,7 +196,8 @@ class SingularConfigurationError(ConfigurationError):
 
     Attributes:
         parameter: What was being checked (``"q0"``, ``"AugmentedTask"``, ``"gains"``, …).
-        q: The posture [rad; m for a prismatic joint], shape (n,).
+        q: The posture [rad; m for a prismatic joint], shape (n,); NaN where the caller of
+            :class:`~nnac.tasks.augmented.NullSpace` did not give it.
         singular_values: J's singular values at q, descending, shape (m,) [m/rad for position
             rows; 1/1 for orientation rows].
         sigma_min: The smallest of them, in the same unit.
