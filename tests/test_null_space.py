@@ -139,7 +139,7 @@ def test_one_pass_kinematics_equal_the_separate_calls(name, orientation, rng):
     robot = Robot.load(name, orientation=orientation)
     for fallback in (False, True):
         if fallback:  # where no layout of the binding agrees
-            robot._hessians.layout = "n-pass"
+            robot.task_kinematics._hessians.layout = "n-pass"
         for _ in range(3):
             q = random_configuration(robot, rng)
             x, jacobian, derivatives = robot.kinematics_and_derivatives(q)

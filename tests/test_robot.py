@@ -133,7 +133,9 @@ def test_jacobian_derivatives_take_one_pass_and_match_on_every_collection_and_ra
         exact = robot.jacobian_derivatives(q)
         numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
         assert _relative_error(exact, numeric) < 1e-6, entry.name
-        assert robot._hessians.layout != "n-pass", entry.name  # the one-pass tensor is used
+        assert robot.task_kinematics._hessians.layout != "n-pass", (
+            entry.name
+        )  # the one-pass tensor is used
 
 
 def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, rng):
@@ -146,7 +148,7 @@ def test_a_kinematic_hessian_that_disagrees_falls_back_to_n_passes(monkeypatch, 
     robot = Robot.load("panda")  # a fresh robot: its layout is found under the patch
     q = random_configuration(robot, rng)
     exact = robot.jacobian_derivatives(q)
-    assert robot._hessians.layout == "n-pass"
+    assert robot.task_kinematics._hessians.layout == "n-pass"
     numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
     assert _relative_error(exact, numeric) < 1e-6
 
@@ -167,7 +169,7 @@ def test_a_kinematic_hessian_with_honest_strides_is_read_as_given(monkeypatch, r
         robot = Robot.load("panda", orientation=orientation)
         q = random_configuration(robot, rng)
         exact = robot.jacobian_derivatives(q)
-        assert robot._hessians.layout == "strided"
+        assert robot.task_kinematics._hessians.layout == "strided"
         numeric = np.moveaxis(_central_difference(robot.jacobian, q), -1, 0)
         assert _relative_error(exact, numeric) < 1e-6
 

@@ -2,8 +2,10 @@
 
 :class:`ClosedLoop` is everything between the arm's sensors and its actuators: it measures the task
 once, samples the desired motion at the loop's time, builds the :class:`TaskSignals`, calls the
-controller, and clips τ to the effort limits. It sees only what a real controller sees; the
-simulation (:func:`nnac.sim.simulation.simulate`) is this loop with a plant behind it.
+controller, and clips τ to the effort limits. It sees only what a real controller sees: the task's
+kinematics, never the arm's dynamics (the loop-stiffness check at a reset is handed them, and does
+not keep them). The simulation (:func:`nnac.sim.simulation.simulate`) is this loop with a plant behind
+it.
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from nnac.exceptions import (
     NnacWarning,
     SignalError,
 )
+from nnac.model.ground_truth import GroundTruth
 from nnac.tasks.cartesian import Task
 from nnac.trajectories import Trajectory, Transition
 
@@ -85,15 +88,21 @@ class ClosedLoop:
 
     # ------------------------------------------------------------------ running
 
-    def reset(self, q0, *, horizon: float | None = None) -> LoopStiffness | None:
+    def reset(
+        self, q0, *, horizon: float | None = None, dynamics: GroundTruth | None = None
+    ) -> LoopStiffness | None:
         """Start at q0 [rad], (n,): the task and the controller reset, the loop's time at 0.
 
         Checks, before any torque is sent, that the digital loop can hold the controller's
-        velocity feedback at q0 (refused above λ·dt = 2, a warning above 1).
+        velocity feedback at q0 (refused above λ·dt = 2, a warning above 1). This is the one place
+        a run is reset and checked: :func:`nnac.setup.preparation.prepare` and
+        :func:`nnac.sim.simulation.simulate` call it.
 
         Args:
             horizon: Sample (and check) the desired motion over this many seconds now, so that a
                 trajectory the arm cannot reach is refused here rather than mid-run.
+            dynamics: The arm's ground truth, whose M(q0) the stiffness check needs; used here and
+                not kept. Default: rebuilt from the task's URDF (:meth:`GroundTruth.of`).
 
         Returns:
             The loop-stiffness figures, or None.
@@ -109,7 +118,8 @@ class ClosedLoop:
         # the first step of a real-time loop
         checked_state(q0.copy(), np.zeros(self.robot.n), self._shape)
         settle_torque(np.zeros(self.robot.n), self._lower, self._upper, self.limit_effort)
-        self.stiffness = check_loop(self.task, self.controller, q0, self.period)
+        dynamics = GroundTruth.of(self.robot) if dynamics is None else dynamics
+        self.stiffness = check_loop(self.task, self.controller, q0, self.period, dynamics)
         self._k, self._origin = 0, 0
         steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)
         self._sample(0, steps + 1)
@@ -353,10 +363,12 @@ class ClosedLoop:
         return f"{what}; " + "; ".join(hints)
 
 
-def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float):
+def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float,
+               dynamics: GroundTruth):  # fmt: skip
     """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness.
 
     The controller must have been reset for this task and period; the task is only peeked at.
+    ``dynamics`` gives the arm's M(q0) (:mod:`nnac.control.stability`).
 
     Raises:
         ConfigurationError: above λ·dt = 2, with the figure, the joint and what to change.
@@ -364,10 +376,10 @@ def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float
     _, jacobian = task.peek(q0)
     if isinstance(controller, JointDamped):
         stiffness = joint_loop_stiffness(
-            task.robot, controller.joint_damping(q0, jacobian), q0, period
+            dynamics, controller.joint_damping(q0, jacobian), q0, period
         )
     elif isinstance(controller, TaskDamped):
-        stiffness = loop_stiffness(task.robot, jacobian, controller.feedback_damping(), q0, period)
+        stiffness = loop_stiffness(dynamics, jacobian, controller.feedback_damping(), q0, period)
     else:
         return None
     if stiffness.product > UNSTABLE:

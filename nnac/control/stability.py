@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnac.model.robot import Robot
+from nnac.model.ground_truth import GroundTruth
 
 #: λ·dt above which the loop is certainly unstable.
 UNSTABLE = 2.0
@@ -73,28 +73,38 @@ class LoopStiffness:
         return f"the tool rows are the stiffest: lower K_v (--kv), use --gains auto, {period}"
 
 
-def _fastest_mode(robot: Robot, mass: np.ndarray, damping: np.ndarray) -> tuple[float, str]:
+def _fastest_mode(dynamics, mass: np.ndarray, damping: np.ndarray) -> tuple[float, str]:
     """λ_max of M⁻¹D [1/s] and the joint with the largest kinetic-energy share in its mode."""
     values, vectors = np.linalg.eig(np.linalg.solve(mass, damping))
     k = int(np.argmax(values.real))
     mode = vectors[:, k].real
     share = mode * (mass @ mode)
-    return float(values[k].real), robot.joint_names[int(np.argmax(np.abs(share)))]
+    return float(values[k].real), dynamics.joint_names[int(np.argmax(np.abs(share)))]
 
 
 def joint_loop_stiffness(
-    robot: Robot, damping: np.ndarray, q: np.ndarray, period: float
+    dynamics: GroundTruth, damping: np.ndarray, q: np.ndarray, period: float
 ) -> LoopStiffness:
-    """The :class:`LoopStiffness` of a joint-space damping matrix ``damping`` (n, n) [N·m·s/rad] at q."""
-    rate, joint = _fastest_mode(robot, robot.mass_matrix(q), damping)
+    """The :class:`LoopStiffness` of a joint-space damping matrix ``damping`` (n, n) [N·m·s/rad] at q.
+
+    ``dynamics``: the arm's ground truth (or a :class:`~nnac.model.robot.Robot`), for M(q).
+    """
+    rate, joint = _fastest_mode(dynamics, dynamics.mass_matrix(q), damping)
     return LoopStiffness(rate, period, joint)
 
 
 def loop_stiffness(
-    robot: Robot, task_jacobian: np.ndarray, damping: np.ndarray, q: np.ndarray, period: float
+    dynamics: GroundTruth,
+    task_jacobian: np.ndarray,
+    damping: np.ndarray,
+    q: np.ndarray,
+    period: float,
 ) -> LoopStiffness:
-    """The :class:`LoopStiffness` of task-space damping ``damping`` (m,) [N·s/m] at q."""
-    mass = robot.mass_matrix(q)
+    """The :class:`LoopStiffness` of task-space damping ``damping`` (m,) [N·s/m] at q.
+
+    ``dynamics``: the arm's ground truth (or a :class:`~nnac.model.robot.Robot`), for M(q).
+    """
+    mass = dynamics.mass_matrix(q)
 
     def joint_damping(weights: np.ndarray) -> np.ndarray:
         return task_jacobian.T @ (weights[:, None] * task_jacobian)
@@ -102,10 +112,12 @@ def loop_stiffness(
     rows = np.array(
         [
             _fastest_mode(
-                robot, mass, joint_damping(np.where(np.arange(damping.size) == i, damping, 0.0))
+                dynamics,
+                mass,
+                joint_damping(np.where(np.arange(damping.size) == i, damping, 0.0)),
             )[0]
             for i in range(damping.size)
         ]
     )
-    rate, joint = _fastest_mode(robot, mass, joint_damping(damping))
+    rate, joint = _fastest_mode(dynamics, mass, joint_damping(damping))
     return LoopStiffness(rate, period, joint, rows)

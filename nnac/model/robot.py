@@ -1,13 +1,15 @@
 """The robot layer: a serial URDF arm in Pinocchio, its task coordinates and its ground-truth dynamics.
 
-:class:`Robot` answers two kinds of question and keeps them apart:
+:class:`Robot` answers two kinds of question and keeps them apart, in two objects of their own
+(:attr:`Robot.task_kinematics` and :attr:`Robot.ground_truth`), each with its own Pinocchio data;
+a task is built from the first alone. The robot's methods answer both, for setup code and users:
 
 * **Kinematics** (what a real controller knows): the task coordinates x(q) of the tool frame along the
   selected world axes (and for a pose task its orientation as a rotation vector), the task Jacobian
   J(q), its time derivative J̇(q, q̇) and its partial derivatives ∂J/∂q_k. Jacobians are the rows of
   Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian: the tool's linear (and angular) velocity in
   world axes.
-* **Ground truth** (what only the simulated plant and the diagnostics may use, from
+* **Ground truth** (what only the simulated plant, setup and the diagnostics may use,
   :class:`nnac.model.ground_truth.GroundTruth`): M(q), C(q, q̇) (Pinocchio's Coriolis matrix, so that
   Ṁ − 2C is skew), g(q), joint friction, forward dynamics (ABA), and the Cartesian model of the
   paper's eq. 4 or Khatib's operational-space model.
@@ -21,28 +23,30 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from nnac.exceptions import (
-    ConfigurationError,
-    JointNotFoundError,
-    ShapeError,
-    TaskAxesError,
-    UrdfError,
-)
+from nnac.exceptions import ConfigurationError, JointNotFoundError, TaskAxesError, UrdfError
 from nnac.model import approach_axis, catalog, posture
 from nnac.model.ground_truth import GroundTruth
-from nnac.model.jacobian_derivatives import HessianLayout
 from nnac.model.meshes import visual_meshes
 from nnac.model.orientation import ORIENTATIONS, check_orientation
 from nnac.model.pinocchio_model import build_model, build_visual_geometry, frame_id, neutral_value
-from nnac.model.row_selection import RowSelection
 from nnac.model.task_kinematics import TaskKinematics
 from nnac.model.urdf import UrdfDescription, read_urdf
 
 _AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-class Robot(TaskKinematics, GroundTruth):
+def _forward(half: str, owner: type, name: str):
+    """A method of :class:`Robot` that asks its ``half`` (attribute name) ``owner.name``."""
+
+    def method(self, *args, **kwargs):
+        return getattr(getattr(self, half), name)(*args, **kwargs)
+
+    method.__name__, method.__doc__ = name, getattr(owner, name).__doc__
+    method.__wrapped__ = getattr(owner, name)  # for help() and inspect.signature
+    return method
+
+
+class Robot:
     """A fixed-base serial arm loaded from URDF, with a tool frame and task axes.
 
     Args:
@@ -70,6 +74,11 @@ class Robot(TaskKinematics, GroundTruth):
             limits with a margin, far from singularity, light on the motors), on first use.
 
     Attributes:
+        task_kinematics: What a task and its controller are given of the arm
+            (:class:`~nnac.model.task_kinematics.TaskKinematics`: a massless copy of the model).
+        ground_truth: The arm's dynamics (:class:`~nnac.model.ground_truth.GroundTruth`), for the
+            plant, setup, the diagnostics and the model-based baselines.
+        model: The arm's (reduced) Pinocchio model, with its inertias (the ground truth's).
         auto_locked: The off-chain joints this constructor locked itself, with their values.
         start_given: Whether the start posture was given (the catalog's, or the caller's) rather
             than chosen.
@@ -127,7 +136,7 @@ class Robot(TaskKinematics, GroundTruth):
         }
         locked.update(self.auto_locked)
 
-        self.model, self.data = build_model(description, locked)
+        self.model, self.data = build_model(description, locked)  # data: a user's scratch
         self.n = self.model.nv
         if self.model.nq != self.model.nv:
             raise UrdfError(
@@ -148,19 +157,11 @@ class Robot(TaskKinematics, GroundTruth):
         self.axes = self._check_axes(axes)
         self.position_rows = len(self.axes)
         self.m = self.position_rows + ORIENTATIONS[self.orientation]
-        full = self.orientation == "full"
-        self._rows = [_AXIS_ROWS[a] for a in self.axes] + ([3, 4, 5] if full else [])
-        self._task_rows_of = RowSelection(self._rows)  # of a frame Jacobian, (6, n)
-        self._position_rows_of = self._task_rows_of.first(self.position_rows)  # of a position
-        self._axis_frame: np.ndarray | None = None  # the approach axis's chart (axis tasks)
-        self._choosing = False
 
         joints = description.joints
         self.effort_limits = np.array([joints[j].effort for j in self.joint_names])  # [N·m]
         self.lower_limits = np.array([joints[j].lower for j in self.joint_names])  # [rad]
         self.upper_limits = np.array([joints[j].upper for j in self.joint_names])  # [rad]
-        self.damping = np.array(self.model.damping, dtype=float)  # viscous [N·m·s/rad]
-        self.coulomb_friction = np.array(self.model.friction, dtype=float)  # [N·m]
         self.joints_without_effort_limit = tuple(
             j for j in self.joint_names if not joints[j].effort_given
         )
@@ -169,15 +170,24 @@ class Robot(TaskKinematics, GroundTruth):
             for j in self.joint_names
             if joints[j].type != "continuous" and not joints[j].limits_given
         )
-        self._gravity_data = self.model.createData()
+        self._kinematics = TaskKinematics(
+            self.model, description=description, locked_joints=locked,
+            coulomb_smoothing=self.coulomb_smoothing, urdf_path=self.urdf_path, name=self.name,
+            tool_frame=self.tool_frame,
+            tool_frame_id=self.tool_frame_id, axes=self.axes, orientation=self.orientation,
+            effort_limits=self.effort_limits, lower_limits=self.lower_limits,
+            upper_limits=self.upper_limits,
+        )  # fmt: skip
+        self.ground_truth = GroundTruth(self.model, self._kinematics, self.coulomb_smoothing)
+        self.damping = self.ground_truth.damping  # viscous [N·m·s/rad]
+        self.coulomb_friction = self.ground_truth.coulomb_friction  # [N·m]
         self.start_given = start_posture is not None
         self._start_posture = (
             None
             if start_posture is None
-            else self.check_within_limits(start_posture, "start_posture")
+            else self._kinematics.check_within_limits(start_posture, "start_posture")
         )
         self._start_report = None
-        self._hessians: HessianLayout | None = None
 
     @property
     def start_posture(self) -> np.ndarray:
@@ -188,22 +198,36 @@ class Robot(TaskKinematics, GroundTruth):
         """
         if self._start_posture is None:
             self._start_posture = self.start_report().q
-        if self.orientation == "axis" and self._axis_frame is None:
-            rotation = self.tool_rotation(self._start_posture)
-            self._axis_frame = approach_axis.chart(rotation[:, approach_axis.APPROACH])
+        kinematics = self._kinematics
+        if self.orientation == "axis" and kinematics.axis_frame is None:
+            kinematics.choosing = True  # the chart is being fixed from this posture's axis
+            try:
+                rotation = kinematics.tool_rotation(self._start_posture)
+            finally:
+                kinematics.choosing = False
+            kinematics.axis_frame = approach_axis.chart(rotation[:, approach_axis.APPROACH])
         return self._start_posture.copy()
+
+    @property
+    def task_kinematics(self) -> TaskKinematics:
+        """What a task and its controller are given of the arm: its kinematics, in a massless copy
+        of the model (for an axis task, with its chart fixed from the start posture)."""
+        kinematics = self._kinematics
+        if self.orientation == "axis" and kinematics.axis_frame is None and not kinematics.choosing:
+            _ = self.start_posture  # fixes the chart
+        return kinematics
 
     def start_report(self):
         """The :class:`nnac.model.posture.StartPosture` figures of :attr:`start_posture` (σ_min, margins, gravity)."""
         if self._start_report is None:
-            self._choosing = True  # an axis task's chart follows the axis meanwhile
+            self._kinematics.choosing = True  # an axis task's chart follows the axis meanwhile
             try:
                 if self._start_posture is None:
                     self._start_report = posture.choose_start_posture(self)
                 else:
                     self._start_report = posture.describe_posture(self, self._start_posture)
             finally:
-                self._choosing = False
+                self._kinematics.choosing = False
         return self._start_report
 
     # ------------------------------------------------------------------ construction
@@ -293,39 +317,39 @@ class Robot(TaskKinematics, GroundTruth):
         """
         return build_visual_geometry(self.description, self.package_dirs, self.locked_joints)
 
-    # ------------------------------------------------------------------ input checks
+    # ------------------------------------------------------------------ the two halves' questions
 
-    def check_within_limits(self, q: np.ndarray, name: str = "q0") -> np.ndarray:
-        """:meth:`check_configuration`, and every joint inside its URDF position limits.
+    # kinematics, what the task's controller may compute: asked of :attr:`task_kinematics`
+    check_within_limits = _forward("task_kinematics", TaskKinematics, "check_within_limits")
+    check_configuration = _forward("task_kinematics", TaskKinematics, "check_configuration")
+    position = _forward("task_kinematics", TaskKinematics, "position")
+    task_samples = _forward("task_kinematics", TaskKinematics, "task_samples")
+    tool_rotation = _forward("task_kinematics", TaskKinematics, "tool_rotation")
+    task_difference = _forward("task_kinematics", TaskKinematics, "task_difference")
+    tool_position = _forward("task_kinematics", TaskKinematics, "tool_position")
+    kinematics = _forward("task_kinematics", TaskKinematics, "kinematics")
+    jacobian = _forward("task_kinematics", TaskKinematics, "jacobian")
+    jacobian_time_derivative = _forward(
+        "task_kinematics", TaskKinematics, "jacobian_time_derivative"
+    )
+    jacobian_derivatives = _forward("task_kinematics", TaskKinematics, "jacobian_derivatives")
+    kinematics_and_derivatives = _forward(
+        "task_kinematics", TaskKinematics, "kinematics_and_derivatives"
+    )
+    # dynamics, for the plant, setup and the diagnostics: asked of :attr:`ground_truth`
+    mass_matrix = _forward("ground_truth", GroundTruth, "mass_matrix")
+    coriolis_matrix = _forward("ground_truth", GroundTruth, "coriolis_matrix")
+    gravity = _forward("ground_truth", GroundTruth, "gravity")
+    friction = _forward("ground_truth", GroundTruth, "friction")
+    bias_torque = _forward("ground_truth", GroundTruth, "bias_torque")
+    forward_dynamics = _forward("ground_truth", GroundTruth, "forward_dynamics")
+    cartesian_model = _forward("ground_truth", GroundTruth, "cartesian_model")
+    operational_space_model = _forward("ground_truth", GroundTruth, "operational_space_model")
 
-        Raises:
-            ShapeError: wrong shape.
-            ConfigurationError: a non-finite entry, or a joint outside its limits (named).
-        """
-        array = self.check_configuration(q, name)
-        outside = np.flatnonzero((array < self.lower_limits) | (array > self.upper_limits))
-        if outside.size:
-            k = outside[0]
-            raise ConfigurationError(
-                name,
-                f"joint {self.joint_names[k]!r} at {array[k]:.4g} is outside its limits "
-                f"[{self.lower_limits[k]:.4g}, {self.upper_limits[k]:.4g}]",
-            )
-        return array
-
-    def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
-        """Return ``q`` as a float array after checking its shape (n,) and finiteness.
-
-        Raises:
-            ShapeError: wrong shape.
-            ConfigurationError: a non-finite entry.
-        """
-        array = np.asarray(q, dtype=float)
-        if array.shape != (self.n,):
-            raise ShapeError(name, (self.n,), array.shape)
-        if not np.all(np.isfinite(array)):
-            raise ConfigurationError(name, f"has a non-finite entry: {array}")
-        return array
+    @property
+    def has_friction(self) -> bool:
+        """True where the URDF gives non-zero damping or Coulomb friction."""
+        return self.ground_truth.has_friction
 
     def __repr__(self) -> str:
         pose = f", orientation={self.orientation!r}" if self.orientation != "none" else ""

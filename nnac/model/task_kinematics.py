@@ -1,30 +1,99 @@
 """The task coordinates of the tool and their derivatives: what a real controller can compute.
 
-:class:`TaskKinematics` is the half of :class:`nnac.model.robot.Robot` that a controller may use: the task
-coordinates x(q) (the tool frame's position along the task axes; for a pose task its orientation as
-a rotation vector, or for an axis task its approach axis in a chart), the task Jacobian J(q), its
-time derivative J̇(q, q̇) and every ∂J/∂q_k. Jacobians are rows of Pinocchio's
-``LOCAL_WORLD_ALIGNED`` frame Jacobian (world-axes linear and angular velocity), or for an axis task
-built exactly from them (:mod:`nnac.model.approach_axis`).
+:class:`TaskKinematics` is what a task and its controller are given of the arm: the task coordinates
+x(q) (the tool frame's position along the task axes; for a pose task its orientation as a rotation
+vector, or for an axis task its approach axis in a chart), the task Jacobian J(q), its time
+derivative J̇(q, q̇) and every ∂J/∂q_k, with the joints' names and limits. Jacobians are rows of
+Pinocchio's ``LOCAL_WORLD_ALIGNED`` frame Jacobian (world-axes linear and angular velocity), or for
+an axis task built exactly from them (:mod:`nnac.model.approach_axis`).
+
+It works on a copy of the arm's Pinocchio model with every inertia, armature, damping and friction
+set to zero (:func:`kinematic_model`), in Pinocchio data of its own: kinematics do not read those
+fields, so the figures are the same bits, and the controller's side of the code cannot compute
+M(q), C or g even by accident (it gets zeros). The dynamics live in
+:class:`nnac.model.ground_truth.GroundTruth`, which the plant owns.
 """
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pinocchio as pin
 
+from nnac.exceptions import ConfigurationError, ShapeError
 from nnac.model import approach_axis
 from nnac.model.jacobian_derivatives import HessianLayout
-from nnac.model.orientation import rotation_difference
+from nnac.model.orientation import ORIENTATIONS, rotation_difference
+from nnac.model.row_selection import RowSelection
+from nnac.model.urdf import UrdfDescription
 from nnac.trajectories import DesiredSamples
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_AXIS_ROWS = {"x": 0, "y": 1, "z": 2}
+
+
+def kinematic_model(model: pin.Model) -> pin.Model:
+    """A copy of ``model`` with no mass: every inertia, armature, damping and friction zero.
+
+    Its kinematics (placements, Jacobians, their derivatives) are the model's, bit for bit; its
+    dynamics are zero, so that a controller given it cannot use the arm's model.
+    """
+    copy = model.copy()
+    for joint in range(copy.njoints):
+        copy.inertias[joint] = pin.Inertia.Zero()
+    for name in ("armature", "damping", "friction", "rotorInertia"):
+        setattr(copy, name, np.zeros(copy.nv))
+    return copy
 
 
 class TaskKinematics:
-    """Kinematics of the task. Mixed into :class:`nnac.model.robot.Robot`, which provides ``model``,
-    ``data``, ``n``, ``m``, ``position_rows``, ``orientation``, ``tool_frame_id``, ``_rows``,
-    ``_hessians``, ``_axis_frame``, ``_choosing`` and ``start_posture``."""
+    """The kinematics of a task on an arm: what its controller is given of the arm.
+
+    Built by :class:`nnac.model.robot.Robot` (its :attr:`~nnac.model.robot.Robot.task_kinematics`);
+    the arguments are the robot's checked choices.
+
+    Args:
+        model: The arm's (reduced) Pinocchio model; a massless copy of it is kept.
+        description: The URDF it was built from, and ``locked_joints`` (every locked joint, with its
+            value [rad or m]) and ``coulomb_smoothing`` [rad/s]: the recipe
+            :meth:`nnac.model.ground_truth.GroundTruth.of` rebuilds the arm's dynamics from, for a
+            simulation or a check given only a task (no model of it is kept here).
+        urdf_path, name, tool_frame, tool_frame_id, axes, orientation: As the robot's.
+        effort_limits, lower_limits, upper_limits: Per joint [N·m, rad], (n,) each.
+
+    Attributes:
+        n: Joints.  m: task rows.  position_rows: the task's position rows (the first ones).
+        joint_names: The joints' names, (n,).
+    """
+
+    def __init__(self, model: pin.Model, *, description: UrdfDescription, locked_joints: dict,
+                 coulomb_smoothing: float, urdf_path: Path, name: str, tool_frame: str,
+                 tool_frame_id: int,
+                 axes: str, orientation: str, effort_limits: np.ndarray,
+                 lower_limits: np.ndarray, upper_limits: np.ndarray):  # fmt: skip
+        self.model = kinematic_model(model)
+        self.data = self.model.createData()
+        self.description, self.locked_joints = description, dict(locked_joints)
+        self.coulomb_smoothing = coulomb_smoothing
+        self.urdf_path = urdf_path
+        self.name, self.tool_frame, self.tool_frame_id = name, tool_frame, tool_frame_id
+        self.n = self.model.nv
+        self.joint_names: tuple[str, ...] = tuple(self.model.names[1:])
+        self.axes, self.orientation = axes, orientation
+        self.position_rows = len(axes)
+        self.m = self.position_rows + ORIENTATIONS[orientation]
+        full = orientation == "full"
+        self._rows = [_AXIS_ROWS[a] for a in axes] + ([3, 4, 5] if full else [])
+        self._task_rows_of = RowSelection(self._rows)  # of a frame Jacobian, (6, n)
+        self._position_rows_of = self._task_rows_of.first(self.position_rows)  # of a position
+        self.effort_limits = effort_limits
+        self.lower_limits, self.upper_limits = lower_limits, upper_limits
+        #: The axis task's chart (the robot fixes it from its start posture), and whether the start
+        #: posture is being chosen (the chart then follows the current axis).
+        self.axis_frame: np.ndarray | None = None
+        self.choosing = False
+        self._hessians: HessianLayout | None = None
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
@@ -43,11 +112,14 @@ class TaskKinematics:
 
     def _chart(self, rotation: np.ndarray) -> np.ndarray:
         """The axis task's chart: the start posture's, or the current axis's while choosing it."""
-        if self._axis_frame is None:
-            if self._choosing:
+        if self.axis_frame is None:
+            if self.choosing:
                 return approach_axis.chart(rotation[:, approach_axis.APPROACH])
-            _ = self.start_posture  # chooses it (if need be) and fixes the chart
-        return self._axis_frame
+            raise ConfigurationError(
+                "orientation", "an axis task's chart is fixed by the robot's start posture: "
+                "take the kinematics from Robot.task_kinematics",
+            )  # fmt: skip
+        return self.axis_frame
 
     def task_samples(self, samples: DesiredSamples) -> DesiredSamples:
         """A trajectory's samples as task coordinates: an axis task's orientation columns (r_d,
@@ -159,3 +231,40 @@ class TaskKinematics:
         rows = approach_axis.derivative_rows(rotation, jacobian[3:], derivatives[:, 3:, :],
                                              self._chart(rotation))  # fmt: skip
         return np.concatenate([derivatives[:, :3, :], rows], axis=1)
+
+    # ------------------------------------------------------------------ input checks
+
+    def check_within_limits(self, q: np.ndarray, name: str = "q0") -> np.ndarray:
+        """:meth:`check_configuration`, and every joint inside its URDF position limits.
+
+        Raises:
+            ShapeError: wrong shape.
+            ConfigurationError: a non-finite entry, or a joint outside its limits (named).
+        """
+        array = self.check_configuration(q, name)
+        outside = np.flatnonzero((array < self.lower_limits) | (array > self.upper_limits))
+        if outside.size:
+            k = outside[0]
+            raise ConfigurationError(
+                name,
+                f"joint {self.joint_names[k]!r} at {array[k]:.4g} is outside its limits "
+                f"[{self.lower_limits[k]:.4g}, {self.upper_limits[k]:.4g}]",
+            )
+        return array
+
+    def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
+        """Return ``q`` as a float array after checking its shape (n,) and finiteness.
+
+        Raises:
+            ShapeError: wrong shape.
+            ConfigurationError: a non-finite entry.
+        """
+        array = np.asarray(q, dtype=float)
+        if array.shape != (self.n,):
+            raise ShapeError(name, (self.n,), array.shape)
+        if not np.all(np.isfinite(array)):
+            raise ConfigurationError(name, f"has a non-finite entry: {array}")
+        return array
+
+    def __repr__(self) -> str:
+        return f"TaskKinematics({self.name!r}, n={self.n}, axes={self.axes!r})"

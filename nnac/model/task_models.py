@@ -1,7 +1,9 @@
 """The arm's dynamics in task coordinates: the paper's Cartesian model and Khatib's operational-space model.
 
 Ground truth, from the URDF's model: what the diagnostics, the baselines and the offline tuning use,
-never the neural controller.
+never the neural controller. ``robot`` below is anything with ``jacobian``, ``mass_matrix``,
+``coriolis_matrix``, ``jacobian_time_derivative`` and ``bias_torque``: a
+:class:`~nnac.model.ground_truth.GroundTruth` or a :class:`~nnac.model.robot.Robot`.
 """
 
 from __future__ import annotations
@@ -45,6 +47,25 @@ class OperationalSpaceModel:
     bias: np.ndarray
 
 
+def task_space_inertia(mass: np.ndarray, jacobian: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Khatib's task inertia Λ = (J M⁻¹ Jᵀ)⁻¹ and the transposed dynamically consistent inverse
+    J̄ᵀ = Λ J M⁻¹, the one home of both formulas.
+
+    Args:
+        mass: M(q) [kg·m²], (n, n).  jacobian: J [m/rad], (k, n), of full row rank.
+
+    Returns:
+        Λ [kg], (k, k), symmetric (J M⁻¹ Jᵀ is symmetrised before it is inverted), and J̄ᵀ, (k, n).
+
+    Raises:
+        numpy.linalg.LinAlgError: for a J of lower rank (a singular J M⁻¹ Jᵀ).
+    """
+    m_inv_jt = np.linalg.solve(mass, jacobian.T)
+    mobility = jacobian @ m_inv_jt
+    inertia = np.linalg.inv(0.5 * (mobility + mobility.T))
+    return inertia, inertia @ m_inv_jt.T
+
+
 def cartesian_model(robot, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
     """The paper's Cartesian model M*, C*, H* (eq. 4); needs a square, regular J.
 
@@ -74,12 +95,7 @@ def cartesian_model(robot, q: np.ndarray, qd: np.ndarray) -> CartesianModel:
 
 def operational_space_model(robot, q: np.ndarray, qd: np.ndarray) -> OperationalSpaceModel:
     """Khatib's operational-space model Λ, μ, p of the task (any J of full row rank)."""
-    jacobian = robot.jacobian(q)
-    mass = robot.mass_matrix(q)
-    m_inv_jt = np.linalg.solve(mass, jacobian.T)
-    inertia = np.linalg.inv(jacobian @ m_inv_jt)
-    inertia = 0.5 * (inertia + inertia.T)
-    j_bar_t = inertia @ m_inv_jt.T  # J̄ᵀ = Λ J M⁻¹
+    inertia, j_bar_t = task_space_inertia(robot.mass_matrix(q), robot.jacobian(q))
     coriolis_torque = robot.coriolis_matrix(q, qd) @ qd
     j_dot_qd = robot.jacobian_time_derivative(q, qd) @ qd
     return OperationalSpaceModel(

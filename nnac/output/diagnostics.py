@@ -14,6 +14,7 @@ import numpy as np
 from nnac.control import networks
 from nnac.control.controllers import NetworkShape
 from nnac.exceptions import ConfigurationError
+from nnac.model.ground_truth import GroundTruth
 from nnac.sim.log import SimulationLog
 from nnac.tasks.cartesian import Task
 
@@ -36,7 +37,9 @@ class LearnedModelErrors(NamedTuple):
     bias_scale: np.ndarray
 
 
-def learned_model_errors(log: SimulationLog, task: Task, shape: NetworkShape) -> LearnedModelErrors:
+def learned_model_errors(
+    log: SimulationLog, task: Task, shape: NetworkShape, dynamics: GroundTruth | None = None
+) -> LearnedModelErrors:
     """Evaluate the logged weights at the logged states and compare with the true model.
 
     Args:
@@ -44,6 +47,8 @@ def learned_model_errors(log: SimulationLog, task: Task, shape: NetworkShape) ->
         task: The run's task, rebuilt (for strategy 2 its bases are aligned afresh along the
             snapshots, from the same start).
         shape: The controller's network shape.
+        dynamics: The arm's ground truth (:attr:`nnac.model.robot.Robot.ground_truth`); by default
+            rebuilt from the task's URDF (the task holds its kinematics only).
 
     Raises:
         ConfigurationError: if the log holds no snapshots of the weights.
@@ -51,6 +56,7 @@ def learned_model_errors(log: SimulationLog, task: Task, shape: NetworkShape) ->
     if "state" not in log.snapshots:
         raise ConfigurationError("log", "has no weight snapshots: run with snapshot_every set")
     robot = task.robot
+    dynamics = GroundTruth.of(robot) if dynamics is None else dynamics
     period = float(log.t[1] - log.t[0])
     rows = np.round(log.snapshots["t"] / period).astype(int)
     square = task.dimension == robot.n
@@ -61,10 +67,10 @@ def learned_model_errors(log: SimulationLog, task: Task, shape: NetworkShape) ->
         if square:
             _, jacobian = task.measure(q)  # aligned to the previous snapshot's basis
             inverse = np.linalg.inv(jacobian)
-            true_inertia = inverse.T @ robot.mass_matrix(q) @ inverse
-            true_bias = inverse.T @ robot.bias_torque(q, qd)
+            true_inertia = inverse.T @ dynamics.mass_matrix(q) @ inverse
+            true_bias = inverse.T @ dynamics.bias_torque(q, qd)
         else:
-            model = robot.operational_space_model(q, qd)
+            model = dynamics.operational_space_model(q, qd)
             true_inertia, true_bias = model.inertia, model.bias
         weights = networks.NetworkWeights(robot.n, task.dimension, shape, theta.copy())
         learned = networks.evaluate(weights, q, qd)

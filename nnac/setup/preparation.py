@@ -7,7 +7,8 @@ the plant. Before anything is simulated it refuses what cannot work, with the jo
 * gravity at the start, or along the path, beyond :data:`GRAVITY_LIMIT` of a joint's effort limit
   (the arm cannot hold itself with a margin for control);
 * a path the arm cannot follow (:func:`nnac.setup.placement.check_path`);
-* gains the digital loop cannot hold (:func:`nnac.control.loop.check_loop`).
+* gains the digital loop cannot hold (:meth:`nnac.control.loop.ClosedLoop.reset`, which resets the
+  task and the controller and checks them as every run does).
 
 It warns where the URDF gives no effort limit (torques are then not clipped) or no position range,
 and where a given path passes near a singularity or past a joint limit. ``nnac run --strategy both``
@@ -23,7 +24,7 @@ import numpy as np
 
 from nnac.checks import non_negative, positive
 from nnac.control.controllers import NeuralAdaptiveController
-from nnac.control.loop import ClosedLoop, check_loop
+from nnac.control.loop import ClosedLoop
 from nnac.exceptions import (
     ConfigurationError,
     NnacWarning,
@@ -270,9 +271,7 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
         scenario, robot, q0, start, trajectory, path, task, controller, integrator, tuning
     )
     prepared.plant().check_integrator(q0)
-    controller.reset(task, scenario.period)
-    task.reset(q0)
-    check_loop(task, controller, q0, scenario.period)
+    prepared.loop().reset(q0, dynamics=robot.ground_truth)  # the task, the controller, the gains
     prepared.notes = _notes(prepared)
     return prepared
 

@@ -47,6 +47,7 @@ from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.networks import NetworkWeights
 from nnac.control.stability import loop_stiffness
 from nnac.exceptions import ConfigurationError
+from nnac.model.task_models import task_space_inertia
 
 #: Task bandwidth ω [rad/s] and damping ratio ζ of the tool rows.
 BANDWIDTH = 28.0
@@ -104,9 +105,9 @@ def inertia_weights(robot, q0: np.ndarray) -> np.ndarray:
 
 
 def task_inertia(robot, jacobian: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Khatib's task inertia (J M⁻¹ Jᵀ)⁻¹ [kg] for the rows of ``jacobian``, (k, k)."""
-    mobility = jacobian @ np.linalg.solve(robot.mass_matrix(q), jacobian.T)
-    return np.linalg.inv(0.5 * (mobility + mobility.T))
+    """Khatib's task inertia (J M⁻¹ Jᵀ)⁻¹ [kg] for the rows of ``jacobian``, (k, k)
+    (:func:`nnac.model.task_models.task_space_inertia`)."""
+    return task_space_inertia(robot.mass_matrix(q), jacobian)[0]
 
 
 def row_inertia(robot, inertia: np.ndarray) -> np.ndarray:
@@ -131,12 +132,12 @@ def path_scales(desired) -> tuple[float, float, float]:
     return extent, speed, acceleration
 
 
-def task_friction(robot, jacobian: np.ndarray, inertia: np.ndarray, q: np.ndarray) -> np.ndarray:
+def task_friction(robot, jacobian: np.ndarray, q: np.ndarray) -> np.ndarray:
     """The URDF's Coulomb friction seen at each tool row, Σ_j |J̄ᵀ_ij| f_j [N], (m,)."""
     if not np.any(robot.coulomb_friction):
         return np.zeros(jacobian.shape[0])
-    mapping = inertia @ jacobian @ np.linalg.inv(robot.mass_matrix(q))  # J̄ᵀ = Λ_x J M⁻¹
-    return np.abs(mapping) @ robot.coulomb_friction
+    _, j_bar_t = task_space_inertia(robot.mass_matrix(q), jacobian)  # J̄ᵀ = Λ_x J M⁻¹
+    return np.abs(j_bar_t) @ robot.coulomb_friction
 
 
 @dataclass(frozen=True)
@@ -262,7 +263,7 @@ def tune(
     arm = _Arm(
         rows=rows,
         inertia=inertia,
-        friction=task_friction(robot, jacobian, inertia, q0),
+        friction=task_friction(robot, jacobian, q0),
         gravity=float(np.linalg.norm(bias)),
         sag=float(np.linalg.norm(np.linalg.solve(inertia, bias))),
         extent=extent,

@@ -1,8 +1,9 @@
 """The simulated arm: the ground-truth forward dynamics a controller is run against.
 
 Pinocchio's ABA with the URDF's friction, integrated over one control period with the torque held
-(RK4 by default, or semi-implicit Euler, with optional sub-steps). Only the plant (and offline tuning
-and diagnostics) uses the ground-truth model; the controller never sees it.
+(RK4 by default, or semi-implicit Euler, with optional sub-steps). The plant owns the arm's
+ground truth (:class:`~nnac.model.ground_truth.GroundTruth`, :attr:`Plant.dynamics`), with Pinocchio
+data of its own; the controller's side holds the arm's kinematics only.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import pinocchio as pin
 from nnac._fast import stop_in_place
 from nnac.checks import non_negative, positive
 from nnac.exceptions import ConfigurationError
+from nnac.model.ground_truth import GroundTruth
 from nnac.model.robot import Robot
 
 INTEGRATORS = ("rk4", "euler", "implicit")
@@ -23,9 +25,9 @@ INTEGRATORS = ("rk4", "euler", "implicit")
 EXPLICIT_LIMITS = {"rk4": 2.5, "euler": 1.8}
 
 
-def friction_slope(robot: Robot) -> np.ndarray:
+def friction_slope(dynamics: GroundTruth | Robot) -> np.ndarray:
     """The URDF friction's largest slope per joint, d + f/ε [N·m·s/rad], (n,)."""
-    return robot.damping + robot.coulomb_friction / robot.coulomb_smoothing
+    return dynamics.damping + dynamics.coulomb_friction / dynamics.coulomb_smoothing
 
 
 class Plant:
@@ -34,7 +36,9 @@ class Plant:
     Everything it needs is built here, so that :meth:`step` is right from the first call.
 
     Args:
-        robot: The arm (its ground-truth model is used here and nowhere in the controller).
+        robot: The arm's ground truth, or a :class:`~nnac.model.robot.Robot` whose
+            :attr:`~nnac.model.robot.Robot.ground_truth` the plant takes (used here and nowhere in
+            the controller).
         period: The control period [s]: the torque is held over it.
         integrator: ``"rk4"`` (default), ``"euler"`` (semi-implicit: q̇ first, then q), or
             ``"implicit"``: semi-implicit Euler with the joint friction taken implicitly, for arms
@@ -51,6 +55,7 @@ class Plant:
             plant.
 
     Attributes:
+        dynamics: The arm's ground truth.
         stopped: Whether the last :meth:`step` held a joint at a limit.
 
     Raises:
@@ -59,7 +64,7 @@ class Plant:
 
     def __init__(
         self,
-        robot: Robot,
+        robot: GroundTruth | Robot,
         period: float,
         *,
         integrator: str = "rk4",
@@ -74,29 +79,28 @@ class Plant:
             )
         if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
             raise ConfigurationError("substeps", f"must be a whole number >= 1, got {substeps!r}")
-        self.robot = robot
+        self.dynamics = dynamics = robot.ground_truth if isinstance(robot, Robot) else robot
         self.period = positive(period, "period", "s")
         self.integrator = integrator
         self.substeps = substeps
         self.payload_mass = non_negative(payload_mass, "payload_mass", "kg")
         self.payload_time = float(payload_time)
-        self._friction = robot.has_friction
-        model = robot.model
+        model = dynamics.model
         if integrator == "implicit":
             model = model.copy()
-            model.armature = model.armature + self.period / substeps * friction_slope(robot)
+            model.armature = model.armature + self.period / substeps * friction_slope(dynamics)
         self._model, self._data = model, model.createData()
         self._payload = self._with_payload(model) if self.payload_mass > 0 else None
         self.joint_stops = bool(joint_stops)
-        self._lower, self._upper = robot.lower_limits, robot.upper_limits
+        self._lower, self._upper = dynamics.lower_limits, dynamics.upper_limits
         self.stopped = False
 
     def friction_rate(self, q: np.ndarray) -> float:
         """The fastest decay rate the URDF friction gives the plant at q [1/s]: max eig M⁻¹D."""
-        if not self._friction:
+        if not self.dynamics.has_friction:
             return 0.0
-        mass = self.robot.mass_matrix(q)
-        rates = np.linalg.eigvals(np.linalg.solve(mass, np.diag(friction_slope(self.robot))))
+        mass = self.dynamics.mass_matrix(q)
+        rates = np.linalg.eigvals(np.linalg.solve(mass, np.diag(friction_slope(self.dynamics))))
         return float(np.max(rates.real))
 
     def check_integrator(self, q: np.ndarray) -> None:
@@ -114,23 +118,18 @@ class Plant:
             needed = int(np.ceil(rate * self.period / limit))
             raise ConfigurationError(
                 "integrator",
-                f"the URDF's joint friction makes {self.robot.name}'s plant stiff: its fastest rate "
+                f"the URDF's joint friction makes {self.dynamics.name}'s plant stiff: its fastest rate "
                 f"is {rate:.3g} 1/s, so {self.integrator} at h = {h:.3g} s has λ·h = {rate * h:.3g} > "
                 f"{limit}; use integrator = 'implicit', or substeps >= {needed}",
             )
 
     def _with_payload(self, model):
         """A copy of ``model`` with the payload as a point mass at the tool frame."""
-        frame = model.frames[self.robot.tool_frame_id]
+        frame = model.frames[self.dynamics.tool_frame_id]
         heavier = model.copy()
         point = pin.Inertia(self.payload_mass, frame.placement.translation, np.zeros((3, 3)))
         heavier.inertias[frame.parentJoint] = heavier.inertias[frame.parentJoint] + point
         return heavier, heavier.createData()
-
-    def _acceleration(self, q, qd, tau, model, data):
-        if self._friction:
-            tau = tau - self.robot.friction(qd)
-        return pin.aba(model, data, q, qd, tau)
 
     def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, time: float = 0.0):
         """Advance (q [rad], q̇ [rad/s]) over one period from ``time`` [s] with τ [N·m] held.
@@ -143,8 +142,10 @@ class Plant:
         if self._payload is not None and time >= self.payload_time:
             model, data = self._payload
 
+        forward_dynamics = self.dynamics.forward_dynamics
+
         def accel(q, qd):
-            return self._acceleration(q, qd, tau, model, data)
+            return forward_dynamics(q, qd, tau, data, model)
 
         for _ in range(self.substeps):
             if self.integrator != "rk4":  # euler, or implicit (friction inside the ABA solve)

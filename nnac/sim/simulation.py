@@ -23,6 +23,7 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
+from nnac.model.ground_truth import GroundTruth
 from nnac.model.reach import reach
 from nnac.sim.log import NOTHING, LogRecorder, SimulationLog, field_width
 from nnac.sim.observer import Observer
@@ -61,7 +62,9 @@ def simulate(
         controller: Any :class:`~nnac.control.controllers.Controller`; it is reset for this run.
         q0: Initial joint positions [rad], (n,).  qd0: initial velocities [rad/s] (zero).
         duration: Simulated time [s], > 0.  period: control period dt [s], > 0.
-        plant: The simulated arm (RK4 at ``period`` by default); its period must be ``period``.
+        plant: The simulated arm (RK4 at ``period`` by default, on the dynamics rebuilt from the
+            task's URDF); its period must be ``period``. Its nominal dynamics also give the
+            loop-stiffness check at the reset its M(q0): the task and controller have none.
         sensor: What the controller measures (the true state by default).
         observer: Watches the run as it goes (a live viewer: :meth:`nnac.viewer.meshcat_viewer.Viewer.observer`).
         snapshot_every: Record the controller's learnt state every this many seconds [s]
@@ -87,7 +90,7 @@ def simulate(
     q0 = robot.check_configuration(q0, "q0")
     qd0 = np.zeros(robot.n) if qd0 is None else robot.check_configuration(qd0, "qd0")
     steps = run_steps(duration, period)
-    plant = plant or Plant(robot, period)
+    plant = plant or Plant(GroundTruth.of(robot), period)
     if plant.period != period:
         raise ConfigurationError(
             "plant", f"its period {plant.period} s is not the run's {period} s"
@@ -98,7 +101,7 @@ def simulate(
     sensor = sensor or Sensor()
     sensor.reset(robot.n)
     loop = ClosedLoop(task, controller, period, limit_effort=limit_effort)
-    loop.reset(q0, horizon=duration)
+    loop.reset(q0, horizon=duration, dynamics=plant.dynamics)
     if observer is not None:
         observer.start(period)
     fields = controller.diagnostic_fields() if isinstance(controller, Diagnosed) else {}

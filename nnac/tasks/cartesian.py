@@ -17,6 +17,7 @@ from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.model.orientation import rotation_difference
 from nnac.model.reach import reach
 from nnac.model.robot import Robot
+from nnac.model.task_kinematics import TaskKinematics
 from nnac.trajectories import DesiredSamples, Trajectory
 
 
@@ -24,12 +25,13 @@ class Task(ABC):
     """What the controller controls: q ↦ (X, J_X), with X's desired trajectory.
 
     Attributes:
-        robot: The arm.
+        robot: The arm as its controller knows it: its kinematics only
+            (:class:`~nnac.model.task_kinematics.TaskKinematics`, no model of its dynamics).
         dimension: m, the number of controlled coordinates (rows of X).
         tool_dimension: How many leading rows of X are the tool's coordinates (the log's x).
     """
 
-    robot: Robot
+    robot: TaskKinematics
     dimension: int
     tool_dimension: int
     #: Whether :meth:`relative` changes the signals (a pose task's orientation rows); the loop
@@ -114,7 +116,9 @@ class CartesianTask(Task):
     whose orientation columns :meth:`~nnac.model.robot.Robot.task_samples` turns into the axis rows.
 
     Args:
-        robot: The arm; its ``axes`` (and ``orientation``) define the task coordinates x ∈ Rᵐ.
+        robot: The arm; its ``axes`` (and ``orientation``) define the task coordinates x ∈ Rᵐ. Of a
+            :class:`~nnac.model.robot.Robot` the task keeps its
+            :attr:`~nnac.model.robot.Robot.task_kinematics` only.
         trajectory: The desired x_d(t), of dimension m (a
             :class:`~nnac.trajectories.PoseTrajectory` for a pose task).
 
@@ -122,7 +126,8 @@ class CartesianTask(Task):
         ConfigurationError: if the trajectory's dimension is not the task's.
     """
 
-    def __init__(self, robot: Robot, trajectory: Trajectory):
+    def __init__(self, robot: Robot | TaskKinematics, trajectory: Trajectory):
+        robot = robot.task_kinematics if isinstance(robot, Robot) else robot
         self.robot = robot
         self.dimension = self.tool_dimension = robot.m
         self.relative_rows = robot.orientation == "full"
@@ -178,7 +183,9 @@ class CartesianTask(Task):
         }
 
 
-def check_reachable(robot: Robot, positions: np.ndarray, times: np.ndarray) -> None:
+def check_reachable(
+    robot: Robot | TaskKinematics, positions: np.ndarray, times: np.ndarray
+) -> None:
     """Raise :class:`TrajectoryError` at the first desired position beyond the arm's reach.
 
     Args:

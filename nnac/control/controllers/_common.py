@@ -6,6 +6,17 @@ import numpy as np
 
 from nnac.control.controllers.base import TaskSignals
 from nnac.exceptions import ConfigurationError
+from nnac.model.ground_truth import GroundTruth
+from nnac.model.robot import Robot
+
+
+def dynamics_of(arm: GroundTruth | Robot) -> GroundTruth:
+    """What a model-based baseline is handed: the arm's ground truth (a robot's own, if given one).
+
+    The baselines are the only controllers that hold the arm's dynamics; setup or app code hands
+    them over explicitly (the neural controller and the tasks get kinematics only).
+    """
+    return arm.ground_truth if isinstance(arm, Robot) else arm
 
 
 def task_errors(signals: TaskSignals) -> tuple[np.ndarray, np.ndarray]:

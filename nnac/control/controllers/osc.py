@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 
 from nnac.checks import positive
-from nnac.control.controllers._common import check_same_arm, task_errors
+from nnac.control.controllers._common import check_same_arm, dynamics_of, task_errors
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
+from nnac.model.ground_truth import GroundTruth
 from nnac.model.robot import Robot
+from nnac.model.task_models import task_space_inertia
 
 
 class OperationalSpaceController(Controller):
@@ -22,17 +24,19 @@ class OperationalSpaceController(Controller):
     baselines' ``kp``/``kd`` are forces (N/m, N·s/m), hence the different names.
 
     Args:
-        robot: The arm whose exact model the controller is given.
+        dynamics: The arm's ground truth, the exact model the controller is given, handed over
+            explicitly by the code that sets it up (of a :class:`~nnac.model.robot.Robot`, its
+            ``ground_truth``).
         stiffness_rate: k_p [1/s²]. Default 100 (ω = 10 rad/s).
         damping_rate: k_d [1/s]. Default 20 (critically damped with k_p = 100).
         posture_stiffness_rate: k₀ [1/s²].  posture_damping_rate: d₀ [1/s].
         rest: q_rest [rad]; default the configuration at the first step.
     """
 
-    def __init__(self, robot: Robot, stiffness_rate: float = 100.0, damping_rate: float = 20.0,
+    def __init__(self, dynamics: GroundTruth | Robot, stiffness_rate: float = 100.0, damping_rate: float = 20.0,
                  posture_stiffness_rate: float = 10.0, posture_damping_rate: float = 6.0,
                  rest: np.ndarray | None = None):  # fmt: skip
-        self.robot = robot
+        self.dynamics = dynamics_of(dynamics)
         self.stiffness_rate = positive(stiffness_rate, "stiffness_rate", "1/s²")
         self.damping_rate = positive(damping_rate, "damping_rate", "1/s")
         self.posture_stiffness_rate = positive(
@@ -43,7 +47,7 @@ class OperationalSpaceController(Controller):
 
     def reset(self, task, period: float) -> None:
         """Forget q_rest (unless given); the period is not used (no state)."""
-        check_same_arm("OperationalSpaceController", self.robot, task)
+        check_same_arm("OperationalSpaceController", self.dynamics, task)
         self.m, self._rest = task.dimension, self.rest
         self._shapes = signal_shapes(task.robot.n, self.m)
         self._diag = np.zeros(2 * self.m)
@@ -56,12 +60,11 @@ class OperationalSpaceController(Controller):
             self._rest = q.copy()
         e, e_dot = task_errors(signals)
         self._diag[: self.m], self._diag[self.m :] = e, e_dot
-        mass = self.robot.mass_matrix(q)
-        m_inv_jt = np.linalg.solve(mass, jacobian.T)
-        inertia = np.linalg.inv(jacobian @ m_inv_jt)
-        j_bar_t = inertia @ m_inv_jt.T
-        bias = self.robot.coriolis_matrix(q, qd) @ qd + self.robot.bias_torque(q, qd)
-        j_dot_qd = self.robot.jacobian_time_derivative(q, qd) @ qd
+        dynamics = self.dynamics
+        mass = dynamics.mass_matrix(q)
+        inertia, j_bar_t = task_space_inertia(mass, jacobian)
+        bias = dynamics.coriolis_matrix(q, qd) @ qd + dynamics.bias_torque(q, qd)
+        j_dot_qd = dynamics.jacobian_time_derivative(q, qd) @ qd
         # Λ(ẍ* − J̇q̇) + J̄ᵀ(Cq̇ + g + friction) = F, i.e. ẍ = ẍ* in closed loop
         command = signals.xd_ddot - self.damping_rate * e_dot - self.stiffness_rate * e
         force = inertia @ (command - j_dot_qd) + j_bar_t @ bias
@@ -73,10 +76,9 @@ class OperationalSpaceController(Controller):
 
     def joint_damping(self, q: np.ndarray, jacobian: np.ndarray) -> np.ndarray:
         """k_d·JᵀΛJ + d₀·(I − JᵀJ̄ᵀ)M, what multiplies q̇ in τ [N·m·s/rad], (n, n)."""
-        mass = self.robot.mass_matrix(q)
-        m_inv_jt = np.linalg.solve(mass, jacobian.T)
-        inertia = np.linalg.inv(jacobian @ m_inv_jt)
-        null_projector = np.eye(q.size) - jacobian.T @ inertia @ m_inv_jt.T
+        mass = self.dynamics.mass_matrix(q)
+        inertia, j_bar_t = task_space_inertia(mass, jacobian)
+        null_projector = np.eye(q.size) - jacobian.T @ j_bar_t
         return (
             self.damping_rate * jacobian.T @ inertia @ jacobian
             + self.posture_damping_rate * null_projector @ mass

@@ -24,15 +24,16 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.checks import positive
-from nnac.control.controllers._common import check_same_arm, task_errors
+from nnac.control.controllers._common import check_same_arm, dynamics_of, task_errors
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 from nnac.exceptions import ConfigurationError
+from nnac.model.ground_truth import GroundTruth
 from nnac.model.robot import Robot
 
 
-def true_parameters(robot: Robot) -> np.ndarray:
+def true_parameters(dynamics: GroundTruth | Robot) -> np.ndarray:
     """The arm's inertial parameters from its URDF, (10 n,), Pinocchio's order per link."""
-    model = robot.model
+    model = dynamics.model
     return np.concatenate(
         [model.inertias[j].toDynamicParameters() for j in range(1, model.njoints)]
     )
@@ -55,7 +56,9 @@ class SlotineLi(Controller):
     It is :class:`~nnac.control.controllers.base.Adaptive`: ``adapting = False`` freezes θ̂.
 
     Args:
-        robot: The arm whose kinematic structure (and regressor) the controller uses.
+        dynamics: The arm's ground truth, handed over explicitly by the code that sets the baseline
+            up (of a :class:`~nnac.model.robot.Robot`, its ``ground_truth``): its model gives the
+            kinematic structure and the regressor, its true parameters the default estimate.
         initial_parameters: θ̂ at the start, (10 n,). Default: the true ones scaled by
             ``parameter_scale`` (every link 50 % heavier, same centres of mass and radii of gyration).
         parameter_scale: See above. Default 1.5.
@@ -65,12 +68,12 @@ class SlotineLi(Controller):
         rest: q_rest [rad] (default: q at the first step).
     """
 
-    def __init__(self, robot: Robot, initial_parameters: np.ndarray | None = None,
+    def __init__(self, dynamics: GroundTruth | Robot, initial_parameters: np.ndarray | None = None,
                  parameter_scale: float = 1.5, lam: float = 10.0, damping_rate: float = 20.0,
                  gamma: float = 5.0, posture_rate: float = 1.0,
                  rest: np.ndarray | None = None):  # fmt: skip
-        self.robot = robot
-        truth = true_parameters(robot)
+        self.dynamics = dynamics = dynamics_of(dynamics)
+        truth = true_parameters(dynamics)
         if initial_parameters is None:
             initial_parameters = parameter_scale * truth
         self.initial_parameters = np.asarray(initial_parameters, dtype=float)
@@ -84,13 +87,13 @@ class SlotineLi(Controller):
         self.gamma = positive(gamma, "gamma", "")
         self.posture_rate = positive(posture_rate, "posture_rate", "1/s")
         self.rest = None if rest is None else np.asarray(rest, dtype=float)
-        self._data = robot.model.createData()
+        self._data = dynamics.model.createData()
         self.adapting = True
         self.parameters = self.initial_parameters.copy()
 
     def reset(self, task, period: float) -> None:
         """θ̂ back to the initial parameters; q_rest and K_D are taken at the first step."""
-        check_same_arm("SlotineLi", self.robot, task)
+        check_same_arm("SlotineLi", self.dynamics, task)
         self.n, self.m = task.robot.n, task.dimension
         self.period = positive(period, "period", "s")
         self.parameters = self.initial_parameters.copy()
@@ -100,7 +103,7 @@ class SlotineLi(Controller):
         self._kd_joint = None  # set at the first step, from the estimate at q_0
 
     def _estimated_mass_diagonal(self, q: np.ndarray) -> np.ndarray:
-        model, data, zero = self.robot.model, self._data, np.zeros_like(q)
+        model, data, zero = self.dynamics.model, self._data, np.zeros_like(q)
         gravity = pin.computeJointTorqueRegressor(model, data, q, zero, zero) @ self.parameters
         diagonal = np.empty(q.size)
         for k in range(q.size):
@@ -119,7 +122,7 @@ class SlotineLi(Controller):
         if self._kd_joint is None:
             self._kd_joint = self.damping_rate * np.maximum(self._estimated_mass_diagonal(q), 1e-9)
         e, e_dot = task_errors(signals)
-        j_dot = self.robot.jacobian_time_derivative(q, qd)
+        j_dot = self.dynamics.jacobian_time_derivative(q, qd)
         gram = jacobian @ jacobian.T
         pinv = np.linalg.solve(gram, jacobian).T  # J⁺ = Jᵀ(JJᵀ)⁻¹
         projector = np.eye(q.size) - pinv @ jacobian
@@ -132,7 +135,7 @@ class SlotineLi(Controller):
         qd_r = pinv @ xr_dot + projector @ nu
         qdd_r = pinv_dot @ xr_dot + pinv @ xr_ddot + projector_dot @ nu + projector @ nu_dot
         s = qd - qd_r
-        regressor = mixed_regressor(self.robot.model, self._data, q, qd, qd_r, qdd_r)
+        regressor = mixed_regressor(self.dynamics.model, self._data, q, qd, qd_r, qdd_r)
         tau = regressor @ self.parameters - self._kd_joint * s
         if self.adapting:
             self.parameters = self.parameters - self.period * self.gamma * (regressor.T @ s)
