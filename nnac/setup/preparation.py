@@ -33,6 +33,7 @@ from nnac.exceptions import (
 )
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
+from nnac.model.singularity import refuse_singular
 from nnac.setup.placement import PathCheck, check_path
 from nnac.setup.preparation_warnings import (
     warn_about_friction,
@@ -45,7 +46,7 @@ from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
 from nnac.sim.sensors import Sensor, VelocityNoise
 from nnac.sim.simulation import check_log_memory, run_steps, simulate
-from nnac.tasks.augmented import SINGULAR_TOLERANCE, AugmentedTask
+from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
 
@@ -204,19 +205,14 @@ def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: in
 
 def _check_singular_start(robot: Robot, q0: np.ndarray, start: StartPosture, kind: str) -> None:
     """Refuse a start where J is singular: the tool cannot move along every task axis from there."""
-    singular = np.linalg.svd(robot.jacobian(q0), compute_uv=False)
-    if singular[-1] >= SINGULAR_TOLERANCE * max(singular[0], 1e-300):
-        return
     consequence = (
         f"its null space is not of dimension {robot.n - robot.m}"
         if kind == "augmented"
         else "the tool cannot move along every task axis from there"
     )
-    raise ConfigurationError(
-        "q0",
-        f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
-        f"{np.round(singular, 6).tolist()}): {consequence}; start from another posture (--q0)",
-    )
+    refuse_singular(np.linalg.svd(robot.jacobian(q0), compute_uv=False), "q0",
+                    f"is singular at the start q0 = {np.round(q0, 4).tolist()}",
+                    f"{consequence}; start from another posture (--q0)")  # fmt: skip
 
 
 def _check_path(robot: Robot, path: PathCheck, placed: bool) -> None:

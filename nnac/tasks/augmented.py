@@ -23,13 +23,11 @@ import numpy as np
 
 from nnac.checks import positive
 from nnac.exceptions import ConfigurationError
+from nnac.model.singularity import SINGULAR_TOLERANCE, refuse_singular
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import RedundancyCriterion
 from nnac.tasks.null_space_kernel import ALIGNED, augmented_signals
 from nnac.trajectories import DesiredSamples
-
-#: Smallest singular value of J, relative to the largest, below which J counts as singular.
-SINGULAR_TOLERANCE = 1e-6
 
 
 class NullSpace:
@@ -47,13 +45,9 @@ class NullSpace:
         """Raises ConfigurationError if J is singular (at ``q`` [rad], named in the message)."""
         m = jacobian.shape[0]
         u, singular, vt = np.linalg.svd(jacobian)
-        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
-            where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
-            raise ConfigurationError(
-                "AugmentedTask",
-                f"J became singular{where} (singular values {np.round(singular, 6).tolist()}): "
-                "the null space, h and J_h are undefined there",
-            )
+        where = "" if q is None else f" at q = {np.round(q, 4).tolist()}"
+        refuse_singular(singular, "AugmentedTask", f"became singular{where}",
+                        "the null space, h and J_h are undefined there")  # fmt: skip
         basis = vt[m:].T
         if previous is not None:
             overlap = basis.T @ previous
@@ -71,9 +65,16 @@ class NullSpace:
         self.pseudo_inverse = (vt[:m].T / singular) @ u.T
 
 
-def criterion_h(criterion: RedundancyCriterion, basis: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """h = Nᵀ∇Ω(q), shape (n − m,)."""
-    return basis.T @ criterion.gradient(q)
+def criterion_h(
+    criterion: RedundancyCriterion,
+    basis: np.ndarray,
+    q: np.ndarray,
+    gradient: np.ndarray | None = None,
+) -> np.ndarray:
+    """h = Nᵀ∇Ω(q), shape (n − m,), for the basis N (n, n − m); ``gradient``: ∇Ω(q) if already
+    computed. The task's numpy path uses it (the compiled path computes the same product)."""
+    gradient = criterion.gradient(q) if gradient is None else gradient
+    return basis.T @ gradient
 
 
 def h_jacobian(
@@ -147,14 +148,11 @@ class AugmentedTask(Task):
         """
         self.criterion.check(q0)
         _, jacobian = self.robot.kinematics(q0)
-        singular = np.linalg.svd(jacobian, compute_uv=False)
-        if singular[-1] < SINGULAR_TOLERANCE * max(singular[0], 1e-300):
-            raise ConfigurationError(
-                "AugmentedTask",
-                f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
-                f"{np.round(singular, 6).tolist()}): its null space is not of dimension "
-                f"{self.redundancy}; start from another posture",
-            )
+        refuse_singular(
+            np.linalg.svd(jacobian, compute_uv=False), "AugmentedTask",
+            f"is singular at the start q0 = {np.round(q0, 4).tolist()}",
+            f"its null space is not of dimension {self.redundancy}; start from another posture",
+        )  # fmt: skip
         self._previous = None
         self._warm_up(q0)
 
@@ -209,7 +207,7 @@ class AugmentedTask(Task):
             if status == ALIGNED:
                 return x_e, j_e, basis, h
         null_space = NullSpace(jacobian, self._previous, q)  # raises for a singular J
-        h = null_space.basis.T @ gradient
+        h = criterion_h(self.criterion, null_space.basis, q, gradient)
         j_h = h_jacobian(self.criterion, null_space, derivatives, q, gradient, hessian)
         x_e = np.concatenate([x, self.scale * h])
         return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
