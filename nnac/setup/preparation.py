@@ -7,7 +7,8 @@ the plant. Before anything is simulated it refuses what cannot work, with the jo
 * gravity at the start, or along the path, beyond :data:`GRAVITY_LIMIT` of a joint's effort limit
   (the arm cannot hold itself with a margin for control);
 * a path the arm cannot follow (:func:`nnac.setup.placement.check_path`);
-* gains the digital loop cannot hold (:func:`nnac.control.loop.check_loop`).
+* gains the digital loop cannot hold (:meth:`nnac.control.loop.ClosedLoop.reset`, which resets the
+  task and the controller and checks them as every run does).
 
 It warns where the URDF gives no effort limit (torques are then not clipped) or no position range,
 and where a given path passes near a singularity or past a joint limit. ``nnac run --strategy both``
@@ -23,18 +24,18 @@ import numpy as np
 
 from nnac.checks import non_negative, positive
 from nnac.control.controllers import NeuralAdaptiveController
-from nnac.control.loop import ClosedLoop, check_loop
+from nnac.control.loop import ClosedLoop
 from nnac.exceptions import (
     ConfigurationError,
     EffortLimitError,
     NnacWarning,
     PathOutOfReachError,
     SimulationDivergedError,
-    SingularConfigurationError,
     ViewerStoppedError,
 )
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
+from nnac.model.singularity import refuse_singular
 from nnac.setup.placement import PathCheck, check_path
 from nnac.setup.preparation_warnings import (
     warn_about_friction,
@@ -47,7 +48,7 @@ from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
 from nnac.sim.sensors import Sensor, VelocityNoise
 from nnac.sim.simulation import check_log_memory, run_steps, simulate
-from nnac.tasks.augmented import SINGULAR_TOLERANCE, AugmentedTask
+from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask, Task, check_reachable
 from nnac.trajectories import Trajectory
 
@@ -212,23 +213,14 @@ def resolve_integrator(robot: Robot, q0: np.ndarray, period: float, substeps: in
 
 def _check_singular_start(robot: Robot, q0: np.ndarray, start: StartPosture, kind: str) -> None:
     """Refuse a start where J is singular: the tool cannot move along every task axis from there."""
-    singular = np.linalg.svd(robot.jacobian(q0), compute_uv=False)
-    threshold = SINGULAR_TOLERANCE * max(singular[0], 1e-300)
-    if singular[-1] >= threshold:
-        return
     consequence = (
         f"its null space is not of dimension {robot.n - robot.m}"
         if kind == "augmented"
         else "the tool cannot move along every task axis from there"
     )
-    raise SingularConfigurationError(
-        "q0",
-        f"J is singular at the start q0 = {np.round(q0, 4).tolist()} (singular values "
-        f"{np.round(singular, 6).tolist()}): {consequence}; start from another posture (--q0)",
-        q0,
-        singular,
-        threshold,
-    )
+    refuse_singular(np.linalg.svd(robot.jacobian(q0), compute_uv=False), "q0",
+                    f"is singular at the start q0 = {np.round(q0, 4).tolist()}",
+                    f"{consequence}; start from another posture (--q0)", q0)  # fmt: skip
 
 
 def _check_path(robot: Robot, path: PathCheck, placed: bool) -> None:
@@ -288,9 +280,7 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
         scenario, robot, q0, start, trajectory, path, task, controller, integrator, tuning
     )
     prepared.plant().check_integrator(q0)
-    controller.reset(task, scenario.period)
-    task.reset(q0)
-    check_loop(task, controller, q0, scenario.period)
+    prepared.loop().reset(q0, dynamics=robot.ground_truth)  # the task, the controller, the gains
     prepared.notes = _notes(prepared)
     return prepared
 
