@@ -10,14 +10,12 @@ it.
 
 from __future__ import annotations
 
-import json
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from nnac._fast import settle_torque
-from nnac.atomic import AtomicFile
 from nnac.checks import positive
 from nnac.control.controllers.base import (
     _FLOAT,
@@ -36,6 +34,7 @@ from nnac.control.stability import (
     joint_loop_stiffness,
     loop_stiffness,
 )
+from nnac.control.weights_file import read_weights, write_weights
 from nnac.exceptions import (
     ConfigurationError,
     ControlLoopError,
@@ -43,7 +42,6 @@ from nnac.exceptions import (
     NnacWarning,
     NotResetError,
     SignalError,
-    WeightsMismatchError,
 )
 from nnac.model.ground_truth import GroundTruth
 from nnac.tasks.cartesian import Task
@@ -286,12 +284,7 @@ class ClosedLoop:
         controller = self._adaptive("save")
         if self._k is None:
             raise NotResetError("ClosedLoop", "save_weights", "reset(q0)")
-        path = Path(path).with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        description = json.dumps(self._description())
-        with AtomicFile(path, "wb") as handle:
-            np.savez(handle, state=controller.state(), description=np.array(description))
-        return path
+        return write_weights(path, controller.state(), self._description())
 
     def load_weights(self, path: str | Path) -> None:
         """Continue from a state :meth:`save_weights` wrote, for the same controller on the same arm.
@@ -306,25 +299,7 @@ class ClosedLoop:
         controller = self._adaptive("load")
         if self._k is None:
             raise NotResetError("ClosedLoop", "load_weights", "reset(q0)")
-        path = Path(path)
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                state, saved = data["state"], json.loads(str(data["description"]))
-        except FileNotFoundError:
-            raise NnacError(f"{path}: no such weights file") from None
-        except Exception as error:  # zip, key and JSON errors all mean the same here
-            raise NnacError(f"{path}: not an nnac weights file ({type(error).__name__})") from None
-        mine = self._description()
-        for key in ("controller", "joint_names", "task_rows"):
-            if saved.get(key) != mine[key]:
-                raise WeightsMismatchError(
-                    "weights",
-                    f"{path} holds {key} {saved.get(key)}, this loop has {mine[key]}",
-                    key,
-                    mine[key],
-                    saved.get(key),
-                    path,
-                )
+        state = read_weights(path, self._description())
         controller.load_state(state)
 
     def _description(self) -> dict:
