@@ -148,7 +148,7 @@ def _unit(n: int, k: int) -> np.ndarray:
 @pytest.mark.parametrize("case", CASES, ids=_id)
 def test_j_j_dot_and_dj_dq_match_central_differences(case, rng):
     task = build(*case)
-    robot = task.robot
+    robot = arm(case[0], case[1])  # the task keeps its kinematics only; the postures need the start
     n, tool = robot.n, task.tool_dimension
     for q in postures(robot, rng):
         task.reset(q)
