@@ -1,4 +1,4 @@
-"""Every catalog arm under both strategies on its preset scenario: the README's table.
+"""Every catalog arm under both strategies on its preset scenario: the table of docs/any_arm.md (written to docs/arms_table.md).
 
     python benchmarks/arms_table.py [--duration 20] [--out docs/arms_table.md]
 

@@ -1,4 +1,4 @@
-"""Pose tasks on the catalog arms that have the joints for one: the README's table and figure.
+"""Pose tasks on the catalog arms that have the joints for one: the table and figure of docs/pose_tasks.md.
 
     python benchmarks/pose_table.py [--duration 20] [--out docs/pose_table.md]
                                     [--figure docs/pose_errors.png]

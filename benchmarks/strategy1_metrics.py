@@ -1,4 +1,4 @@
-"""The default scenario's figures of merit, as quoted in the README.
+"""The default scenario's figures of merit, as quoted in docs/strategies.md.
 
     python benchmarks/strategy1_metrics.py
 

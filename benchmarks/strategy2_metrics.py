@@ -1,4 +1,4 @@
-"""Strategy 2's figures of merit, as quoted in the README.
+"""Strategy 2's figures of merit, as quoted in docs/strategies.md.
 
     python benchmarks/strategy2_metrics.py
 

@@ -1,6 +1,6 @@
 """Every arm nnac names, and a user's own URDF, through the same code.
 
-The 20 s figures are those of ``python benchmarks/arms_table.py`` (README table).
+The 20 s figures are those of ``python benchmarks/arms_table.py`` (the table of docs/any_arm.md).
 """
 
 from __future__ import annotations

@@ -55,7 +55,7 @@ def test_mixed_regressor_is_exact(rng):
 
 def test_slotine_li_parameters_move_toward_the_truth_on_the_circle():
     """Along the run, the error of the parameters it can identify shrinks (measured: to 0.47 after
-    20 s with Γ = 1; it then plateaus, see the README), and so does the torque the estimate mispredicts."""
+    20 s with Γ = 1; it then plateaus, see docs/baselines.md), and so does the torque the estimate mispredicts."""
     robot = load_robot("planar3r")
     truth = true_parameters(robot)
     log = run(
