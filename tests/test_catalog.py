@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import re
 import warnings
+from pathlib import Path
 
 import pytest
 from conftest import load_robot
@@ -165,3 +166,16 @@ def test_an_unknown_name_lists_the_known_ones_sorted_and_points_at_the_list(caps
 def test_info_without_a_robot_still_describes_planar3r(capsys):
     assert main(["info"]) == 0
     assert capsys.readouterr().out.startswith("planar3r: ")
+
+
+def test_a_source_checkout_finds_the_shipped_urdfs_beside_the_package(monkeypatch):
+    """Imported from the repository (no installed ``nnac._robots``), the shipped URDFs are the
+    repository's robots/ folder, wherever the catalog module sits inside the package."""
+
+    def not_installed(name):
+        raise ModuleNotFoundError(name)
+
+    monkeypatch.setattr(catalog.resources, "files", not_installed)
+    folder = catalog.shipped_robots_dir()
+    assert folder == Path(__file__).resolve().parent.parent / "robots"
+    assert (folder / "planar3r.urdf").is_file()

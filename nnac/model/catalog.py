@@ -52,7 +52,7 @@ def shipped_robots_dir() -> Path:
     try:
         return Path(str(resources.files("nnac._robots")))
     except ModuleNotFoundError:
-        return Path(__file__).resolve().parent.parent / "robots"
+        return Path(__file__).resolve().parents[2] / "robots"  # nnac/model/catalog.py
 
 
 def example_robot_data_dir() -> Path:
