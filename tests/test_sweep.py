@@ -472,3 +472,30 @@ def test_a_sweep_with_no_stderr_runs_without_progress(tmp_path, monkeypatch):
     monkeypatch.setattr(sys, "stderr", None)  # pythonw, a daemon
     spec = spec_from_tables(SHORT, {"controller.seed": [0, 1]})
     assert run_sweep(spec, tmp_path / "out", workers=1, progress=True).ran == 2
+
+
+def test_a_spawned_worker_says_unguarded_in_one_write(monkeypatch, tmp_path):
+    """Two workers stopping at once share stderr: each line must leave in one write, or the two
+    run together (Python's own report of SystemExit(text) writes the text and the newline apart)."""
+    from nnac.sweep import run as sweep
+    from nnac.sweep.run import UNGUARDED
+
+    class Writes:
+        def __init__(self):
+            self.calls = []
+
+        def write(self, text):
+            self.calls.append(text)
+            return len(text)
+
+        def flush(self):
+            pass
+
+    writes = Writes()
+    monkeypatch.setattr(sweep, "_called_as_a_spawned_process_starts", lambda: True)
+    monkeypatch.setattr(sweep.sys, "stderr", writes)
+    spec = spec_from_tables({"simulation": {"duration": 0.3}}, {"controller.seed": [0]})
+    with pytest.raises(SystemExit) as stopped:
+        sweep.run_sweep(spec, tmp_path / "out", workers=1, progress=False)
+    assert stopped.value.code == 1
+    assert writes.calls == [UNGUARDED + "\n"]

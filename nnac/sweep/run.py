@@ -123,7 +123,11 @@ def run_sweep(
             the call in the main process then fails with the ConfigurationError above).
     """
     if _called_as_a_spawned_process_starts():
-        raise SystemExit(UNGUARDED)
+        # one write: Python's own report of SystemExit(text) writes the text and its newline
+        # apart, and two workers stopping at once then run their lines together
+        sys.stderr.write(UNGUARDED + "\n")
+        sys.stderr.flush()
+        raise SystemExit(1)
     if workers is not None and scheduler is not None:
         raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
     if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
