@@ -22,8 +22,8 @@ SHAPE = NetworkShape(hidden_m=5, hidden_c=4, hidden_h=3)
 GAMMA = 5.0
 
 
-def _random_weights(rng, scale=1.0) -> networks.NetworkWeights:
-    weights = networks.NetworkWeights(N, M, SHAPE)
+def _random_weights(rng, scale=1.0, shape=SHAPE) -> networks.NetworkWeights:
+    weights = networks.NetworkWeights(N, M, shape)
     weights.theta[:] = scale * rng.normal(size=weights.theta.size)
     return weights
 
@@ -47,11 +47,13 @@ def _taylor_remainder(ideal, estimate, xi, hidden_name, output_name, r):
     return np.sum(w_tilde_r * slope_hat * a, axis=1) - np.sum(w_r * remainder, axis=1)
 
 
-def _lyapunov_s_terms(sign: str, rng) -> tuple[float, float]:
+def _lyapunov_s_terms(sign: str, rng, input_bias=False) -> tuple[float, float]:
     """(residual, scale): the s-terms of V̇ left after the adaptation law, and their typical size."""
-    ideal, estimate = _random_weights(rng), _random_weights(rng)
+    shape = replace(SHAPE, input_bias=input_bias)
+    ideal, estimate = _random_weights(rng, shape=shape), _random_weights(rng, shape=shape)
     q, qd = rng.normal(size=N), rng.normal(size=N)
-    z_dot = np.concatenate([q, qd])
+    z = np.concatenate([q, [1.0]]) if input_bias else q  # written out, not network_inputs
+    z_dot = np.concatenate([z[:N], qd, z[N:]])
     s, xr_dot, xr_ddot = rng.normal(size=M), rng.normal(size=M), rng.normal(size=M)
     signals = networks.TrackingSignals(np.zeros(M), np.zeros(M), s, xr_dot, xr_ddot)
     gains = NeuralGains(kappa=0.0, regressor_sign=sign).with_gamma(GAMMA)
@@ -65,7 +67,7 @@ def _lyapunov_s_terms(sign: str, rng) -> tuple[float, float]:
         + (est_out.bias - true_out.bias)
     )
     disturbance = (
-        _taylor_remainder(ideal, estimate, q, "m_hidden", "m_output", xr_ddot)
+        _taylor_remainder(ideal, estimate, z, "m_hidden", "m_output", xr_ddot)
         + _taylor_remainder(ideal, estimate, z_dot, "c_hidden", "c_output", xr_dot)
         + _taylor_remainder(ideal, estimate, z_dot, "h_hidden", "h_output", None)
     )
@@ -76,14 +78,16 @@ def _lyapunov_s_terms(sign: str, rng) -> tuple[float, float]:
     return s_terms + adaptation, abs(s_terms) + abs(adaptation)
 
 
-def test_derived_sign_cancels_the_s_terms_of_the_lyapunov_derivative(rng):
+@pytest.mark.parametrize("input_bias", [False, True])
+def test_derived_sign_cancels_the_s_terms_of_the_lyapunov_derivative(input_bias, rng):
     for _ in range(20):
-        residual, scale = _lyapunov_s_terms("derived", rng)
+        residual, scale = _lyapunov_s_terms("derived", rng, input_bias)
         assert abs(residual) < 1e-12 * max(scale, 1.0)
 
 
-def test_printed_sign_leaves_s_terms_uncancelled(rng):
-    residuals = [abs(_lyapunov_s_terms("paper", rng)[0]) for _ in range(20)]
+@pytest.mark.parametrize("input_bias", [False, True])
+def test_printed_sign_leaves_s_terms_uncancelled(input_bias, rng):
+    residuals = [abs(_lyapunov_s_terms("paper", rng, input_bias)[0]) for _ in range(20)]
     assert min(residuals) > 1e-6
     assert np.median(residuals) > 1e-2
 
@@ -180,9 +184,10 @@ def _task(n: int, m: int, tool: int):
     return SimpleNamespace(robot=SimpleNamespace(n=n), dimension=m, tool_dimension=tool)
 
 
+@pytest.mark.parametrize("input_bias", [False, True])
 @pytest.mark.parametrize("sign", ["derived", "paper"])
 @pytest.mark.parametrize(("n", "m", "tool"), [(3, 2, 2), (3, 3, 2), (7, 3, 3), (7, 7, 3)])
-def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, rng):
+def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, rng):
     # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
     # changes the result: distinct Γ per layer, per-row κ, per-row K_v, Λ and Γ factors, distinct
     # h-row gains, distinct hidden sizes.
@@ -195,10 +200,11 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, rng):
         gamma_m_hidden=0.3, gamma_m_output=1.1, gamma_c_hidden=0.7, gamma_c_output=2.3,
         gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=tuple(0.5 + 0.4 * i for i in range(m)),
     )  # fmt: skip
+    shape = replace(SHAPE, input_bias=input_bias)
     controllers = [
-        NeuralAdaptiveController(gains, SHAPE, backend) for backend in ("compiled", "numpy")
+        NeuralAdaptiveController(gains, shape, backend) for backend in ("compiled", "numpy")
     ]
-    start = rng.normal(size=networks.NetworkWeights(n, m, SHAPE).theta.size) * 0.5
+    start = rng.normal(size=networks.NetworkWeights(n, m, shape).theta.size) * 0.5
     for controller in controllers:
         controller.reset(_task(n, m, tool), 1e-3)
         controller.weights.theta[:] = start

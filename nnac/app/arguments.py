@@ -11,6 +11,9 @@ from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario, default_scenario
 from nnac.setup.scenario_file import load_scenario, validated
 
+#: ``--input-bias`` in the scenario file's terms.
+_INPUT_BIAS = {"auto": "auto", "on": True, "off": False}
+
 
 def _given(pairs) -> dict:
     return {key: value for key, value in pairs if value is not None}
@@ -46,7 +49,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                          ("gamma", args.gamma), ("kappa", args.kappa), ("k_theta", args.k_theta),
                          ("theta_max", args.theta_max), ("hidden", args.hidden),
                          ("seed", args.seed), ("regressor_sign", args.regressor_sign),
-                         ("backend", args.backend)))  # fmt: skip
+                         ("backend", args.backend),
+                         ("input_bias", _INPUT_BIAS.get(args.input_bias))))  # fmt: skip
     if args.no_adaptation:
         controller["adaptation"] = False
     weights = (

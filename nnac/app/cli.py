@@ -128,6 +128,9 @@ def _run_parser(commands) -> None:
     ctl.add_argument("--regressor-sign", choices=["derived", "paper"],
                      help="sign in eq. 11's regressor (default: derived)")  # fmt: skip
     ctl.add_argument("--backend", choices=["compiled", "numpy"])
+    ctl.add_argument("--input-bias", choices=["auto", "on", "off"],
+                     help="a constant 1 ending each network input (default auto: on with auto "
+                          "gains, off with the paper's)")  # fmt: skip
     view = run.add_argument_group("viewer")
     view.add_argument(
         "--viewer", action="store_true", help="show the run live in Meshcat (prints the URL)"

@@ -7,6 +7,9 @@ output; the hidden layer of row i is shared by the m outputs of that row (the pa
     row i of Ĉ* = B1ᵢᵀ tanh(B2ᵢᵀ ż),   ż = (q, q̇),       B2ᵢ: (2n, p_C), B1ᵢ: (p_C, m)
     Ĥ*ᵢ         = G1ᵢᵀ tanh(G2ᵢᵀ ż),                      G2ᵢ: (2n, p_H), G1ᵢ: (p_H,)
 
+With ``input_bias`` (:class:`~nnac.control.controllers.gains.NetworkShape`) a constant 1 ends each
+input, z = (q, 1) and ż = (q, q̇, 1), and each first layer has one more row (its thresholds).
+
 The rows are stacked into 3-D arrays and evaluated together. All weights live in one flat vector θ̂
 (so ‖θ̂‖_F is one norm, and the compiled kernel gets one array); the named arrays are views into it.
 
@@ -44,14 +47,27 @@ def weight_shapes(n: int, m: int, shape: NetworkShape) -> dict[str, tuple[int, .
     For network k of :data:`NETWORKS` the hidden layer is entry 2k and the output layer 2k + 1.
     """
     p_m, p_c, p_h = shape.hidden_sizes()
+    d_z, d_zd = shape.input_sizes(n)
     return {
-        "m_hidden": (m, n, p_m),
+        "m_hidden": (m, d_z, p_m),
         "m_output": (m, p_m, m),
-        "c_hidden": (m, 2 * n, p_c),
+        "c_hidden": (m, d_zd, p_c),
         "c_output": (m, p_c, m),
-        "h_hidden": (m, 2 * n, p_h),
+        "h_hidden": (m, d_zd, p_h),
         "h_output": (m, p_h),
     }
+
+
+_ONE, _NOTHING = np.ones(1), np.zeros(0)
+
+
+def network_inputs(
+    q: np.ndarray, qd: np.ndarray, input_bias: bool
+) -> tuple[np.ndarray, np.ndarray]:
+    """The inputs z = q and ż = (q, q̇) [rad, rad/s], each followed by a 1 with ``input_bias``:
+    shapes (n,) and (2n,), or (n + 1,) and (2n + 1,)."""
+    end = _ONE if input_bias else _NOTHING
+    return np.concatenate([q, end]), np.concatenate([q, qd, end])
 
 
 class NetworkWeights:
@@ -132,8 +148,8 @@ class NetworkOutputs(NamedTuple):
 
 def evaluate(weights: NetworkWeights, q: np.ndarray, qd: np.ndarray) -> NetworkOutputs:
     """M̂*(z), Ĉ*(ż), Ĥ*(ż) for joint position q [rad] and velocity q̇ [rad/s], each (n,)."""
-    z_dot = np.concatenate([q, qd])
-    a_m = np.einsum("k,ikp->ip", q, weights.m_hidden)
+    z, z_dot = network_inputs(q, qd, weights.shape.input_bias)
+    a_m = np.einsum("k,ikp->ip", z, weights.m_hidden)
     a_c = np.einsum("k,ikp->ip", z_dot, weights.c_hidden)
     a_h = np.einsum("k,ikp->ip", z_dot, weights.h_hidden)
     inertia = np.einsum("ip,ipj->ij", np.tanh(a_m), weights.m_output)
@@ -201,12 +217,12 @@ def weight_rates(
     sign = gains.regressor_sign_value
     rows = gains.row_factors(weights.m)
     kappa = gains.kappa_rows(weights.m)
-    z_dot = np.concatenate([q, qd])
+    z, z_dot = network_inputs(q, qd, weights.shape.input_bias)
     a_m, a_c, a_h = outputs.pre_activations
     # every block is written below; np.zeros of a large θ would let go of the GIL every step
     rates = NetworkWeights(weights.n, weights.m, weights.shape, np.empty_like(weights.theta))
     rates.m_hidden[...], rates.m_output[...] = _layer_rates(
-        q, weights.m_hidden, weights.m_output, a_m, signals.xr_ddot, signals.s,
+        z, weights.m_hidden, weights.m_output, a_m, signals.xr_ddot, signals.s,
         gains.gamma_m_hidden, rows * gains.gamma_m_output, kappa, sign,
     )  # fmt: skip
     rates.c_hidden[...], rates.c_output[...] = _layer_rates(

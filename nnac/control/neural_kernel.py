@@ -86,13 +86,13 @@ _V, _M, _I = "float64[::1]", "float64[:, ::1]", "int64[::1]"
 #: The kernel's one signature: any other argument type, dtype or layout is a TypeError at the call
 #: (the caller converts and calls again) instead of a new compilation in the middle of a run.
 SIGNATURE = (
-    f"int64({_V}, {_I}, {_I}, int64, int64, {_V}, {_V}, {_V}, {_M}, {_V}, {_V}, {_V}, "
+    f"int64({_V}, {_I}, {_I}, int64, int64, int64, {_V}, {_V}, {_V}, {_M}, {_V}, {_V}, {_V}, "
     f"{_V}, {_V}, {_V}, {_M}, float64, float64, {_V}, float64, float64, {_V}, {_V})"
 )
 
 
 @njit(SIGNATURE, cache=True)
-def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
+def neural_step(theta, offsets, hidden, bias, n, m, q, qd, x, jacobian, xd, xd_dot, xd_ddot,
                 lam, kv, gamma_hidden, gamma_output, k_theta, theta_max, kappa, sign, dt,
                 tau, diag):  # fmt: skip
     """One control period: signals, u, τ = Jᵀu into ``tau``; θ̂ advanced by dt in place.
@@ -100,19 +100,21 @@ def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd
     Args:
         offsets: Start of each weight array in θ̂, (6,): hidden then output layer of each network.
         hidden: Hidden sizes (p_M, p_C, p_H).
+        bias: 1 to end the inputs z and ż with a constant 1 (the first layers' thresholds), 0 not.
         lam, kv: Λ and K_v per task row, (m,).  gamma_hidden: Γ of the hidden layers, (3,).
         gamma_output: Γ of the output layers per row, (3, m).  kappa: κ per row, (m,).
         sign: −1 derived, +1 paper.
         dt: The Euler step of the weights [s] (0 freezes them).
 
     Returns:
-        0; −1 if a signal or buffer does not have the shape n and m say; or 1 + the position of
-        the first non-finite input among (q, qd, x, jacobian, xd, xd_dot, xd_ddot). Nothing is
-        written unless it returns 0.
+        0; −1 if a signal or buffer does not have the shape n and m say (or bias is not 0 or 1);
+        or 1 + the position of the first non-finite input among (q, qd, x, jacobian, xd, xd_dot,
+        xd_ddot). Nothing is written unless it returns 0.
     """
     if not (
-        q.size == n and qd.size == n and tau.size == n and jacobian.shape[1] == n
-        and x.size == m and jacobian.shape[0] == m and xd.size == m and xd_dot.size == m
+        (bias == 0 or bias == 1) and q.size == n and qd.size == n and tau.size == n
+        and jacobian.shape[1] == n and x.size == m and jacobian.shape[0] == m and xd.size == m
+        and xd_dot.size == m
         and xd_ddot.size == m and lam.size == m and kv.size == m and kappa.size == m
         and gamma_output.shape[0] == 3 and gamma_output.shape[1] == m and diag.size == 3 * m + 1
     ):  # fmt: skip
@@ -138,23 +140,29 @@ def neural_step(theta, offsets, hidden, n, m, q, qd, x, jacobian, xd, xd_dot, xd
     theta_norm = _norm(theta)
     diag[3 * m] = theta_norm
 
-    z_dot = np.empty(2 * n)
+    z = np.empty(n + bias)
+    z_dot = np.empty(2 * n + bias)
     for k in range(n):
+        z[k] = q[k]
         z_dot[k] = q[k]
         z_dot[n + k] = qd[k]
+    if bias:
+        z[n] = 1.0
+        z_dot[2 * n] = 1.0
     p_max = max(hidden[0], max(hidden[1], hidden[2]))
     activation = np.empty(p_max)
     wr = np.empty(p_max)
     robust = k_theta * (theta_norm + theta_max)
     u = np.empty(m)
+    d_z, d_zd = n + bias, 2 * n + bias
     for i in range(m):
-        value = _row_network(theta, offsets[0], offsets[1], q, n, hidden[0], i, m, xr_ddot, True,
+        value = _row_network(theta, offsets[0], offsets[1], z, d_z, hidden[0], i, m, xr_ddot, True,
                              s[i], s_norm, gamma_hidden[0], gamma_output[0, i], kappa[i], sign, dt,
                              activation, wr)  # fmt: skip
-        value += _row_network(theta, offsets[2], offsets[3], z_dot, 2 * n, hidden[1], i, m, xr_dot,
+        value += _row_network(theta, offsets[2], offsets[3], z_dot, d_zd, hidden[1], i, m, xr_dot,
                               True, s[i], s_norm, gamma_hidden[1], gamma_output[1, i], kappa[i], sign,
                               dt, activation, wr)  # fmt: skip
-        value += _row_network(theta, offsets[4], offsets[5], z_dot, 2 * n, hidden[2], i, m, xr_dot,
+        value += _row_network(theta, offsets[4], offsets[5], z_dot, d_zd, hidden[2], i, m, xr_dot,
                               False, s[i], s_norm, gamma_hidden[2], gamma_output[2, i], kappa[i], sign,
                               dt, activation, wr)  # fmt: skip
         u[i] = value - kv[i] * s[i] - robust * s[i]

@@ -18,7 +18,7 @@ from nnac.setup.scenario_schema import check_types
 
 #: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve.
 _GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
-_SHAPE_KEYS = {f.name for f in fields(NetworkShape)}
+_SHAPE_KEYS = {f.name for f in fields(NetworkShape)} - {"input_bias"}  # the scenario's own key
 _TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance"}
 
 
@@ -60,7 +60,9 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
         )
     check_keys(
         controller,
-        _GAIN_KEYS | _SHAPE_KEYS | {"gamma", "hidden", "adaptation", "backend", "gains"},
+        _GAIN_KEYS
+        | _SHAPE_KEYS
+        | {"gamma", "hidden", "adaptation", "backend", "gains", "input_bias"},
         "[controller]",
     )
     changes: dict = {}
@@ -88,7 +90,7 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
         raise ConfigurationError(
             "controller.adaptation", f"must be true or false, got {controller['adaptation']!r}"
         )
-    changes.update(controller)  # adaptation, backend
+    changes.update(controller)  # adaptation, backend, input_bias (typed by check_types)
     return changes
 
 

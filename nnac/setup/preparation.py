@@ -275,7 +275,7 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     gains = replace(gains, **{f"h_{key}": spec[key] for key in ("kv", "lam") if key in spec})
     if not scenario.adaptation:
         gains = gains.with_gamma(0.0)
-    controller = NeuralAdaptiveController(gains, scenario.shape, scenario.backend)
+    controller = NeuralAdaptiveController(gains, scenario.network_shape(), scenario.backend)
     prepared = PreparedRun(
         scenario, robot, q0, start, trajectory, path, task, controller, integrator, tuning
     )
@@ -297,7 +297,7 @@ def _task_and_tuning(scenario, robot, q0, cartesian, kind):
     desired = cartesian.desired(
         np.arange(round(scenario.duration / scenario.period) + 1) * scenario.period
     )
-    tuning = tune(robot, q0, desired, scenario.period, scenario.shape, augmented)
+    tuning = tune(robot, q0, desired, scenario.period, scenario.network_shape(), augmented)
     if augmented is None:
         return cartesian, tuning
     return AugmentedTask(cartesian, augmented.criterion, scale=tuning.h_scale), tuning

@@ -77,6 +77,8 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
     regressor_sign = "derived"     # or "paper": the sign in eq. 11's σ ∓ σ'⊙a
     hidden = 5                 # or hidden_m, hidden_c, hidden_h
     seed = 0
+    input_bias = "auto"        # true: a constant 1 ends each network input (thresholds); auto:
+                               # on with auto gains, off with the paper's (its networks have none)
     backend = "compiled"       # or "numpy"
 """
 
@@ -148,7 +150,10 @@ class Scenario:
             :func:`nnac.setup.tuning.tune`, with :attr:`gain_overrides` on top).
         gains: The paper-mode gains (the paper's, with the scenario's overrides).
         gain_overrides: The gains the scenario sets explicitly (they win over derived ones).
-        shape: Network sizes and seed.
+        shape: Network sizes and seed (its ``input_bias`` is set by :attr:`input_bias`).
+        input_bias: ``True``, ``False`` or ``"auto"`` (the default): whether a constant 1 ends
+            each network input; auto turns it on exactly where the gains are derived
+            (:meth:`network_shape`).
         adaptation: False sets every Γ to 0 (weights frozen, networks at zero output).
         backend: ``"compiled"`` or ``"numpy"``.
     """
@@ -176,6 +181,7 @@ class Scenario:
     gains: NeuralGains = field(default_factory=NeuralGains)
     gain_overrides: dict = field(default_factory=dict)
     shape: NetworkShape = field(default_factory=NetworkShape)
+    input_bias: bool | str = AUTO
     adaptation: bool = True
     backend: str = "compiled"
 
@@ -297,6 +303,24 @@ class Scenario:
         """The neural adaptive controller with this scenario's gains (Γ = 0 without adaptation)."""
         return self.prepare(robot).controller
 
+    def network_shape(self) -> NetworkShape:
+        """The networks' shape with the input bias decided: ``"auto"`` gives the paper's networks
+        (no bias) with the paper's gains, and a constant 1 in each input with derived gains,
+        where the start posture is the arm's and may put joints at zero, where the paper's
+        networks output nothing.
+
+        Raises:
+            ConfigurationError: an ``input_bias`` that is not true, false or "auto".
+        """
+        bias = self.input_bias
+        if bias == AUTO:
+            bias = self.gain_mode == AUTO
+        if not isinstance(bias, (bool, np.bool_)):
+            raise ConfigurationError(
+                "controller.input_bias", f'must be true, false or "auto", got {bias!r}'[:200]
+            )
+        return replace(self.shape, input_bias=bool(bias))
+
     def with_strategy(self, kind: str, **options) -> Scenario:
         """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``)."""
         return replace(self, strategy={**self.strategy, **options, "kind": kind})
@@ -338,6 +362,7 @@ class Scenario:
             "gains": self.gains.to_dict(),
             "gain_overrides": self.gain_overrides,
             "shape": self.shape.to_dict(),
+            "input_bias": self.input_bias,
             "adaptation": self.adaptation,
             "backend": self.backend,
         }

@@ -32,8 +32,9 @@ SCHEMA: dict[str, dict[str, str]] = {
     "controller": {
         **{f.name: "numbers" if "tuple" in str(f.type) else "number"
            for f in fields(NeuralGains) if f.name not in ("h_kv", "h_lam", "regressor_sign")},
-        **{f.name: "count" if f.type == "int" else "number" for f in fields(NetworkShape)},
-        "regressor_sign": "text", "gamma": "number", "hidden": "count", "adaptation": "bool",
+        **{f.name: "count" if f.type == "int" else "number" for f in fields(NetworkShape)
+           if f.name != "input_bias"},
+        "input_bias": "bool|auto", "regressor_sign": "text", "gamma": "number", "hidden": "count", "adaptation": "bool",
         "backend": "text", "gains": "text",
     },
 }  # fmt: skip

@@ -194,6 +194,11 @@ class NetworkShape:
         seed: Seed of the first layers' uniform initialisation; the same seed gives the same run bit
             for bit.
         init_range: First-layer weights start uniform in ±init_range; second layers start at zero.
+        input_bias: Append a constant 1 to every network's input: z = (q, 1), ż = (q, q̇, 1), so
+            that the first layer has thresholds (Lewis, Jagannathan and Yesildirek's form). The
+            paper's networks have none (False, the default): at z = 0 they output zero whatever
+            their weights, so they cannot hold the gravity or the inertia of an arm whose joints
+            sit near zero. Derived scenarios turn it on (:attr:`nnac.Scenario.input_bias`).
     """
 
     hidden_m: int = 5
@@ -201,6 +206,7 @@ class NetworkShape:
     hidden_h: int = 5
     seed: int = 0
     init_range: float = 1.0
+    input_bias: bool = False
 
     def __post_init__(self):
         for name in ("hidden_m", "hidden_c", "hidden_h"):
@@ -216,11 +222,26 @@ class NetworkShape:
             raise ConfigurationError("seed", f"must be a whole number >= 0, got {seed!r}")
         if not (np.isfinite(self.init_range) and self.init_range >= 0):
             raise ConfigurationError("init_range", f"must be >= 0, got {self.init_range!r}")
+        if not isinstance(self.input_bias, (bool, np.bool_)):
+            raise ConfigurationError(
+                "input_bias", f"must be true or false, got {self.input_bias!r}"[:200]
+            )
 
     def hidden_sizes(self) -> Sequence[int]:
         """(p_M, p_C, p_H)."""
         return (self.hidden_m, self.hidden_c, self.hidden_h)
 
+    def input_sizes(self, n: int) -> tuple[int, int]:
+        """Sizes of the inputs z (M̂*'s) and ż (Ĉ*'s and Ĥ*'s) for n joints."""
+        bias = int(self.input_bias)
+        return n + bias, 2 * n + bias
+
     def to_dict(self) -> dict:
-        """The shape as a JSON-serialisable dict."""
-        return asdict(self)
+        """The shape as a JSON-serialisable dict; without ``input_bias`` where it is off, as
+        weights files and logs written before it existed describe the paper's networks."""
+        shape = asdict(self)
+        if not self.input_bias:
+            del shape["input_bias"]
+        else:
+            shape["input_bias"] = True  # a plain bool for JSON, a NumPy one given or not
+        return shape

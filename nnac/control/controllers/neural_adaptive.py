@@ -35,7 +35,8 @@ class NeuralAdaptiveController(Controller):
 
     Args:
         gains: All gains; the paper's by default.
-        shape: Hidden sizes and initialisation; the paper's (5 neurons, seed 0) by default.
+        shape: Hidden sizes, initialisation and input bias; the paper's (5 neurons, seed 0, no
+            bias) by default.
         backend: ``"compiled"`` (numba kernel, the default) or ``"numpy"`` (the readable reference in
             :mod:`nnac.control.networks`). Both compute the same equations; a test holds them to 1e-12.
     """
@@ -70,6 +71,7 @@ class NeuralAdaptiveController(Controller):
         self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
+        self._bias = int(self.shape.input_bias)
         self._gamma_hidden = np.ascontiguousarray(self.gains.hidden_gammas(), dtype=np.float64)
         self._gamma_output = np.ascontiguousarray(self.gains.output_gammas(m))
         self._kappa = self.gains.kappa_rows(m)
@@ -89,7 +91,8 @@ class NeuralAdaptiveController(Controller):
         g, n, m = self.gains, self.n, self.m
         zeros_n, zeros_m = np.zeros(n), np.zeros(m)
         self._kernel(
-            self.weights.theta.copy(), self.weights.offsets, self._hidden, n, m, zeros_n, zeros_n,
+            self.weights.theta.copy(), self.weights.offsets, self._hidden, self._bias, n, m,
+            zeros_n, zeros_n,
             zeros_m, np.zeros((m, n)), zeros_m, zeros_m, zeros_m, self.lam, self.kv,
             self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, self._kappa, self._sign,
             0.0, np.zeros(n), np.zeros(3 * m + 1),
@@ -126,7 +129,8 @@ class NeuralAdaptiveController(Controller):
         """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
         g = self.gains
         return self._kernel(
-            self.weights.theta, self.weights.offsets, self._hidden, self.n, self.m, *signals,
+            self.weights.theta, self.weights.offsets, self._hidden, self._bias, self.n, self.m,
+            *signals,
             self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
             self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
         )  # fmt: skip
@@ -167,7 +171,8 @@ class NeuralAdaptiveController(Controller):
             raise WeightsMismatchError(
                 "weights",
                 f"{state.size} weights, but this controller on {self.n} joints and {self.m} task "
-                f"rows with hidden sizes {tuple(self.shape.hidden_sizes())} has "
+                f"rows with hidden sizes {tuple(self.shape.hidden_sizes())}"
+                f"{' and an input bias' if self.shape.input_bias else ''} has "
                 f"{self.weights.theta.size}",
                 "size",
                 self.weights.theta.size,
