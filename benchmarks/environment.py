@@ -2,7 +2,9 @@
 
 The derived start postures and gains depend on nothing but the URDF and the code, but timings and
 closed-loop figures depend on the machine, and a table without its environment cannot be checked:
-the line names the commit (``+changes`` where the work tree differs from it), Python, Pinocchio,
+the line names the commit (``+changes`` where the code that computes the figures differs from it:
+:data:`CODE`; a table or figure that an earlier benchmark of the same run wrote does not count),
+Python, Pinocchio,
 NumPy, numba, example-robot-data, the machine's core count, and the OpenBLAS kernel where one is
 forced (``OPENBLAS_CORETYPE``).
 """
@@ -19,14 +21,21 @@ from pathlib import Path
 PACKAGES = ("pin", "numpy", "numba", "example-robot-data")
 
 
+#: What the figures are computed by, as paths of the checkout: a change there marks the commit.
+CODE = ("nnac", "robots", "benchmarks", "examples", "pyproject.toml")
+
+
 def _commit() -> str:
-    """The checkout's commit, short, with ``+changes`` where the work tree differs; else unknown."""
+    """The checkout's commit, short, with ``+changes`` where :data:`CODE` differs; else unknown."""
     here = Path(__file__).resolve().parent
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=here,
                                 capture_output=True, text=True, timeout=10, check=True)  # fmt: skip
-        changes = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                                 cwd=here, capture_output=True, text=True, timeout=10)  # fmt: skip
+        top = subprocess.run(["git", "rev-parse", "--show-toplevel"], cwd=here,
+                             capture_output=True, text=True, timeout=10, check=True)  # fmt: skip
+        changes = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                  *CODE], cwd=top.stdout.strip(), capture_output=True, text=True,
+                                 timeout=10)  # fmt: skip
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return commit.stdout.strip() + ("+changes" if changes.stdout.strip() else "")
