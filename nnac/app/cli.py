@@ -21,6 +21,7 @@ from nnac.app import commands
 from nnac.app.stop_signals import exit_status, signal_name, stopping_on_signals
 from nnac.exceptions import NnacError, NnacWarning
 from nnac.setup.criterion_choice import CRITERIA
+from nnac.setup.criterion_loading import is_user_name, resolved_spec
 from nnac.setup.scenario import GAIN_MODES, TASKS
 
 #: Options whose value is a list of numbers: "-0.5,-1.0" there is a value, not an option.
@@ -41,6 +42,19 @@ def _lock(text: str) -> tuple[str, float]:
         return name, float(value)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}") from None
+
+
+def _criterion(text: str) -> str:
+    """A built-in criterion's name, or ``module:Class`` / ``file.py:Class`` (a relative file made
+    absolute against the working directory)."""
+    if text in CRITERIA:
+        return text
+    if is_user_name(text):
+        return resolved_spec(text, Path.cwd())
+    raise argparse.ArgumentTypeError(
+        f"unknown criterion {text!r}; valid: {', '.join(CRITERIA)}, or your own class as "
+        "module:Class or path/to/file.py:Class"
+    )
 
 
 def joined_number_lists(argv: list[str]) -> list[str]:
@@ -95,7 +109,10 @@ def _run_parser(commands) -> None:
                           "(the paper's planar3r scenario: 1); cartesian: 1, τ = Jᵀu; augmented: "
                           "2, h = Nᵀ∇Ω driven to zero; both: run the two and compare (the "
                           "paper's figs. 3–6)")  # fmt: skip
-    strategy.add_argument("--criterion", choices=list(CRITERIA), help="Ω for strategy 2")
+    strategy.add_argument("--criterion", type=_criterion, metavar="CRITERION",
+                          help=f"Ω for strategy 2: {', '.join(CRITERIA)}, or your own "
+                          "RedundancyCriterion as module:Class or path/to/file.py:Class (the "
+                          "file is executed as Python)")  # fmt: skip
     strategy.add_argument("--weights", type=_numbers,
                           help="rest_posture weights, one or one per joint")  # fmt: skip
     strategy.add_argument("--limit-guard", type=float, metavar="SHARE",

@@ -13,6 +13,7 @@ import numpy as np
 from nnac.checks import check_keys
 from nnac.control.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
+from nnac.setup.criterion_choice import check_spec
 from nnac.setup.scenario import GAIN_MODES, Scenario
 from nnac.setup.scenario_schema import check_types
 
@@ -109,6 +110,8 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
         changes["trajectory"] = merged
     if "strategy" in table:
         changes["strategy"] = {**scenario.strategy, **table["strategy"]}
+        if "criterion" in table["strategy"]:  # a user's class loaded now, not as the run starts
+            check_spec(table["strategy"]["criterion"])
     simulation = table.get("simulation", {})
     check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
                              "max_log_gb"}, "[simulation]")  # fmt: skip

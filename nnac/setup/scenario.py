@@ -54,7 +54,10 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
                                # strategy 1; "cartesian" is strategy 1 (τ = Jᵀu), "augmented"
                                # strategy 2 (h = Nᵀ∇Ω driven to 0). The paper's scenario (no robot
                                # named, or planar3r) names "cartesian", as its section 4 runs
-    criterion = "joint_displacement"   # or "rest_posture", "joint_limits"
+    criterion = "joint_displacement"   # or "rest_posture", "joint_limits"; your own class:
+                               # "package.module:Class" or "path/to/file.py:Class" (a file is
+                               # executed as Python; relative to this file's folder), or a table
+                               # of parameters: { name = "file.py:Class", target = 1.2 }
     rest = [0.0, 0.0, 0.0]     # rest_posture: q_rest [rad] (default: the start posture)
     weights = 1.0              # rest_posture: diagonal of W (default with auto gains:
                                # √(M_jj/max M_kk) at the start, else 1)
@@ -94,7 +97,7 @@ from nnac.control.controllers import NetworkShape, NeuralAdaptiveController, Neu
 from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.model.robot import Robot
 from nnac.model.robot_cache import load_robot
-from nnac.setup.criterion_choice import AUTO, criterion_for
+from nnac.setup.criterion_choice import AUTO, criterion_for, described
 from nnac.setup.path_start import PathStart, cached_start_for_path, choose_start_for_path
 from nnac.setup.placement import LIMIT_CLEARANCE, check_path
 from nnac.setup.preparation import prepare
@@ -290,10 +293,18 @@ class Scenario:
             return "augmented", f"auto: {redundancy}, the self-motion needs a criterion"
         return "cartesian", f"auto: {redundancy}, no redundancy to resolve"
 
-    def prepare(self, robot: Robot | None = None):
+    def prepare(self, robot: Robot | None = None, *, criterion=None):
         """Build and check everything the run needs, before any simulation: a
-        :class:`nnac.setup.preparation.PreparedRun`."""
-        return prepare(self, robot or self.robot())
+        :class:`nnac.setup.preparation.PreparedRun`.
+
+        Args:
+            criterion: Ω instead of the scenario's: a :class:`RedundancyCriterion` instance, or
+                any ``[strategy] criterion`` entry; guarded and tuned for as a named one is.
+        """
+        scenario = self
+        if criterion is not None:
+            scenario = replace(self, strategy={**self.strategy, "criterion": criterion})
+        return prepare(scenario, robot or scenario.robot())
 
     def task(self, robot: Robot | None = None) -> Task:
         """The task of this scenario's strategy: Cartesian (1) or augmented (2)."""
@@ -322,7 +333,8 @@ class Scenario:
         return replace(self.shape, input_bias=bool(bias))
 
     def with_strategy(self, kind: str, **options) -> Scenario:
-        """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``)."""
+        """The same scenario under strategy ``kind`` (``"cartesian"`` or ``"augmented"``), with
+        ``options`` as ``[strategy]`` entries (``criterion=`` a RedundancyCriterion instance too)."""
         return replace(self, strategy={**self.strategy, **options, "kind": kind})
 
     def run(self, progress: bool = False, limit_effort: bool = True, observer=None):
@@ -348,7 +360,7 @@ class Scenario:
             "locked_joints": self.locked_joints,
             "q0": None if self.q0 is None else np.asarray(self.q0, dtype=float).tolist(),
             "trajectory": self.trajectory,
-            "strategy": self.strategy,
+            "strategy": described(self.strategy),
             "duration": self.duration,
             "period": self.period,
             "integrator": self.integrator,

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 from nnac.exceptions import ConfigurationError
+from nnac.setup.criterion_loading import resolved_spec
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario, default_scenario
@@ -27,7 +28,8 @@ MAX_FILE_BYTES = 1_000_000
 def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
     """Read a TOML scenario file on top of ``base`` (the default scenario).
 
-    A relative ``urdf`` path in the file is taken relative to the file's folder.
+    A relative ``urdf`` path in the file, and a relative ``criterion = "file.py:Class"``, are
+    taken relative to the file's folder.
 
     Raises:
         ConfigurationError: a missing file, invalid TOML, or an unknown or invalid entry.
@@ -36,7 +38,7 @@ def load_scenario(path: str | Path, base: Scenario | None = None) -> Scenario:
 
 
 def read_table(path: str | Path) -> dict:
-    """A TOML scenario file as a dict of tables, a relative ``urdf`` made absolute.
+    """A TOML scenario file as a dict of tables, a relative ``urdf`` or criterion file made absolute.
 
     Raises:
         ConfigurationError: a missing, oversized, non-UTF-8 or invalid TOML file.
@@ -64,6 +66,9 @@ def read_table(path: str | Path) -> dict:
     robot = table.get("robot", {})
     if isinstance(robot, dict) and "urdf" in robot and not Path(str(robot["urdf"])).is_absolute():
         robot["urdf"] = str((path.parent / str(robot["urdf"])).resolve())
+    strategy = table.get("strategy", {})
+    if isinstance(strategy, dict) and "criterion" in strategy:
+        strategy["criterion"] = resolved_spec(strategy["criterion"], path.parent)
     return table
 
 

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from nnac.exceptions import ConfigurationError
 from nnac.model import catalog
+from nnac.setup.criterion_loading import resolved_spec
 from nnac.setup.scenario_file import read_table, scenario_from_table
 from nnac.setup.scenario_schema import SCHEMA
 
@@ -72,7 +73,8 @@ class SweepSpec:
 
 
 def load_spec(path: str | Path) -> SweepSpec:
-    """Read and check a SPEC file, and build every case (see the module docstring).
+    """Read and check a SPEC file, and build every case (see the module docstring). A relative
+    criterion file (``"file.py:Class"``, in ``[strategy]`` or swept) is taken relative to its folder.
 
     Raises:
         ConfigurationError: a missing or invalid file, no ``[sweep]`` table, an unknown key, an
@@ -83,6 +85,9 @@ def load_spec(path: str | Path) -> SweepSpec:
     sweep = table.pop("sweep", None)
     if not isinstance(sweep, dict):
         raise ConfigurationError("sweep", f"{path}: no [sweep] table of keys to lists of values")
+    criteria = sweep.get("strategy.criterion")
+    if isinstance(criteria, list):  # criterion files relative to the SPEC, as in its [strategy]
+        sweep["strategy.criterion"] = [resolved_spec(c, Path(path).parent) for c in criteria]
     return spec_from_tables(table, sweep)
 
 
