@@ -267,6 +267,24 @@ def test_a_sweep_of_criteria_relative_to_its_spec(folder, tmp_path_factory, monk
         np.testing.assert_allclose(saved["omega"], [omega(q) for q in saved["q"]], rtol=1e-12)
 
 
+def test_a_local_cluster_runs_file_criteria_in_its_worker_processes(folder):
+    from nnac.sweep.run import run_sweep
+
+    spec = folder / "spec.toml"
+    spec.write_text(
+        '[strategy]\nkind = "augmented"\n[simulation]\nduration = 0.2\n[sweep]\n'
+        '"strategy.criterion" = [{ name = "crit.py:ElbowAt", target = 0.5 }, "crit.py:ElbowAt"]\n',
+        encoding="utf-8",
+    )
+    loaded = load_spec(spec)
+    result = run_sweep(loaded, folder / "out", workers=1, keep_logs=True, progress=False)
+    assert result.statuses == {"complete": 2}
+    for case, target in zip(loaded.cases, (0.5, 1.2)):
+        (saved,) = (folder / "out").rglob(f"*{case.key}*/log.npz")
+        logged = np.load(saved)
+        np.testing.assert_allclose(logged["omega"], [_elbow(target)(q) for q in logged["q"]])
+
+
 def test_a_sweep_refuses_a_criterion_before_any_case_runs(folder):
     spec = folder / "spec.toml"
     spec.write_text('[sweep]\n"strategy.criterion" = ["crit.py:ElbowAt", "crit.py:Elbow"]\n')
@@ -314,6 +332,20 @@ def test_an_instance_gets_the_gains_and_guard_its_built_in_twin_gets():
     assert mine.controller.gains.to_dict() == built_in.controller.gains.to_dict()
     assert mine.task.scale == built_in.task.scale
     assert mine.task.criterion.to_dict() == built_in.task.criterion.to_dict()
+
+
+def test_the_api_checks_an_instance_as_a_file_criterion_is_checked():
+    class Steep(Elbow):
+        def gradient(self, q):
+            return 2.0 * super().gradient(q)
+
+    scenario = default_scenario().with_strategy("augmented")
+    scenario.prepare(criterion=Elbow(1.2))  # its twin with its own gradient passes
+    message = (
+        r"^strategy\.criterion: Steep: its gradient disagrees .* at joint 'joint2' it gives -0\.6"
+    )
+    with pytest.raises(ConfigurationError, match=message):
+        scenario.prepare(criterion=Steep(1.2))
 
 
 def test_the_api_refuses_what_is_not_a_criterion():
@@ -402,6 +434,25 @@ def test_a_check_passes_real_smooth_criteria_off_zero_and_far_from_it():
 
     for scale in (1e-6, 1.0, 1e4):
         check_criterion(Smooth(scale), q0, ("a", "b", "c"))  # no exception
+
+    class Barrier(RedundancyCriterion):  # exp((q₁ − 0.23)/0.01): steep past 0.23 rad
+        def value(self, q):
+            return float(np.exp((q[0] - 0.23) / 0.01))
+
+        def gradient(self, q):
+            return np.array([np.exp((q[0] - 0.23) / 0.01) / 0.01, 0.0, 0.0])
+
+    check_criterion(Barrier(), q0, ("a", "b", "c"))  # Ω ≈ 1e3, ∇Ω ≈ 1e5: the differences are
+    # off by ~2e-4 (their O(h²) error), within 1e-4·(1 + max|g|), not within an absolute 1e-4
+
+    class Offset(RedundancyCriterion):  # ½qᵀq from a large reference: the quotient's rounding
+        def value(self, q):
+            return 1e7 + 0.5 * float(q @ q)
+
+        def gradient(self, q):
+            return q.copy()
+
+    check_criterion(Offset(), np.array([0.3, -0.2, 0.5]), ("a", "b", "c"))  # rounding ~2e-3
 
     class Off(Smooth):  # 10 % too steep along the first joint: past 1e-4·(1 + max|g| = 48)
         def gradient(self, q):
