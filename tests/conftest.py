@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import re
 import tempfile
 from pathlib import Path
 
@@ -30,6 +31,16 @@ def random_arm(seed: int, joints: int, orientation: str = "none") -> Robot:
     urdf.write_text(random_arm_urdf(seed, joints), encoding="utf-8")
     start = 0.4 * np.cos(np.arange(1.0, joints + 1.0))
     return Robot(urdf, tool_frame="tool", axes="xyz", orientation=orientation, start_posture=start)
+
+
+def weak_random_arm(folder: Path) -> Path:
+    """Random arm 3 with 4 joints and every effort limit cut to 2 % (too weak to hold itself in
+    most postures), written to ``folder / "weak.urdf"``."""
+    text = random_arm_urdf(3, joints=4)
+    weak = re.sub(r'effort="([\d.]+)"', lambda m: f'effort="{float(m.group(1)) * 0.02:.4f}"', text)
+    path = folder / "weak.urdf"
+    path.write_text(weak, encoding="utf-8")
+    return path
 
 
 @pytest.fixture

@@ -7,13 +7,13 @@ torque from a finite difference of the potential energy, a workspace sampled on 
 
 from __future__ import annotations
 
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import weak_random_arm
 from test_zero_tuning import potential_energy_gravity
 
 from nnac import (
@@ -33,7 +33,6 @@ from nnac import (
     TrajectoryError,
     WeightsMismatchError,
 )
-from nnac.model.collection import random_arm_urdf
 from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import default_scenario
 from nnac.trajectories import Circle
@@ -159,10 +158,7 @@ def test_a_q0_beyond_a_limit_names_the_joint_the_value_and_the_urdf_limit(value,
 
 
 def test_a_joint_too_weak_for_gravity_carries_its_torque_and_its_effort_limit(tmp_path):
-    text = random_arm_urdf(3, joints=4)
-    weak = re.sub(r'effort="([\d.]+)"', lambda m: f'effort="{float(m.group(1)) * 0.02:.4f}"', text)
-    path = tmp_path / "weak.urdf"
-    path.write_text(weak)
+    path = weak_random_arm(tmp_path)
     robot = Robot(path, tool_frame="tool", axes="xyz")
     q0 = np.array([0.3, 0.8, -0.6, 0.4])
     with pytest.raises(EffortLimitError) as caught:

@@ -14,11 +14,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import weak_random_arm
 
 from nnac import ConfigurationError, Robot
 from nnac.app.cli import main
 from nnac.exceptions import NnacWarning, SimulationDivergedError
-from nnac.model.collection import example_robot_data_arms, random_arm_urdf, random_arms
+from nnac.model.collection import example_robot_data_arms, random_arms
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario
@@ -132,10 +133,7 @@ def potential_energy_gravity(robot: Robot, q: np.ndarray, step: float = 1e-6) ->
 
 
 def test_an_arm_too_weak_to_hold_itself_is_refused_before_simulating(tmp_path):
-    text = random_arm_urdf(3, joints=4)
-    weak = re.sub(r'effort="([\d.]+)"', lambda m: f'effort="{float(m.group(1)) * 0.02:.4f}"', text)
-    path = tmp_path / "weak.urdf"
-    path.write_text(weak)
+    path = weak_random_arm(tmp_path)
     robot = Robot(path, tool_frame="tool", axes="xyz")
     q0 = [0.3, 0.8, -0.6, 0.4]
     expected = np.abs(potential_energy_gravity(robot, np.array(q0))) / robot.effort_limits
@@ -365,13 +363,7 @@ def test_a_frame_named_like_a_joint_is_the_link():
 
 
 def test_an_arm_that_holds_itself_only_where_it_cannot_move_is_refused(tmp_path, capsys):
-    weak = re.sub(
-        r'effort="([\d.]+)"',
-        lambda m: f'effort="{float(m.group(1)) * 0.02:.4f}"',
-        random_arm_urdf(3, joints=4),
-    )
-    path = tmp_path / "weak.urdf"
-    path.write_text(weak)
+    path = weak_random_arm(tmp_path)
     assert main(["run", "--urdf", str(path), "--tool", "tool", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err
     found = re.search(r"joint '(\w+)' needs (\d+) % of its effort limit", err)
