@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import atexit
 import functools
 import re
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -27,7 +29,9 @@ def random_arm(seed: int, joints: int, orientation: str = "none") -> Robot:
     """Random arm ``seed`` of the collection with ``joints`` joints, task xyz (and ``orientation``),
     loaded once (its URDF written to a folder of its own). Its start posture is given, 0.4 cos(k)
     rad for joint k = 1…n (inside every random arm's limits), not searched for (a minute)."""
-    urdf = Path(tempfile.mkdtemp(prefix="nnac-random-arm-")) / f"random_{seed}_{joints}.urdf"
+    folder = Path(tempfile.mkdtemp(prefix="nnac-random-arm-"))
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)  # the suite leaves no folder behind
+    urdf = folder / f"random_{seed}_{joints}.urdf"
     urdf.write_text(random_arm_urdf(seed, joints), encoding="utf-8")
     start = 0.4 * np.cos(np.arange(1.0, joints + 1.0))
     return Robot(urdf, tool_frame="tool", axes="xyz", orientation=orientation, start_posture=start)
