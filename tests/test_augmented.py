@@ -13,10 +13,11 @@ import pytest
 from conftest import load_robot, random_arm, random_configuration
 
 from nnac import ConfigurationError, Robot
+from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import default_scenario
 from nnac.tasks.augmented import AugmentedTask, NullSpace, criterion_h, h_jacobian
 from nnac.tasks.cartesian import CartesianTask
-from nnac.tasks.criteria import JointDisplacement, RestPosture
+from nnac.tasks.criteria import JointDisplacement, LimitGuard, RedundancyCriterion, RestPosture
 from nnac.trajectories import Circle, ConstantOrientation, MinimumJerkLine, PoseTrajectory
 
 
@@ -304,3 +305,85 @@ def test_per_row_gains_of_an_augmented_task_list_its_tool_rows(planar3r):
         NeuralAdaptiveController(NeuralGains(kv=(20.0, 15.0, 1.0))).reset(task, 1e-3)
     with pytest.raises(ConfigurationError, match=r"h_kv: has 2 rows but there are 1 h rows"):
         NeuralAdaptiveController(NeuralGains(h_kv=(3.0, 1.0))).reset(task, 1e-3)
+
+
+class _CountedRest(RestPosture):
+    """The rest posture with its own Hessian hidden and its calls counted."""
+
+    hessian = RedundancyCriterion.hessian  # the base class's central differences
+
+    def __init__(self, rest, weights):
+        super().__init__(rest, weights)
+        self.calls = {"gradient": 0, "hessian": 0}
+
+    def gradient(self, q):
+        self.calls["gradient"] += 1
+        return super().gradient(q)
+
+
+def _panda_tasks(criterion):
+    panda = load_robot("panda")
+    cartesian = CartesianTask(
+        panda, Circle.starting_at(panda.position(panda.start_posture), 0.1, 5)
+    )
+    return panda, AugmentedTask(cartesian, criterion)
+
+
+def test_a_criterion_without_a_hessian_costs_two_gradient_calls_per_null_space_direction(rng):
+    panda = load_robot("panda")
+    counted = _CountedRest(panda.start_posture + 0.2, np.linspace(1.0, 2.0, panda.n))
+    _, task = _panda_tasks(counted)
+    assert not counted.exact_hessian and task.redundancy == 4
+    task.reset(panda.start_posture)
+    for _ in range(5):
+        before = dict(counted.calls)
+        task.measure(panda.start_posture + 0.05 * rng.normal(size=panda.n))
+        assert counted.calls["gradient"] - before["gradient"] == 1 + 2 * task.redundancy
+        assert counted.calls["hessian"] == before["hessian"]  # no full Hessian, 2n calls
+
+
+def test_the_null_space_route_gives_the_j_e_of_the_exact_hessian(rng):
+    panda = load_robot("panda")
+    rest, weights = panda.start_posture + 0.2, np.linspace(1.0, 2.0, panda.n)
+    _, exact = _panda_tasks(RestPosture(rest, weights))
+    _, projected = _panda_tasks(_CountedRest(rest, weights))
+    q = panda.start_posture.copy()
+    exact.reset(q)
+    projected.reset(q)
+    for _ in range(20):  # the first step on numpy's path, the later ones compiled
+        q = q + 0.02 * rng.normal(size=panda.n)
+        (x_a, j_a), (x_b, j_b) = exact.measure(q), projected.measure(q)
+        np.testing.assert_allclose(x_b, x_a, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(j_b, j_a, rtol=0, atol=1e-7 * np.abs(j_a).max())
+
+
+def test_hessian_along_is_the_hessian_times_the_directions(rng):
+    panda = load_robot("panda")
+    rest, weights = panda.start_posture + 0.2, np.linspace(1.0, 2.0, panda.n)
+    directions = np.linalg.qr(rng.normal(size=(panda.n, 3)))[0]
+    near_limit = panda.upper_limits - 0.05 * (panda.upper_limits - panda.lower_limits)
+    guards = (panda.lower_limits, panda.upper_limits, panda.start_posture, 0.3)
+    pairs = [
+        (RestPosture(rest, weights), _CountedRest(rest, weights)),
+        (
+            LimitGuard(RestPosture(rest, weights), *guards),
+            LimitGuard(_CountedRest(rest, weights), *guards),
+        ),
+    ]
+    for exact, differenced in pairs:
+        assert exact.exact_hessian and not differenced.exact_hessian
+        for q in (panda.start_posture, near_limit):
+            expected = exact.hessian(q) @ directions  # the analytic Hessian, guard included
+            np.testing.assert_allclose(exact.hessian_along(q, directions), expected, atol=1e-12)
+            np.testing.assert_allclose(differenced.hessian_along(q, directions), expected,
+                                       atol=1e-6)  # fmt: skip
+
+
+def test_a_run_says_what_a_criterion_without_a_hessian_costs():
+    panda_scenario = scenario_for("panda")
+    panda = load_robot("panda")
+    counted = _CountedRest(panda.start_posture, np.ones(panda.n))
+    notes = panda_scenario.prepare(criterion=counted).notes
+    assert any("_CountedRest has no hessian(q)" in note and "8 gradient calls a step" in note
+               for note in notes)  # fmt: skip
+    assert not any("no hessian(q)" in note for note in panda_scenario.prepare().notes)

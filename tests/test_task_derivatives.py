@@ -70,9 +70,28 @@ def arm(name: str, variant: str) -> Robot:
     return Robot.load(name, orientation=orientation)
 
 
+class GradientOnly(RedundancyCriterion):
+    """Ω = Σ (q_k − r_k)⁴/4 + (q₁ − r₁)(q₂ − r₂): no Hessian of its own, coupled joints (the
+    augmented task differentiates its gradient along the null space)."""
+
+    def __init__(self, n: int):
+        self.rest = np.linspace(0.3, -0.2, n)
+
+    def value(self, q):
+        d = np.asarray(q) - self.rest
+        return float(np.sum(d**4) / 4 + d[0] * d[1])
+
+    def gradient(self, q):
+        d = np.asarray(q) - self.rest
+        gradient = d**3
+        gradient[0] += d[1]
+        gradient[1] += d[0]
+        return gradient
+
+
 def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
     """Every shipped criterion, sized for ``robot`` (the guard with wide zones, so that some
-    postures are inside one)."""
+    postures are inside one), and one without a Hessian, alone and guarded."""
     n, lower, upper = robot.n, robot.lower_limits, robot.upper_limits
     rest = RestPosture(np.linspace(-0.4, 0.6, n), np.linspace(1.0, 2.0, n))
     return {
@@ -80,6 +99,10 @@ def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
         "rest_posture": rest,
         "joint_limits": JointLimits(lower, upper),
         "limit_guard": LimitGuard(rest, lower, upper, robot.start_posture, 0.3),
+        "gradient_only": GradientOnly(n),
+        "guarded_gradient_only": LimitGuard(
+            GradientOnly(n), lower, upper, robot.start_posture, 0.3
+        ),
     }
 
 
@@ -111,7 +134,7 @@ CASES += [
 CASES += [
     (name, variant, "rest_posture") for name in ("panda", "random") for variant in ("pose", "axis")
 ]
-CASES += [("panda", "axis", "limit_guard")]
+CASES += [("panda", "axis", "limit_guard"), ("panda", "pose", "gradient_only")]
 
 
 def _id(case) -> str:
@@ -196,4 +219,4 @@ def test_every_task_class_and_criterion_nnac_ships_has_a_case():
         c for c in _subclasses(RedundancyCriterion) if c.__module__.startswith("nnac.")
     }
     covered = {type(criteria(load_robot("planar3r"))[c]) for _, _, c in CASES if c is not None}
-    assert covered == criterion_classes, criterion_classes - covered
+    assert covered - {GradientOnly} == criterion_classes, criterion_classes - covered

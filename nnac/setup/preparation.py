@@ -343,7 +343,21 @@ def _notes(prepared: PreparedRun) -> list[str]:
                 f"{prepared.task.scale:.3g}"
             )
         notes.append(text + f"; λ·dt = {report['loop_rate_dt']:.2g}")
+    if isinstance(prepared.task, AugmentedTask) and not prepared.task.criterion.exact_hessian:
+        notes.append(_finite_difference_note(prepared.task))
     return notes
+
+
+def _finite_difference_note(task: AugmentedTask) -> str:
+    """What a criterion without a Hessian of its own costs each step, in gradient calls."""
+    criterion = task.criterion
+    name = type(getattr(criterion, "base", criterion)).__name__  # the guard's base: the user's
+    r = task.redundancy
+    return (
+        f"criterion {name} has no hessian(q) of its own: J_h differentiates its gradient along "
+        f"the {r} null-space direction{'s' if r > 1 else ''}, {2 * r} gradient calls a step "
+        "besides the one h needs (a hessian(q) method removes them)"
+    )
 
 
 def _span(values: np.ndarray) -> str:

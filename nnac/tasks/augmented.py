@@ -15,6 +15,11 @@ Two details decide whether this works:
 * **The exact J_h.** ∂N/∂q is not zero. For the aligned basis ∂N/∂q_k = −J⁺ (∂J/∂q_k) N, hence
   J_h e_k = Nᵀ ∇²Ω e_k − Nᵀ (∂J/∂q_k)ᵀ (J⁺)ᵀ ∇Ω, with ∂J/∂q_k exact from Pinocchio and J⁺ from the
   same SVD (no matrix is inverted).
+
+J_h needs ∇²Ω only as Nᵀ∇²Ω = (∇²Ω N)ᵀ. A criterion without a Hessian of its own
+(:attr:`~nnac.tasks.criteria.RedundancyCriterion.exact_hessian` false) is therefore differentiated
+along the n − m columns of N only, 2(n − m) gradient calls a step, after the basis is known: the
+transport term is computed with a zero Hessian, then (∇²Ω N)ᵀ is added.
 """
 
 from __future__ import annotations
@@ -145,6 +150,8 @@ class AugmentedTask(Task):
         self.relative_rows = cartesian.relative_rows
         self._previous: np.ndarray | None = None
         self._log = np.zeros(self.redundancy + 1)
+        self._exact_hessian = bool(criterion.exact_hessian)
+        self._zero_hessian = np.zeros((robot.n, robot.n))
 
     def reset(self, q0: np.ndarray) -> None:
         """Check the criterion and J at q0, and forget the previous null-space basis.
@@ -213,22 +220,37 @@ class AugmentedTask(Task):
                 np.ascontiguousarray(self._previous), self.scale, SINGULAR_TOLERANCE,
             )  # fmt: skip
             if status == ALIGNED:
+                self._add_projected_hessian(j_e, q, basis)
                 return x_e, j_e, basis, h
         null_space = NullSpace(jacobian, self._previous, q)  # raises for a singular J
         h = criterion_h(self.criterion, null_space.basis, q, gradient)
         j_h = h_jacobian(self.criterion, null_space, derivatives, q, gradient, hessian)
         x_e = np.concatenate([x, self.scale * h])
-        return x_e, np.vstack([jacobian, self.scale * j_h]), null_space.basis, h
+        j_e = np.vstack([jacobian, self.scale * j_h])
+        self._add_projected_hessian(j_e, q, null_space.basis)
+        return x_e, j_e, null_space.basis, h
+
+    def _add_projected_hessian(self, j_e: np.ndarray, q: np.ndarray, basis: np.ndarray) -> None:
+        """Where the criterion has no Hessian of its own, J_h was computed with a zero one: add
+        c·(∇²Ω N)ᵀ to the h rows of J_e (n, n) in place, from 2(n − m) gradient calls."""
+        if self._exact_hessian:
+            return
+        along = self.criterion.hessian_along(q, basis)  # (n, n − m)
+        j_e[self.tool_dimension :] += self.scale * along.T
 
     def _criterion_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """∇Ω(q) (n,) and ∇²Ω(q) (n, n) as C-contiguous float64.
+        """∇Ω(q) (n,) and ∇²Ω(q) (n, n) as C-contiguous float64; zeros for ∇²Ω where the
+        criterion has no Hessian of its own (:meth:`_add_projected_hessian` adds it along N).
 
         Raises:
             ConfigurationError: a criterion whose gradient or Hessian has the wrong shape.
         """
         n = self.dimension
         gradient = np.ascontiguousarray(self.criterion.gradient(q), dtype=np.float64)
-        hessian = np.ascontiguousarray(self.criterion.hessian(q), dtype=np.float64)
+        if self._exact_hessian:
+            hessian = np.ascontiguousarray(self.criterion.hessian(q), dtype=np.float64)
+        else:  # along the null space only, once the basis is known
+            hessian = self._zero_hessian
         if gradient.shape != (n,) or hessian.shape != (n, n):
             raise ConfigurationError(
                 type(self.criterion).__name__,

@@ -3,7 +3,10 @@
 Strategy 2 drives h = Nᵀ∇Ω(q) to zero, which makes the redundant joints minimise Ω while the tool
 tracks. A criterion needs only :meth:`RedundancyCriterion.value` and
 :meth:`RedundancyCriterion.gradient`; :meth:`RedundancyCriterion.hessian` defaults to central
-differences of the gradient, and a subclass overrides it where it has the exact one.
+differences of the gradient, and a subclass overrides it where it has the exact one. J_h needs the
+Hessian only along the null space, ∇²Ω N (n × (n − m)), so a criterion without its own Hessian
+costs the augmented task 2(n − m) gradient calls a step (:meth:`RedundancyCriterion.hessian_along`),
+not the 2n of a full central-difference Hessian.
 """
 
 from __future__ import annotations
@@ -52,6 +55,27 @@ class RedundancyCriterion(ABC):
             columns.append((self.gradient(q + dq) - self.gradient(q - dq)) / (2 * HESSIAN_STEP))
         hessian = np.stack(columns, axis=1)
         return 0.5 * (hessian + hessian.T)
+
+    @property
+    def exact_hessian(self) -> bool:
+        """Whether :meth:`hessian` is the criterion's own, not central differences of the gradient."""
+        return type(self).hessian is not RedundancyCriterion.hessian
+
+    def hessian_along(self, q: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """∇²Ω(q) D for the columns of D (n, r), shape (n, r): the Hessian times D where the
+        criterion has its own (:attr:`exact_hessian`), else central differences of the gradient
+        along each column, 2r gradient calls (steps of :data:`HESSIAN_STEP` times each column)."""
+        q = np.asarray(q, dtype=float)
+        directions = np.asarray(directions, dtype=float)
+        if self.exact_hessian:
+            return np.asarray(self.hessian(q), dtype=float) @ directions
+        along = np.empty(directions.shape)
+        for a in range(directions.shape[1]):
+            step = HESSIAN_STEP * directions[:, a]
+            plus = np.asarray(self.gradient(q + step), dtype=float)
+            minus = np.asarray(self.gradient(q - step), dtype=float)
+            along[:, a] = (plus - minus) / (2 * HESSIAN_STEP)
+        return along
 
     def check(self, q: np.ndarray) -> None:
         """Check that this criterion fits an arm at q: its size, and a finite gradient of shape (n,).

@@ -131,6 +131,21 @@ class LimitGuard(RedundancyCriterion):
             hessian.reshape(-1)[:: self.n + 1] += self._scale * depths[0]  # the GIL every step
         return hessian
 
+    @property
+    def exact_hessian(self) -> bool:
+        """The guard's Hessian is exact; the whole one is as exact as the base's."""
+        return self.base.exact_hessian
+
+    def hessian_along(self, q: np.ndarray, directions: np.ndarray) -> np.ndarray:
+        """∇²Ω(q) D, (n, r): the base's along D (its differences where it has no Hessian of its
+        own) plus the guard's diagonal, exact."""
+        directions = np.asarray(directions, dtype=float)
+        along = np.array(self.base.hessian_along(q, directions), dtype=float)
+        depths = self._depths(q)
+        if depths is not None:
+            along += (self._scale * depths[0])[:, None] * directions
+        return along
+
     def to_dict(self) -> dict:
         return {
             "kind": "limit_guard",
