@@ -36,7 +36,7 @@ class ElbowAt(RedundancyCriterion):
         return gradient
 
     def hessian(self, q: np.ndarray) -> np.ndarray:
-        # exact and cheap: the default, differences of the gradient, costs 2n calls every step
+        # exact and cheap: without it, J_h differentiates the gradient, 2(n − m) calls a step
         hessian = np.zeros((q.size, q.size))
         hessian[1, 1] = 1.0
         return hessian
