@@ -30,6 +30,7 @@ below any sign or term gone wrong (an error of order 1).
 from __future__ import annotations
 
 import functools
+import inspect
 
 import numpy as np
 import pinocchio as pin
@@ -40,11 +41,13 @@ from nnac import Robot
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import (
+    ArmCriterion,
     JointDisplacement,
     JointLimits,
     LimitGuard,
     RedundancyCriterion,
     RestPosture,
+    WeightedSum,
 )
 from nnac.trajectories import ConstantOrientation, MinimumJerkLine, PoseTrajectory
 
@@ -89,6 +92,22 @@ class GradientOnly(RedundancyCriterion):
         return gradient
 
 
+class ElbowHeight(ArmCriterion):
+    """Ω = ½ (z of the middle joint's origin − 0.3)²: reads the arm (a point's placement and its
+    Jacobian from the pass's data), no Hessian of its own (differenced through passes)."""
+
+    def __init__(self, robot: Robot):
+        super().__init__(robot.task_kinematics)
+        self.joint = 1 + robot.n // 2
+
+    def value_at(self, arm):
+        return 0.5 * (arm.data.oMi[self.joint].translation[2] - 0.3) ** 2
+
+    def gradient_at(self, arm):
+        point = arm.data.oMi[self.joint].translation
+        return (point[2] - 0.3) * arm.point_jacobian(self.joint, point)[2]
+
+
 def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
     """Every shipped criterion, sized for ``robot`` (the guard with wide zones, so that some
     postures are inside one), and one without a Hessian, alone and guarded."""
@@ -102,6 +121,14 @@ def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
         "gradient_only": GradientOnly(n),
         "guarded_gradient_only": LimitGuard(
             GradientOnly(n), lower, upper, robot.start_posture, 0.3
+        ),
+        "weighted_sum": WeightedSum([rest, GradientOnly(n)], [1.0, 0.5]),
+        "arm_gradient_only": LimitGuard(
+            WeightedSum([rest, ElbowHeight(robot)], [1.0, 2.0]),
+            lower,
+            upper,
+            robot.start_posture,
+            0.3,
         ),
     }
 
@@ -216,7 +243,23 @@ def test_every_task_class_and_criterion_nnac_ships_has_a_case():
     variants = {robot_variant for _, robot_variant, criterion in CASES if criterion is None}
     assert variants == set(VARIANTS)
     criterion_classes = {
-        c for c in _subclasses(RedundancyCriterion) if c.__module__.startswith("nnac.")
+        c
+        for c in _subclasses(RedundancyCriterion)
+        if c.__module__.startswith("nnac.") and not inspect.isabstract(c)
     }
-    covered = {type(criteria(load_robot("planar3r"))[c]) for _, _, c in CASES if c is not None}
-    assert covered - {GradientOnly} == criterion_classes, criterion_classes - covered
+    covered = set()
+    for _, _, name in CASES:
+        if name is not None:
+            covered |= _classes_in(criteria(load_robot("planar3r"))[name])
+    assert covered - {GradientOnly, ElbowHeight} == criterion_classes, criterion_classes - covered
+
+
+def _classes_in(criterion) -> set[type]:
+    """The criterion's class and those of the criteria it is made of (a guard's base, a sum's
+    terms)."""
+    inner = [getattr(criterion, "base", None), *getattr(criterion, "terms", ())]
+    found = {type(criterion)}
+    for part in inner:
+        if part is not None:
+            found |= _classes_in(part)
+    return found

@@ -46,14 +46,14 @@ def _lock(text: str) -> tuple[str, float]:
 
 def _criterion(text: str) -> str:
     """A built-in criterion's name, or ``module:Class`` / ``file.py:Class`` (a relative file made
-    absolute against the working directory)."""
-    if text in CRITERIA:
-        return text
-    if is_user_name(text):
+    absolute against the working directory), or a sum of them joined by ``+``."""
+    parts = text.split("+")
+    if all(part in CRITERIA or is_user_name(part) for part in parts):
         return resolved_spec(text, Path.cwd())
+    bad = next(part for part in parts if not (part in CRITERIA or is_user_name(part)))
     raise argparse.ArgumentTypeError(
-        f"unknown criterion {text!r}; valid: {', '.join(CRITERIA)}, or your own class as "
-        "module:Class or path/to/file.py:Class"
+        f"unknown criterion {bad[:200]!r}; valid: {', '.join(CRITERIA)}, or your own class as "
+        "module:Class or path/to/file.py:Class, or a sum of them such as rest_posture+clearance"
     )
 
 

@@ -76,6 +76,12 @@ class HessianLayout:
                 self.layout = layout
                 return
 
+    def on(self, data) -> HessianLayout:
+        """The same model, frame and layout (found already, or on first use) with another data."""
+        other = HessianLayout(self.model, data, self.frame)
+        other.layout = self.layout
+        return other
+
     def derivatives(self, q: np.ndarray, rows: RowSelection | None = None) -> np.ndarray:
         """∂J/∂q_k of the frame's ``LOCAL_WORLD_ALIGNED`` Jacobian for every k, (n, 6, n), or only
         its ``rows``, (n, len(rows), n)."""

@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from nnac.exceptions import ConfigurationError, JointLimitError, ShapeError
 from nnac.model import approach_axis
+from nnac.model.arm_state import ArmState, strict_ancestry
 from nnac.model.jacobian_derivatives import HessianLayout
 from nnac.model.orientation import ORIENTATIONS, rotation_difference
 from nnac.model.row_selection import RowSelection
@@ -94,6 +95,7 @@ class TaskKinematics:
         self.axis_frame: np.ndarray | None = None
         self.choosing = False
         self._hessians: HessianLayout | None = None
+        self._ancestry: np.ndarray | None = None
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
@@ -224,6 +226,49 @@ class TaskKinematics:
         jacobian = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA)
         x, jacobian = self._task_rows(data.oMf[self.tool_frame_id], jacobian.reshape(6, self.n))
         return x, jacobian, derivatives
+
+    def state_after_pass(self, q, x, jacobian, derivatives) -> ArmState:
+        """The :class:`~nnac.model.arm_state.ArmState` of the pass :meth:`kinematics_and_derivatives`
+        just made at q, with its x, J and ∂J/∂q: the joint placements and Jacobians it left are
+        read, not recomputed (where the derivatives came from n passes, one pass of the joint
+        Jacobians at q is made)."""
+        data = self._hessians.data
+        if self._hessians.layout == "n-pass":
+            pin.computeJointJacobians(self.model, data, q)
+        return ArmState(q, x, jacobian, derivatives, self.position_rows, self.model, data,
+                        self.ancestry, self.tool_frame_id)  # fmt: skip
+
+    def arm_state(self, q: np.ndarray, data: pin.Data) -> ArmState:
+        """The :class:`~nnac.model.arm_state.ArmState` at q from a pass of its own in ``data`` (a
+        data of :attr:`model` that the caller owns; the task's own data is left as it is)."""
+        q = np.asarray(q, dtype=float)
+        if self._hessians is None:
+            self._hessians = HessianLayout(self.model, self.model.createData(), self.tool_frame_id)
+        hessians = self._hessians.on(data)
+        frame = hessians.derivatives(q)  # (n, 6, n)
+        if hessians.layout == "n-pass":  # its passes leave no Jacobian at q behind
+            pin.computeJointJacobians(self.model, data, q)
+            pin.updateFramePlacements(self.model, data)
+        self._hessians.layout = hessians.layout
+        placement = data.oMf[self.tool_frame_id]
+        whole = pin.getFrameJacobian(self.model, data, self.tool_frame_id, _LWA).reshape(6, self.n)
+        x, jacobian = self._task_rows(placement, whole)
+        if self.orientation == "axis":
+            rotation = placement.rotation.copy()
+            rows = approach_axis.derivative_rows(rotation, whole[3:], frame[:, 3:, :],
+                                                 self._chart(rotation))  # fmt: skip
+            derivatives = np.concatenate([frame[:, :3, :], rows], axis=1)
+        else:
+            derivatives = np.ascontiguousarray(self._task_rows_of.take(frame, axis=1))
+        return ArmState(q, x, jacobian, derivatives, self.position_rows, self.model, data,
+                        self.ancestry, self.tool_frame_id)  # fmt: skip
+
+    @property
+    def ancestry(self) -> np.ndarray:
+        """:func:`~nnac.model.arm_state.strict_ancestry` of the arm's joints, (n, n)."""
+        if self._ancestry is None:
+            self._ancestry = strict_ancestry(self.model)
+        return self._ancestry
 
     def _task_derivatives(self, derivatives: np.ndarray) -> np.ndarray:
         """The axis task's rows of ∂J/∂q from the frame's (n, 6, n), from the Hessian's pass."""

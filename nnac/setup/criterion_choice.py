@@ -1,11 +1,13 @@
 """The strategy-2 criterion a scenario's ``[strategy]`` table asks for, built for one arm.
 
-``criterion`` is a built-in name (:data:`CRITERIA`), a user's class (``"module:Class"``,
-``"file.py:Class"``, :mod:`nnac.setup.criterion_loading`), either as a table with parameters
-(``{name = "rest_posture"}``, ``{name = "file.py:ElbowAt", target = 1.2}``), or, from Python, a
-:class:`~nnac.tasks.criteria.RedundancyCriterion` instance. A user's criterion is checked at the
-start (:mod:`nnac.setup.criterion_check`) and gets the same limit guard and derived gains as a
-built-in one.
+``criterion`` is a built-in name (:data:`CRITERIA`, :mod:`nnac.setup.built_in_criteria`), a user's
+class (``"module:Class"``, ``"file.py:Class"``, :mod:`nnac.setup.criterion_loading`), either as a
+table with parameters (``{name = "rest_posture"}``, ``{name = "file.py:ElbowAt", target = 1.2}``),
+a weighted sum of such terms (``"rest_posture+clearance"``, or a list
+``["rest_posture", {name = "clearance", weight = 2.0}]``, each table's ``weight`` 1 by default),
+or, from Python, a :class:`~nnac.tasks.criteria.RedundancyCriterion` instance. A user's criterion is
+checked at the start (:mod:`nnac.setup.criterion_check`) and gets the same limit guard and derived
+gains as a built-in one.
 """
 
 from __future__ import annotations
@@ -13,24 +15,54 @@ from __future__ import annotations
 import numpy as np
 
 from nnac.exceptions import ConfigurationError
+from nnac.setup.built_in_criteria import AUTO, BUILT_INS, CriterionContext
 from nnac.setup.criterion_check import check_criterion
-from nnac.setup.criterion_loading import WHERE, build, check_parameters, is_user_name, split_spec
-from nnac.setup.tuning import LIMIT_GUARD_SHARE, inertia_weights
-from nnac.tasks.criteria import (
-    JointDisplacement,
-    JointLimits,
-    LimitGuard,
-    RedundancyCriterion,
-    RestPosture,
+from nnac.setup.criterion_loading import (
+    MESSAGE_CHARS,
+    WHERE,
+    build,
+    check_parameters,
+    is_user_name,
+    split_spec,
 )
+from nnac.setup.tuning import LIMIT_GUARD_SHARE
+from nnac.tasks.criteria import LimitGuard, RedundancyCriterion, WeightedSum
 
-#: The criteria a scenario names, and the value that lets nnac choose (for any scenario key).
-CRITERIA = ("joint_displacement", "rest_posture", "joint_limits")
-AUTO = "auto"
-#: The parameters a built-in criterion's table takes (besides ``name``).
-BUILT_IN_PARAMETERS = {"joint_displacement": (), "rest_posture": ("rest", "weights"),
-                       "joint_limits": ()}  # fmt: skip
+#: The criteria a scenario names.
+CRITERIA = tuple(BUILT_INS)
+#: The key of a term's table that weighs it in a sum.
+WEIGHT = "weight"
 _VALID = f'valid: {", ".join(CRITERIA)}, or your own class as "module:Class" or "file.py:Class"'
+
+
+def terms_of(spec) -> list:
+    """The terms of a criterion entry: a list's items, a ``"a+b"`` string's parts, else the entry
+    itself as the one term.
+
+    Raises:
+        ConfigurationError: an empty list or an empty part.
+    """
+    if isinstance(spec, (list, tuple)):
+        if not spec:
+            raise ConfigurationError(WHERE, "an empty list names no criterion")
+        return list(spec)
+    if isinstance(spec, str) and "+" in spec:
+        parts = spec.split("+")
+        if all(part in CRITERIA or is_user_name(part) for part in parts):
+            return parts
+        if any(not part for part in parts):
+            raise ConfigurationError(WHERE, f"{spec[:MESSAGE_CHARS]!r} has an empty term")
+    return [spec]
+
+
+def _term(spec) -> tuple[str, dict, float]:
+    """A term's name, its parameters without ``weight``, and its weight."""
+    name, parameters = split_spec(spec)
+    weight = parameters.pop(WEIGHT, 1.0)
+    number = isinstance(weight, (int, float)) and not isinstance(weight, bool)
+    if not number or not (np.isfinite(weight) and weight > 0):
+        raise ConfigurationError(WHERE, f"{name}: weight must be a number > 0, got {weight!r}")
+    return name, parameters, float(weight)
 
 
 def check_spec(spec) -> None:
@@ -41,35 +73,42 @@ def check_spec(spec) -> None:
     Raises:
         ConfigurationError: one line saying which.
     """
-    if isinstance(spec, RedundancyCriterion):
-        return
-    name, parameters = split_spec(spec)
-    if name in CRITERIA:
-        _built_in_parameters(name, parameters)
-    elif is_user_name(name):
-        check_parameters(name, parameters)
-    else:
-        raise ConfigurationError(WHERE, f"unknown {name!r}; {_VALID}")
+    for term in terms_of(spec):
+        if isinstance(term, RedundancyCriterion):
+            continue
+        name, parameters, _ = _term(term)
+        if name in CRITERIA:
+            _built_in_parameters(name, parameters)
+        elif is_user_name(name):
+            check_parameters(name, parameters)
+        else:
+            raise ConfigurationError(WHERE, f"unknown {name[:MESSAGE_CHARS]!r}; {_VALID}")
 
 
 def _built_in_parameters(name: str, parameters: dict) -> None:
-    unknown = sorted(set(parameters) - set(BUILT_IN_PARAMETERS[name]))
+    takes = BUILT_INS[name].parameters
+    unknown = sorted(set(parameters) - set(takes))
     if unknown:
-        takes = ", ".join(BUILT_IN_PARAMETERS[name]) or "none"
+        listed = ", ".join((*takes, WEIGHT))
         raise ConfigurationError(
-            WHERE, f"{name} takes no parameter {unknown[0]!r} (its parameters: {takes})"
+            WHERE, f"{name} takes no parameter {unknown[0]!r} (its parameters: {listed})"
         )
 
 
 def described(strategy: dict) -> dict:
     """A ``[strategy]`` table that JSON takes: a criterion instance as its ``to_dict()``."""
     criterion = strategy.get("criterion")
-    if not isinstance(criterion, RedundancyCriterion):
-        return strategy
-    return {**strategy, "criterion": criterion.to_dict()}
+    if isinstance(criterion, RedundancyCriterion):
+        return {**strategy, "criterion": criterion.to_dict()}
+    if isinstance(criterion, (list, tuple)):
+        terms = [t.to_dict() if isinstance(t, RedundancyCriterion) else t for t in criterion]
+        return {**strategy, "criterion": terms}
+    return strategy
 
 
-def criterion_for(strategy: dict, auto_gains: bool, robot, q0: np.ndarray) -> RedundancyCriterion:
+def criterion_for(
+    strategy: dict, auto_gains: bool, robot, q0: np.ndarray, obstacles: tuple = ()
+) -> RedundancyCriterion:
     """Ω for ``robot`` from a ``[strategy]`` table (the paper's ½qᵀq by default), with a
     :class:`~nnac.tasks.criteria.LimitGuard` where ``limit_guard`` asks for one.
 
@@ -80,41 +119,41 @@ def criterion_for(strategy: dict, auto_gains: bool, robot, q0: np.ndarray) -> Re
             default to ``"auto"`` (√(M_jj/max M_kk) at q0, and a zone of
             :data:`nnac.setup.tuning.LIMIT_GUARD_SHARE`), else to 1 and no guard.
         q0: The start posture [rad], (n,): the rest posture's default and the guard's start.
+        obstacles: The scenario's obstacles (:class:`~nnac.model.obstacles.Obstacle`), for the
+            criteria that keep clear of them.
 
     Raises:
         ConfigurationError: an unknown criterion, a user's criterion that cannot be loaded or
             built or fails its check at q0 (:func:`nnac.setup.criterion_check.check_criterion`),
             or a ``limit_guard`` that is not a share in [0, 0.5] or ``"auto"``.
     """
-    base = _base(strategy, auto_gains, robot, q0)
+    context = CriterionContext(robot, q0, auto_gains, strategy, tuple(obstacles))
+    terms = terms_of(strategy.get("criterion", "joint_displacement"))
+    built = [_built_term(term, context) for term in terms]
+    if len(built) == 1 and built[0][1] == 1.0:
+        base = built[0][0]
+    else:
+        base = WeightedSum([criterion for criterion, _ in built], [w for _, w in built])
     share = _guard_share(strategy, auto_gains)
     if share == 0.0:
         return base
     return LimitGuard(base, robot.lower_limits, robot.upper_limits, q0, share)
 
 
-def _base(strategy: dict, auto_gains: bool, robot, q0: np.ndarray) -> RedundancyCriterion:
-    spec = strategy.get("criterion", "joint_displacement")
+def _built_term(spec, context: CriterionContext) -> tuple[RedundancyCriterion, float]:
+    robot, q0 = context.robot, context.q0
     if isinstance(spec, RedundancyCriterion):
         check_criterion(spec, q0, robot.joint_names)
-        return spec
-    name, parameters = split_spec(spec)
+        return spec, 1.0
+    name, parameters, weight = _term(spec)
     if is_user_name(name):
         criterion = build(name, parameters, robot, q0)
         check_criterion(criterion, q0, robot.joint_names, name)
-        return criterion
-    check_spec(spec)
-    if name == "joint_displacement":
-        return JointDisplacement()
-    if name == "rest_posture":
-        options = {**strategy, **parameters}
-        rest = options.get("rest")
-        rest = q0 if rest is None else rest
-        weights = options.get("weights", AUTO if auto_gains else 1.0)
-        if isinstance(weights, str) and weights == AUTO:
-            weights = inertia_weights(robot, q0)
-        return RestPosture(rest, weights)
-    return JointLimits.from_robot(robot)
+        return criterion, weight
+    if name not in CRITERIA:
+        raise ConfigurationError(WHERE, f"unknown {name[:MESSAGE_CHARS]!r}; {_VALID}")
+    _built_in_parameters(name, parameters)
+    return BUILT_INS[name].build(context, parameters), weight
 
 
 def _guard_share(strategy: dict, auto_gains: bool) -> float:

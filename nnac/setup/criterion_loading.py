@@ -76,8 +76,17 @@ def _is_file(where: str) -> bool:
 
 
 def resolved_spec(spec, folder: str | Path):
-    """``spec`` (a criterion entry: a name or a table) with a relative ``file.py:Class`` path made
-    absolute against ``folder``; anything else unchanged (its errors are reported where it is used)."""
+    """``spec`` (a criterion entry: a name, a table, a ``"a+b"`` sum or a list of terms) with each
+    relative ``file.py:Class`` path made absolute against ``folder``; anything else unchanged (its
+    errors are reported where it is used)."""
+    if isinstance(spec, list):
+        return [resolved_spec(term, folder) for term in spec]
+    if isinstance(spec, str) and "+" in spec and ".py:" in spec:
+        return "+".join(_resolved_term(part, folder) for part in spec.split("+"))
+    return _resolved_term(spec, folder)
+
+
+def _resolved_term(spec, folder: str | Path):
     name = spec.get("name") if isinstance(spec, dict) else spec
     if not isinstance(name, str) or not is_user_name(name):
         return spec

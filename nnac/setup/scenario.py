@@ -95,6 +95,7 @@ import numpy as np
 from nnac.checks import check_keys
 from nnac.control.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
 from nnac.exceptions import ConfigurationError, TrajectoryError
+from nnac.model.obstacles import Obstacle
 from nnac.model.robot import Robot
 from nnac.model.robot_cache import load_robot
 from nnac.setup.criterion_choice import AUTO, criterion_for, described
@@ -159,6 +160,8 @@ class Scenario:
             (:meth:`network_shape`).
         adaptation: False sets every Γ to 0 (weights frozen, networks at zero output).
         backend: ``"compiled"`` or ``"numpy"``.
+        obstacles: Fixed obstacles in the world (:class:`~nnac.model.obstacles.Obstacle`), for the
+            criteria that keep the arm clear of them (``clearance``) and the viewer.
     """
 
     robot_name: str = "planar3r"
@@ -187,6 +190,7 @@ class Scenario:
     input_bias: bool | str = AUTO
     adaptation: bool = True
     backend: str = "compiled"
+    obstacles: tuple[Obstacle, ...] = ()
 
     # ------------------------------------------------------------------ the pieces
 
@@ -253,7 +257,7 @@ class Scenario:
         """The strategy-2 criterion Ω for ``robot`` at the start q0 [rad] (default: this scenario's
         start): see :func:`nnac.setup.criterion_choice.criterion_for`."""
         q0 = self.initial_configuration(robot) if q0 is None else q0
-        return criterion_for(self.strategy, self.gain_mode == AUTO, robot, q0)
+        return criterion_for(self.strategy, self.gain_mode == AUTO, robot, q0, self.obstacles)
 
     @property
     def strategy_kind(self) -> str:
@@ -377,6 +381,7 @@ class Scenario:
             "input_bias": self.input_bias,
             "adaptation": self.adaptation,
             "backend": self.backend,
+            **({"obstacles": [o.to_dict() for o in self.obstacles]} if self.obstacles else {}),
         }
 
 

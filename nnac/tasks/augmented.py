@@ -20,6 +20,10 @@ J_h needs ∇²Ω only as Nᵀ∇²Ω = (∇²Ω N)ᵀ. A criterion without a He
 (:attr:`~nnac.tasks.criteria.RedundancyCriterion.exact_hessian` false) is therefore differentiated
 along the n − m columns of N only, 2(n − m) gradient calls a step, after the basis is known: the
 transport term is computed with a zero Hessian, then (∇²Ω N)ᵀ is added.
+
+A criterion that reads the arm (:attr:`~nnac.tasks.criteria.RedundancyCriterion.reads_arm`) is given
+the :class:`~nnac.model.arm_state.ArmState` of the task's own pass of the kinematics, so its Ω, ∇Ω
+and ∇²Ω cost no second pass.
 """
 
 from __future__ import annotations
@@ -151,6 +155,8 @@ class AugmentedTask(Task):
         self._previous: np.ndarray | None = None
         self._log = np.zeros(self.redundancy + 1)
         self._exact_hessian = bool(criterion.exact_hessian)
+        self._reads_arm = bool(criterion.reads_arm)
+        self._state = None  # the last evaluation's ArmState, for a criterion that reads the arm
         self._zero_hessian = np.zeros((robot.n, robot.n))
 
     def reset(self, q0: np.ndarray) -> None:
@@ -199,7 +205,10 @@ class AugmentedTask(Task):
         x_e, j_e, basis, h = self._evaluate(q)
         self._previous = basis
         self._log[:-1] = h
-        self._log[-1] = self.criterion.value(q)
+        if self._reads_arm:
+            self._log[-1] = self.criterion.value_at(self._state)
+        else:
+            self._log[-1] = self.criterion.value(q)
         return x_e, j_e
 
     def peek(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -212,6 +221,8 @@ class AugmentedTask(Task):
         (:mod:`nnac.tasks.null_space_kernel`), the numpy SVD for the first basis and where the compiled
         path declines (a singular J, raised from here with the figures; a basis that lost rank)."""
         x, jacobian, derivatives = self.robot.kinematics_and_derivatives(q)
+        if self._reads_arm:
+            self._state = self.robot.state_after_pass(q, x, jacobian, derivatives)
         gradient, hessian = self._criterion_terms(q)
         if self._previous is not None:
             status, x_e, j_e, basis, h = augmented_signals(
@@ -235,7 +246,10 @@ class AugmentedTask(Task):
         c·(∇²Ω N)ᵀ to the h rows of J_e (n, n) in place, from 2(n − m) gradient calls."""
         if self._exact_hessian:
             return
-        along = self.criterion.hessian_along(q, basis)  # (n, n − m)
+        if self._reads_arm:
+            along = self.criterion.hessian_along_at(self._state, basis)  # (n, n − m)
+        else:
+            along = self.criterion.hessian_along(q, basis)
         j_e[self.tool_dimension :] += self.scale * along.T
 
     def _criterion_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -246,9 +260,12 @@ class AugmentedTask(Task):
             ConfigurationError: a criterion whose gradient or Hessian has the wrong shape.
         """
         n = self.dimension
-        gradient = np.ascontiguousarray(self.criterion.gradient(q), dtype=np.float64)
+        criterion, state = self.criterion, self._state
+        raw = criterion.gradient_at(state) if self._reads_arm else criterion.gradient(q)
+        gradient = np.ascontiguousarray(raw, dtype=np.float64)
         if self._exact_hessian:
-            hessian = np.ascontiguousarray(self.criterion.hessian(q), dtype=np.float64)
+            raw = criterion.hessian_at(state) if self._reads_arm else criterion.hessian(q)
+            hessian = np.ascontiguousarray(raw, dtype=np.float64)
         else:  # along the null space only, once the basis is known
             hessian = self._zero_hessian
         if gradient.shape != (n,) or hessian.shape != (n, n):

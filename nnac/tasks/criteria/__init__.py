@@ -13,11 +13,13 @@ A new criterion subclasses :class:`RedundancyCriterion` and implements ``value``
 """
 
 from nnac.exceptions import ConfigurationError
+from nnac.tasks.criteria.arm_criterion import ArmCriterion
 from nnac.tasks.criteria.base import RedundancyCriterion
 from nnac.tasks.criteria.joint_displacement import JointDisplacement
 from nnac.tasks.criteria.joint_limits import JointLimits
 from nnac.tasks.criteria.limit_guard import LimitGuard
 from nnac.tasks.criteria.rest_posture import RestPosture
+from nnac.tasks.criteria.weighted_sum import WeightedSum
 
 
 def from_dict(spec: dict) -> RedundancyCriterion:
@@ -39,16 +41,20 @@ def from_dict(spec: dict) -> RedundancyCriterion:
             base = from_dict(spec["base"])
             keys = ("lower", "upper", "start", "share", "weights")
             return LimitGuard(base, *(spec[key] for key in keys))
+        if kind == "weighted_sum":
+            return WeightedSum([from_dict(term) for term in spec["terms"]], spec["weights"])
     except KeyError as missing:
         raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
     raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
 
 
 __all__ = [
+    "ArmCriterion",
     "JointDisplacement",
     "JointLimits",
     "LimitGuard",
     "RedundancyCriterion",
     "RestPosture",
+    "WeightedSum",
     "from_dict",
 ]

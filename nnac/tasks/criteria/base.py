@@ -7,6 +7,12 @@ differences of the gradient, and a subclass overrides it where it has the exact 
 Hessian only along the null space, ∇²Ω N (n × (n − m)), so a criterion without its own Hessian
 costs the augmented task 2(n − m) gradient calls a step (:meth:`RedundancyCriterion.hessian_along`),
 not the 2n of a full central-difference Hessian.
+
+A criterion that reads the arm's kinematics (frame placements, J, ∂J/∂q, collision geometry)
+subclasses :class:`~nnac.tasks.criteria.arm_criterion.ArmCriterion` instead. Every criterion also
+answers the ``*_at(arm)`` methods, which take an :class:`~nnac.model.arm_state.ArmState`; a
+joint-space criterion's read ``arm.q`` only, and the augmented task calls them only where
+:attr:`RedundancyCriterion.reads_arm` is true, so the paper's criteria cost what they did.
 """
 
 from __future__ import annotations
@@ -31,6 +37,9 @@ class RedundancyCriterion(ABC):
     """
 
     n: int | None = None
+    #: Whether the criterion reads the arm's kinematics (:class:`ArmCriterion`): the augmented task
+    #: then hands it the :class:`~nnac.model.arm_state.ArmState` of its own pass.
+    reads_arm: bool = False
 
     @abstractmethod
     def value(self, q: np.ndarray) -> float:
@@ -76,6 +85,22 @@ class RedundancyCriterion(ABC):
             minus = np.asarray(self.gradient(q - step), dtype=float)
             along[:, a] = (plus - minus) / (2 * HESSIAN_STEP)
         return along
+
+    def value_at(self, arm) -> float:
+        """Ω at the :class:`~nnac.model.arm_state.ArmState` ``arm``: :meth:`value` of ``arm.q``."""
+        return self.value(arm.q)
+
+    def gradient_at(self, arm) -> np.ndarray:
+        """∇Ω at ``arm``, (n,): :meth:`gradient` of ``arm.q``."""
+        return self.gradient(arm.q)
+
+    def hessian_at(self, arm) -> np.ndarray:
+        """∇²Ω at ``arm``, (n, n): :meth:`hessian` of ``arm.q``."""
+        return self.hessian(arm.q)
+
+    def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
+        """∇²Ω D at ``arm``, (n, r): :meth:`hessian_along` of ``arm.q``."""
+        return self.hessian_along(arm.q, directions)
 
     def check(self, q: np.ndarray) -> None:
         """Check that this criterion fits an arm at q: its size, and a finite gradient of shape (n,).

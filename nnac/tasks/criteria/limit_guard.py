@@ -49,6 +49,7 @@ class LimitGuard(RedundancyCriterion):
 
     def __init__(self, base: RedundancyCriterion, lower, upper, start, share: float, weights=None):
         self.base = base
+        self.reads_arm = base.reads_arm
         lower, upper, start = (np.asarray(v, dtype=float).ravel() for v in (lower, upper, start))
         if not lower.shape == upper.shape == start.shape:
             raise ConfigurationError(
@@ -117,7 +118,9 @@ class LimitGuard(RedundancyCriterion):
         return self.base.values(qs) + self.guard_values(qs)
 
     def gradient(self, q: np.ndarray) -> np.ndarray:
-        gradient = self.base.gradient(q)
+        return self._guarded_gradient(self.base.gradient(q), q)
+
+    def _guarded_gradient(self, gradient: np.ndarray, q: np.ndarray) -> np.ndarray:
         depths = self._depths(q)
         if depths is None:
             return gradient
@@ -125,7 +128,10 @@ class LimitGuard(RedundancyCriterion):
         return gradient + 0.5 * self._scale * depth**2 * toward
 
     def hessian(self, q: np.ndarray) -> np.ndarray:
-        hessian = np.array(self.base.hessian(q), dtype=float)  # the base's own array is not ours
+        # the base's own array is not ours to change
+        return self._guarded_hessian(np.array(self.base.hessian(q), dtype=float), q)
+
+    def _guarded_hessian(self, hessian: np.ndarray, q: np.ndarray) -> np.ndarray:
         depths = self._depths(q)
         if depths is not None:  # the diagonal as a strided view: an index array would let go of
             hessian.reshape(-1)[:: self.n + 1] += self._scale * depths[0]  # the GIL every step
@@ -141,10 +147,30 @@ class LimitGuard(RedundancyCriterion):
         own) plus the guard's diagonal, exact."""
         directions = np.asarray(directions, dtype=float)
         along = np.array(self.base.hessian_along(q, directions), dtype=float)
+        return self._guarded_along(along, q, directions)
+
+    def _guarded_along(self, along: np.ndarray, q: np.ndarray, directions: np.ndarray):
         depths = self._depths(q)
         if depths is not None:
             along += (self._scale * depths[0])[:, None] * directions
         return along
+
+    def value_at(self, arm) -> float:
+        value = self.base.value_at(arm)
+        if self._depths(arm.q) is None:
+            return float(value)
+        return float(value + self.guard_values(arm.q))
+
+    def gradient_at(self, arm) -> np.ndarray:
+        return self._guarded_gradient(np.asarray(self.base.gradient_at(arm), dtype=float), arm.q)
+
+    def hessian_at(self, arm) -> np.ndarray:
+        return self._guarded_hessian(np.array(self.base.hessian_at(arm), dtype=float), arm.q)
+
+    def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
+        directions = np.asarray(directions, dtype=float)
+        along = np.array(self.base.hessian_along_at(arm, directions), dtype=float)
+        return self._guarded_along(along, arm.q, directions)
 
     def to_dict(self) -> dict:
         return {

@@ -1,0 +1,73 @@
+"""The built-in criteria a scenario names, each with the parameters its table takes and how it is
+built for one arm (:data:`BUILT_INS`).
+
+A builder gets the :class:`CriterionContext` (the arm, its start posture, whether the gains are
+derived, the ``[strategy]`` table and the scenario's obstacles) and the parameters of the
+criterion's own table; it returns the criterion, unguarded (the limit guard is added on top).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nnac.setup.tuning import inertia_weights
+from nnac.tasks.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+
+AUTO = "auto"
+
+
+@dataclass(frozen=True)
+class CriterionContext:
+    """What a built-in criterion may be built from.
+
+    Attributes:
+        robot: The arm (:class:`~nnac.model.robot.Robot`).
+        q0: The start posture [rad], (n,).
+        auto_gains: Whether the scenario derives its gains (``weights = "auto"`` by default then).
+        strategy: The ``[strategy]`` table (its ``rest`` and ``weights`` are the rest posture's
+            defaults, as before criteria had tables of their own).
+        obstacles: The scenario's :class:`~nnac.model.obstacles.Obstacle` list.
+    """
+
+    robot: object
+    q0: np.ndarray
+    auto_gains: bool
+    strategy: dict
+    obstacles: tuple = ()
+
+
+@dataclass(frozen=True)
+class BuiltIn:
+    """A built-in criterion: the parameters its table takes and its builder."""
+
+    parameters: tuple[str, ...]
+    build: Callable[[CriterionContext, dict], RedundancyCriterion]
+
+
+def _joint_displacement(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    return JointDisplacement()
+
+
+def _rest_posture(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    options = {**context.strategy, **parameters}
+    rest = options.get("rest")
+    rest = context.q0 if rest is None else rest
+    weights = options.get("weights", AUTO if context.auto_gains else 1.0)
+    if isinstance(weights, str) and weights == AUTO:
+        weights = inertia_weights(context.robot, context.q0)
+    return RestPosture(rest, weights)
+
+
+def _joint_limits(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    return JointLimits.from_robot(context.robot)
+
+
+#: Every built-in criterion by the name a scenario gives it.
+BUILT_INS: dict[str, BuiltIn] = {
+    "joint_displacement": BuiltIn((), _joint_displacement),
+    "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
+    "joint_limits": BuiltIn((), _joint_limits),
+}
