@@ -16,7 +16,8 @@ from nnac.exceptions import ConfigurationError
 #: Kinds: "number" (an int or float), "count" (a whole number), "numbers" (a number or a list of
 #: numbers), "list" (a list of numbers), "bool", "text", "auto" (the string "auto"), "table" (of
 #: joint name → number), "named" (a table with a string ``name`` and any other keys: a criterion
-#: and its parameters); "a|b" takes either.
+#: and its parameters), "terms" (a list of strings and such tables: a sum of criteria); "a|b"
+#: takes either.
 SCHEMA: dict[str, dict[str, str]] = {
     "robot": {"name": "text", "urdf": "text", "tool": "text", "axes": "text", "task": "text",
               "lock": "table", "q0": "list"},
@@ -25,7 +26,7 @@ SCHEMA: dict[str, dict[str, str]] = {
                    "goal": "list", "offset": "list", "start": "list", "duration": "number",
                    "delay": "number", "orientation_goal": "list",
                    "orientation_duration": "number", "orientation_delay": "number"},
-    "strategy": {"kind": "text", "criterion": "text|named", "rest": "list",
+    "strategy": {"kind": "text", "criterion": "text|named|terms", "rest": "list",
                  "weights": "numbers|auto", "limit_guard": "number|auto", "kv": "numbers", "lam": "numbers"},
     "disturbance": {"payload_kg": "number", "payload_time": "number", "velocity_noise": "number"},
     "simulation": {"duration": "number", "period": "number", "integrator": "text",
@@ -42,7 +43,8 @@ SCHEMA: dict[str, dict[str, str]] = {
 _WHAT = {"number": "a number", "count": "a whole number", "numbers": "a number or a list of numbers",
          "list": "a list of numbers", "bool": "true or false", "text": "a string",
          "table": "a table of joint = value", "auto": '"auto"',
-         "named": 'a table { name = "module:Class", parameter = value, ... }'}  # fmt: skip
+         "named": 'a table { name = "module:Class", parameter = value, ... }',
+         "terms": 'a list of such names and tables (a sum)'}  # fmt: skip
 
 
 def _is_number(value) -> bool:
@@ -66,6 +68,12 @@ def _matches(value, kind: str) -> bool:
         return value == "auto"
     if kind == "named":
         return isinstance(value, dict) and isinstance(value.get("name"), str)
+    if kind == "terms":
+        return (
+            isinstance(value, list)
+            and bool(value)
+            and all(_matches(v, "text") or _matches(v, "named") for v in value)
+        )
     return isinstance(value, dict) and all(
         isinstance(k, str) and _is_number(v) and math.isfinite(v) for k, v in value.items()
     )
