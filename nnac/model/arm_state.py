@@ -18,6 +18,23 @@ import pinocchio as pin
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b along the LAST axis, broadcast (numpy's ``cross`` costs tens of µs in its axis
+    handling at these sizes; this is a few)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def support_masks(model: pin.Model) -> np.ndarray:
+    """M[i, k] true where joint k (velocity index) moves joint i's body, (njoints, n)."""
+    masks = np.zeros((model.njoints, model.nv), dtype=bool)
+    for joint in range(1, model.njoints):
+        for support in model.supports[joint][1:]:
+            masks[joint, model.joints[support].idx_v] = True
+    return masks
+
+
 def strict_ancestry(model: pin.Model) -> np.ndarray:
     """A[j, k] true where joint j (velocity index) strictly precedes joint k on k's chain, (n, n).
 
@@ -41,11 +58,13 @@ class ArmState:
         model, data: The kinematic (massless) Pinocchio model and a data in which the joint
             placements ``data.oMi`` and the joint Jacobians ``data.J`` (world frame) are at q.
         ancestry: :func:`strict_ancestry` of the model, (n, n).
+        supports: :func:`support_masks` of the model, (njoints, n).
         tool_frame_id: The tool frame's id in the model.
     """
 
     __slots__ = (
         "_angular",
+        "_points",
         "ancestry",
         "data",
         "derivatives",
@@ -53,17 +72,20 @@ class ArmState:
         "model",
         "position_rows",
         "q",
+        "supports",
         "tool_frame_id",
         "x",
     )  # fmt: skip
 
     def __init__(self, q, x, jacobian, derivatives, position_rows, model, data, ancestry,
-                 tool_frame_id):  # fmt: skip
+                 supports, tool_frame_id):  # fmt: skip
         self.q, self.x, self.jacobian, self.derivatives = q, x, jacobian, derivatives
         self.position_rows = position_rows
         self.model, self.data, self.ancestry = model, data, ancestry
+        self.supports = supports
         self.tool_frame_id = tool_frame_id
         self._angular: np.ndarray | None = None
+        self._points: dict = {}  # (joint, point) → its Jacobian: a criterion's calls share them
 
     @property
     def n(self) -> int:
@@ -89,13 +111,17 @@ class ArmState:
         """∂p/∂q [m/rad], (3, n), of the point of joint ``joint_id``'s body that is at ``point``
         [m] (world) at q."""
         point = np.asarray(point, dtype=float)
-        columns = self._columns(joint_id)
+        key = (joint_id, point.tobytes())
+        known = self._points.get(key)
+        if known is not None:
+            return known.copy()
         linear = np.array(self.data.J[:3], dtype=float).reshape(3, self.n)
         # the world-frame joint Jacobian's linear rows are the velocity of the point at the world
         # origin: the body's point at p moves at v + ω × p
-        jacobian = linear + np.cross(self.joint_axes(), point, axis=0)
-        jacobian[:, ~columns] = 0.0
-        return jacobian
+        jacobian = linear + cross(self.joint_axes().T, point).T
+        jacobian[:, ~self.supports[joint_id]] = 0.0
+        self._points[key] = jacobian
+        return jacobian.copy()
 
     def point_jacobian_derivatives(self, joint_id: int, point: np.ndarray) -> np.ndarray:
         """∂/∂q_j of :meth:`point_jacobian`, (n, 3, n), entry j = ∂J_p/∂q_j [m/rad²], exact.
@@ -105,13 +131,6 @@ class ArmState:
         jacobian = self.point_jacobian(joint_id, point)
         return point_derivatives(self.joint_axes(), jacobian, self.ancestry)
 
-    def _columns(self, joint_id: int) -> np.ndarray:
-        """The joints that move joint ``joint_id``'s body, as a mask (n,)."""
-        mask = np.zeros(self.n, dtype=bool)
-        for joint in self.model.supports[joint_id][1:]:
-            mask[self.model.joints[joint].idx_v] = True
-        return mask
-
 
 def point_derivatives(axes: np.ndarray, jacobian: np.ndarray, ancestry: np.ndarray) -> np.ndarray:
     """∂J/∂q_j for every j, (n, 3, n), of a point's Jacobian J (3, n) on a serial chain with joint
@@ -119,8 +138,8 @@ def point_derivatives(axes: np.ndarray, jacobian: np.ndarray, ancestry: np.ndarr
     omega = axes.T  # (n, 3)
     columns = jacobian.T  # (n, 3)
     # first[j, k] = ω_j × J_k (j precedes k); second[j, k] = ω_k × J_j (otherwise)
-    first = np.cross(omega[:, None, :], columns[None, :, :])
-    second = np.cross(omega[None, :, :], columns[:, None, :])
+    first = cross(omega[:, None, :], columns[None, :, :])
+    second = cross(omega[None, :, :], columns[:, None, :])
     later = ancestry.T | np.eye(ancestry.shape[0], dtype=bool)  # k precedes or is j
     out = np.where(ancestry[:, :, None], first, np.where(later[:, :, None], second, 0.0))
     return np.ascontiguousarray(out.transpose(0, 2, 1))

@@ -23,7 +23,7 @@ import pinocchio as pin
 
 from nnac.exceptions import ConfigurationError, JointLimitError, ShapeError
 from nnac.model import approach_axis
-from nnac.model.arm_state import ArmState, strict_ancestry
+from nnac.model.arm_state import ArmState, strict_ancestry, support_masks
 from nnac.model.jacobian_derivatives import HessianLayout
 from nnac.model.orientation import ORIENTATIONS, rotation_difference
 from nnac.model.row_selection import RowSelection
@@ -96,6 +96,7 @@ class TaskKinematics:
         self.choosing = False
         self._hessians: HessianLayout | None = None
         self._ancestry: np.ndarray | None = None
+        self._supports: np.ndarray | None = None
 
     def position(self, q: np.ndarray) -> np.ndarray:
         """Task coordinates x(q), shape (m,): the tool frame's position along the task axes [m],
@@ -236,7 +237,7 @@ class TaskKinematics:
         if self._hessians.layout == "n-pass":
             pin.computeJointJacobians(self.model, data, q)
         return ArmState(q, x, jacobian, derivatives, self.position_rows, self.model, data,
-                        self.ancestry, self.tool_frame_id)  # fmt: skip
+                        self.ancestry, self.supports, self.tool_frame_id)  # fmt: skip
 
     def arm_state(self, q: np.ndarray, data: pin.Data) -> ArmState:
         """The :class:`~nnac.model.arm_state.ArmState` at q from a pass of its own in ``data`` (a
@@ -261,7 +262,14 @@ class TaskKinematics:
         else:
             derivatives = np.ascontiguousarray(self._task_rows_of.take(frame, axis=1))
         return ArmState(q, x, jacobian, derivatives, self.position_rows, self.model, data,
-                        self.ancestry, self.tool_frame_id)  # fmt: skip
+                        self.ancestry, self.supports, self.tool_frame_id)  # fmt: skip
+
+    @property
+    def supports(self) -> np.ndarray:
+        """:func:`~nnac.model.arm_state.support_masks` of the arm's joints, (njoints, n)."""
+        if self._supports is None:
+            self._supports = support_masks(self.model)
+        return self._supports
 
     @property
     def ancestry(self) -> np.ndarray:
