@@ -105,6 +105,18 @@ TOML_CASES = {
     "a lock that is a list": (b"[robot]\nlock = [1, 2]\n", r"robot\.lock: must be a table"),
     "an old key": (b'[controller]\nfirst_layer_sign = "paper"\n', r"is now called regressor_sign"),
     "a file too large to be a scenario": (b"#" * 2_000_000, r"more than a scenario file's"),
+    "an integer beyond any float": (
+        b"[simulation]\nduration = 1" + b"0" * 400 + b"\n",
+        r"simulation\.duration: must be a number, got 1000",
+    ),
+    "an integer beyond any float in a list": (
+        b"[robot]\nq0 = [0.3, 1" + b"0" * 400 + b", 0.9]\n",
+        r"robot\.q0: must be a list of numbers",
+    ),
+    "an integer too long for Python to read": (
+        b"[controller]\nkv = 1" + b"0" * 5000 + b"\n",
+        r"invalid TOML: Exceeds the limit \(4300 digits\)",
+    ),
 }
 
 

@@ -61,7 +61,7 @@ def read_table(path: str | Path) -> dict:
         raise ConfigurationError(
             "scenario", f"{path}: nested too deeply to be a scenario"
         ) from None
-    except tomllib.TOMLDecodeError as error:
+    except ValueError as error:  # TOMLDecodeError, or an integer of more than 4300 digits
         raise ConfigurationError("scenario", f"{path}: invalid TOML: {error}") from None
     robot = table.get("robot", {})
     if isinstance(robot, dict) and "urdf" in robot and not Path(str(robot["urdf"])).is_absolute():

@@ -8,6 +8,7 @@ is not the one its key takes, naming the key, the value and what it should be.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import fields
 
 from nnac.control.controllers import NetworkShape, NeuralGains
@@ -46,7 +47,10 @@ _WHAT = {"number": "a number", "count": "a whole number", "numbers": "a number o
 
 
 def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
+    """An int or float, and not a bool; an integer beyond any float (TOML has no bound) is not."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return isinstance(value, float) or abs(value) <= sys.float_info.max
 
 
 def _matches(value, kind: str) -> bool:
