@@ -33,6 +33,7 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
+from nnac.model.obstacles import check_obstacles
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
 from nnac.model.singularity import refuse_singular
@@ -249,6 +250,7 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     check_run_size(scenario, robot)
     for name, unit in (("payload_kg", "kg"), ("payload_time", "s"), ("velocity_noise", "rad/s")):
         non_negative(getattr(scenario, name), f"disturbance.{name}", unit)
+    check_obstacles(scenario.obstacles)
     warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
     own_start = scenario.q0 is None and scenario.path_start(robot) is None
