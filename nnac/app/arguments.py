@@ -1,11 +1,14 @@
 """The scenario that ``nnac run``'s options describe: a scenario file or a named arm first, then the
-options on top, each under the scenario-file key it sets."""
+options on top, each under the scenario-file key it sets; ``--obstacle`` adds to the file's
+``[[obstacles]]``."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 from nnac.exceptions import ConfigurationError
+from nnac.model.obstacles import obstacles_from_texts
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario, default_scenario
@@ -19,10 +22,24 @@ def _given(pairs) -> dict:
     return {key: value for key, value in pairs if value is not None}
 
 
+def with_obstacles(scenario: Scenario, texts) -> Scenario:
+    """``scenario`` with the obstacles of every ``--obstacle`` text after its own (None: none),
+    named on from them (``obstacle 3`` after a file's two).
+
+    Raises:
+        ConfigurationError: a bad text (:func:`nnac.model.obstacles.obstacle_from_text`).
+    """
+    if not texts:
+        return scenario
+    added = obstacles_from_texts(texts, len(scenario.obstacles) + 1)
+    return replace(scenario, obstacles=tuple(scenario.obstacles) + added)
+
+
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that ``nnac run`` options describe (file first, then the options on top)."""
     if args.robot and args.urdf:
         raise ConfigurationError("--robot/--urdf", "give one of them, not both")
+    obstacles_from_texts(args.obstacle)  # a bad --obstacle refused before the file is prepared
     if args.scenario:
         scenario = load_scenario(args.scenario)
     elif args.robot or args.urdf:
@@ -65,4 +82,5 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                        ("lam", args.h_lam)))  # fmt: skip
     table = {"robot": robot, "trajectory": trajectory, "strategy": strategy,
              "simulation": simulation, "controller": controller}  # fmt: skip
+    scenario = with_obstacles(scenario, args.obstacle)
     return validated(apply_overrides(scenario, {k: v for k, v in table.items() if v}))

@@ -20,6 +20,7 @@ from pathlib import Path
 from nnac.app import commands
 from nnac.app.stop_signals import exit_status, signal_name, stopping_on_signals
 from nnac.exceptions import NnacError, NnacWarning
+from nnac.model.obstacles import TEXT_FORMS
 from nnac.setup.criterion_choice import CRITERIA
 from nnac.setup.criterion_loading import is_user_name, resolved_spec
 from nnac.setup.scenario import GAIN_MODES, TASKS
@@ -120,6 +121,7 @@ def _run_parser(commands) -> None:
                           "(0: off; default 0.1 with auto gains, off with the paper's)")  # fmt: skip
     strategy.add_argument("--h-kv", type=float, help="K_v of the h rows (paper: 10)")
     strategy.add_argument("--h-lam", type=float, help="Λ of the h rows (paper: 5)")
+    _obstacle_option(run.add_argument_group("obstacles"))
     sim = run.add_argument_group("simulation")
     sim.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
@@ -182,6 +184,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--scenario", type=Path, help="a TOML scenario file")
     compare.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     compare.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
+    _obstacle_option(compare)
     compare.add_argument("--disturbance", action="store_true",
                          help="a 1 kg payload on the tool at t = 10 s and noise on the measured q̇")  # fmt: skip
     compare.add_argument("--learned-model", action="store_true",
@@ -212,6 +215,14 @@ def _parser() -> argparse.ArgumentParser:
     info.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
     info.add_argument("--lock", type=_lock, action="append", metavar="JOINT=VALUE")
     return parser
+
+
+def _obstacle_option(group) -> None:
+    group.add_argument("--obstacle", action="append", metavar="SHAPE:NUMBERS",
+                       help=f"a fixed obstacle, world axes [m]: {', '.join(TEXT_FORMS.values())} "
+                       "(a box's full edge lengths; a capsule's radius, segment length and axis, z "
+                       "by default); repeatable; added after a scenario file's [[obstacles]]; the "
+                       "viewer draws them and the clearance criterion keeps clear of them")  # fmt: skip
 
 
 def _viewer_options(group) -> None:

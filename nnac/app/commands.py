@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from nnac.app import arm_list
-from nnac.app.arguments import scenario_from_args
+from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.stop_signals import exit_status, received, signal_name
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
+from nnac.model.obstacles import obstacles_from_texts
 from nnac.output.results import ResultsFolder, write_results
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
@@ -122,6 +123,8 @@ def _run_one(prepared, args, folder: Path, figures: bool):
     viewer = _open_viewer(prepared.robot, args) if args.viewer or args.export_html else None
     try:
         observer = None
+        if viewer is not None:
+            viewer.show_obstacles(prepared.scenario.obstacles)
         if viewer is not None and args.viewer:
             observer = viewer.observer(args.speed, errors=args.viewer_errors)
             viewer.show_desired_path(prepared.trajectory, prepared.q0, prepared.scenario.duration)
@@ -265,6 +268,7 @@ def command_compare(args: argparse.Namespace) -> int:
     """``nnac compare``: the neural controller and four baselines on one scenario."""
     from nnac.app.compare import compare, learned_model_figure
 
+    obstacles_from_texts(args.obstacle)  # a bad --obstacle refused before the file is read
     if args.scenario:
         scenario = load_scenario(args.scenario)
     elif args.robot:
@@ -275,6 +279,7 @@ def command_compare(args: argparse.Namespace) -> int:
         scenario = apply_overrides(scenario, {"simulation": {"duration": args.duration}})
     if args.task is not None:
         scenario = apply_overrides(scenario, {"robot": {"task": args.task}})
+    scenario = with_obstacles(scenario, args.obstacle)
     folder = args.out or Path("results") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
     compare(scenario, folder, disturbance=args.disturbance)
     print((folder / "table.md").read_text(), end="")

@@ -13,6 +13,7 @@ import numpy as np
 from nnac.checks import check_keys
 from nnac.control.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
+from nnac.model.obstacles import obstacles_from_tables
 from nnac.setup.criterion_choice import check_spec
 from nnac.setup.scenario import GAIN_MODES, Scenario
 from nnac.setup.scenario_schema import check_types
@@ -21,6 +22,8 @@ from nnac.setup.scenario_schema import check_types
 _GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)} - {"input_bias"}  # the scenario's own key
 _TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance"}
+#: The array of tables beside them: ``[[obstacles]]`` (it replaces the scenario's obstacles).
+_ARRAYS = {"obstacles"}
 
 
 def apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
@@ -96,12 +99,14 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
 
 
 def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
-    check_keys(table, _TABLES, "scenario")
+    check_keys(table, _TABLES | _ARRAYS, "scenario")
     for name, value in table.items():
-        if not isinstance(value, dict):
+        if name not in _ARRAYS and not isinstance(value, dict):
             raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}"[:300])
     check_types(table)
     changes = _robot_changes(dict(table.get("robot", {})))
+    if "obstacles" in table:
+        changes["obstacles"] = obstacles_from_tables(table["obstacles"])
     if "trajectory" in table:
         merged = dict(scenario.trajectory)
         if table["trajectory"].get("kind", merged.get("kind")) != merged.get("kind"):

@@ -7,7 +7,8 @@ that starts at the tool's initial position, centre 0.2 m in −x from it, counte
 start posture, a path and gains derived from its URDF (:mod:`nnac.model.posture`, :mod:`nnac.setup.placement`,
 :mod:`nnac.setup.tuning`), unless the scenario says otherwise.
 
-A scenario file has up to six tables, every key optional (the defaults fill the rest)::
+A scenario file has up to six tables, every key optional (the defaults fill the rest), and any
+number of ``[[obstacles]]`` (:mod:`nnac.model.obstacles`)::
 
     [robot]
     name = "planar3r"          # or: urdf = "path/to/arm.urdf"
@@ -83,6 +84,11 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
     input_bias = "auto"        # true: a constant 1 ends each network input (thresholds); auto:
                                # on with auto gains, off with the paper's (its networks have none)
     backend = "compiled"       # or "numpy"
+
+    [[obstacles]]              # one table per obstacle, fixed, world axes [m]; none by default
+    shape = "sphere"           # or "box": size = [sx, sy, sz] (full edges); or "capsule": radius,
+    center = [0.4, 0.0, 0.5]   # length (of its segment) and axis = [0, 0, 1] (the default)
+    radius = 0.05
 """
 
 from __future__ import annotations

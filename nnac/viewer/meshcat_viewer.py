@@ -3,8 +3,9 @@
 The viewer is the last stage of the data flow (robot → task signals → controller → τ → plant → log →
 viewer): it only reads joint positions and logged values. It draws the arm from its URDF visuals
 (meshes where the URDF has them, the URDF's boxes, cylinders and spheres otherwise), the desired path,
-the tool's actual trace, and for strategy 2 two bars beside the base: Ω (grey, its height) and |h|
-(orange, its height), so that the optimisation can be watched. For a pose task it also draws the
+the tool's actual trace, the scenario's obstacles (semi-transparent purple:
+:mod:`nnac.viewer.obstacles`), and for strategy 2 two bars beside the base: Ω (grey, its height) and
+|h| (orange, its height), so that the optimisation can be watched. For a pose task it also draws the
 tool's frame and the desired frame as triads (x red, y green, z blue; the desired one half as long)
 and a red bar of the orientation error's angle (5 cm per degree).
 
@@ -21,6 +22,7 @@ import contextlib
 import io
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -33,7 +35,9 @@ from nnac.model.reach import reach
 from nnac.model.robot import Robot
 from nnac.sim.log import SimulationLog
 from nnac.sim.observer import Observer
+from nnac.viewer.camera import aim_camera
 from nnac.viewer.meshcat_process import LOOPBACK, MeshcatServer, server_errors
+from nnac.viewer.obstacles import NODE, draw_obstacles, logged_obstacles
 
 #: Frames per second of simulated time sent to the viewer (live) or to an exported animation.
 FRAME_RATE = 30.0
@@ -113,8 +117,6 @@ class Viewer:
             def getViewerNodeName(self, geometry_object, geometry_type):  # noqa: N802 (Pinocchio's)
                 return f"{_ROOT}/robot/joint{geometry_object.parentJoint}/{geometry_object.name}"
 
-        import warnings
-
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # Pinocchio warns about geometry Meshcat cannot show
             visualizer = JointNodes(self.robot.model, None, geometry)
@@ -127,33 +129,7 @@ class Viewer:
         if not geometry.ngeoms:
             self._joints = list(range(1, self.robot.model.njoints))
             self._draw_skeleton()
-        self.meshcat["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
-        self.meshcat["/Background"].set_property("bottom_color", [0.85, 0.88, 0.92])
-        self._aim_camera()
-
-    def _aim_camera(self) -> None:
-        """Look at the arm's start posture: from −y for a planar x–z task, obliquely otherwise."""
-        points = self._joint_points(self.robot.start_posture)
-        target = 0.5 * (points.min(axis=0) + points.max(axis=0))
-        size = max(float(np.ptp(points, axis=0).max()), 0.5)
-        if set(self.robot.axes) <= {"x", "z"}:
-            offset = np.array([0.0, -1.9, 0.15]) * size
-        else:
-            offset = np.array([1.1, -1.3, 0.6]) * size
-        transform = np.eye(4)
-        transform[:3, 3] = target  # the orbit controls turn about the camera node's origin
-        self.meshcat["/Cameras/default"].set_transform(transform)
-        # the camera's own position lives in three.js's y-up frame: (x, z, −y)
-        self.meshcat["/Cameras/default/rotated/<object>"].set_property(
-            "position", [float(offset[0]), float(offset[2]), float(-offset[1])]
-        )
-
-    def _joint_points(self, q: np.ndarray) -> np.ndarray:
-        model, data = self.robot.model, self.robot.model.createData()
-        pin.framesForwardKinematics(model, data, q)
-        points = [data.oMi[k].translation for k in range(model.njoints)]
-        points.append(data.oMf[self.robot.tool_frame_id].translation)
-        return np.array(points)
+        aim_camera(self.meshcat, self.robot)
 
     def _draw_skeleton(self) -> None:
         """Spheres at the joints, for a URDF with no visuals at all."""
@@ -197,6 +173,11 @@ class Viewer:
         for column, axis in enumerate(self.robot.axes):
             points[:, "xyz".index(axis)] = desired[:, column]
         self.set_desired_path(points)
+
+    def show_obstacles(self, obstacles) -> None:
+        """Draw fixed obstacles (:class:`~nnac.model.obstacles.Obstacle`) under
+        ``/nnac/obstacles/<name>``, replacing any drawn before (none: erase them)."""
+        draw_obstacles(self.meshcat[f"{_ROOT}/{NODE}"], obstacles)
 
     def clear_trace(self) -> None:
         """Forget and erase the tool's trace."""
@@ -316,8 +297,12 @@ class Viewer:
         return np.arange(0, log.t.size, stride)
 
     def _start_replay(self, log: SimulationLog) -> np.ndarray:
-        """Check the log is this robot's, draw its desired path, clear the trace; the frame rows."""
+        """Check the log is this robot's, draw its desired path and its obstacles (where it has
+        some), clear the trace; the frame rows."""
         self._check_log(log)
+        obstacles = logged_obstacles(log.metadata)
+        if obstacles:
+            self.show_obstacles(obstacles)
         rows = self._frames(log)
         self.set_desired_path(self._full_positions(log, rows))
         self.clear_trace()
