@@ -80,7 +80,7 @@ def call_costs(scenario, calls: int) -> dict[str, float]:
     desired = [a[0] for a in prepared.task.desired(np.zeros(1))]
     signals = TaskSignals(q, qd, x, jacobian, *desired)
     g, c = controller.gains, controller
-    arguments = (c.weights.theta, c.weights.offsets, c._hidden, c.n, c.m, *signals, c.lam, c.kv,
+    arguments = (c.weights.theta, c.weights.offsets, c._hidden, c._bias, c.n, c.m, *signals, c.lam, c.kv,
                  c._gamma_hidden, c._gamma_output, g.k_theta, g.theta_max, c._kappa, c._sign,
                  c.period, c._tau, c._diag)  # fmt: skip
     kernel = controller._kernel
