@@ -291,8 +291,11 @@ def command_sweep(args: argparse.Namespace) -> int:
     """``nnac sweep``: every case of a SPEC; 0 if all complete, 3 if any did not, 128 + N on a
     signal (the finished cases kept)."""
     from nnac.sweep.run import run_sweep
+    from nnac.sweep.scheduler import scheduler_address
     from nnac.sweep.spec import load_spec
 
+    if args.scheduler is not None:
+        scheduler_address(args.scheduler)  # refused before the SPEC is read or anything starts
     spec = load_spec(args.spec)  # every key, type and list checked before any case runs
     folder = args.out or Path("results") / f"sweep-{time.strftime('%Y%m%d-%H%M%S')}"
     result = run_sweep(spec, folder, workers=args.workers, scheduler=args.scheduler,

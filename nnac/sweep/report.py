@@ -2,7 +2,7 @@
 
 The CSV is rewritten whole (atomically) as rows arrive, at most once a second, and at the end, so
 that a sweep stopped at any moment leaves its finished cases on disk and a rerun can skip them
-(:func:`done_keys`).
+(:mod:`nnac.sweep.resume` reads it back).
 """
 
 from __future__ import annotations
@@ -37,19 +37,6 @@ def columns(keys: tuple[str, ...]) -> list[str]:
     return [*LEADING, *keys, *TRAILING]
 
 
-def read_rows(path: Path) -> list[dict]:
-    """The rows of an earlier ``results.csv`` ([] if there is none)."""
-    if not path.is_file():
-        return []
-    with open(path, newline="", encoding="utf-8") as handle:
-        return list(csv.DictReader(handle))
-
-
-def done_keys(rows: list[dict]) -> set[str]:
-    """The case keys an earlier run finished (a failed case is finished: it is recorded)."""
-    return {row["case_key"] for row in rows if row.get("status")}
-
-
 def write_rows(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
     """Write ``rows`` (sorted by case) as ``results.csv``, atomically."""
     header = columns(keys)
@@ -59,10 +46,11 @@ def write_rows(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
         )
         writer.writeheader()
         for row in sorted(rows, key=lambda r: int(r["case"])):
-            writer.writerow({key: _cell(row.get(key)) for key in header})
+            writer.writerow({key: cell(row.get(key)) for key in header})
 
 
-def _cell(value) -> str:
+def cell(value) -> str:
+    """``value`` as results.csv writes it."""
     if value is None:
         return ""
     if isinstance(value, float):

@@ -4,7 +4,8 @@
 every case not already in the folder's ``results.csv`` (keyed by the hash of its scenario) to a
 Dask cluster: by default an embedded ``LocalCluster`` of worker processes (one thread each, one per
 core unless ``workers`` says otherwise) bound to 127.0.0.1 with no dashboard; or, with
-``scheduler``, an existing cluster at that address. Each case runs in a worker
+``scheduler``, an existing cluster at that address (:mod:`nnac.sweep.scheduler` checks it before
+anything starts, and probes it before Dask's client is given it). Each case runs in a worker
 (:func:`nnac.sweep.case.run_case`); its row is on disk within :data:`WRITE_EVERY`. A case that
 fails is a row, and the sweep goes on. Ctrl-C, SIGTERM and SIGHUP cancel what has not finished, keep every
 finished row, and close the local cluster; its processes also end at once if nnac is killed
@@ -21,21 +22,15 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from nnac.checks import SHOWN_CHARS, positive
 from nnac.exceptions import ConfigurationError
 from nnac.output.results import ResultsFolder
 from nnac.sweep.case import run_case
-from nnac.sweep.report import (
-    done_keys,
-    load_figure_modules,
-    read_rows,
-    write_figure,
-    write_rows,
-    write_summary,
-)
+from nnac.sweep.report import load_figure_modules, write_figure, write_rows, write_summary
+from nnac.sweep.resume import earlier_rows
+from nnac.sweep.scheduler import CONNECT_TIMEOUT, probe, scheduler_address
 from nnac.sweep.spec import SweepSpec
 
-#: Seconds to wait for a given scheduler to answer.
-CONNECT_TIMEOUT = 10.0
 #: results.csv is rewritten whole, at most this often while cases come in [s], and at the end (a
 #: signal included): a SIGKILL loses at most this much of the finished cases, which a rerun redoes.
 WRITE_EVERY = 1.0
@@ -102,6 +97,7 @@ def run_sweep(
     scheduler: str | None = None,
     keep_logs: bool = False,
     progress: bool = True,
+    connect_timeout: float = CONNECT_TIMEOUT,
 ) -> SweepResult:
     """Run the cases of ``spec`` not yet in ``out``; write results.csv, summary.md, figure.png.
 
@@ -109,15 +105,19 @@ def run_sweep(
         workers: Worker processes of the local cluster (default: one per core). Not with
             ``scheduler``.
         scheduler: The address of an existing Dask scheduler, e.g. ``tcp://host:8786``.
+        connect_timeout: Seconds for that scheduler to accept the connection and send Dask's
+            handshake, together (:func:`nnac.sweep.scheduler.probe`).
         keep_logs: Also keep each case's log in ``out/cases/<case key>/``.
         progress: A count of finished cases on stderr (on a terminal, at every case; otherwise a
             line at each tenth of the cases).
 
     Raises:
         ConfigurationError: both ``workers`` and ``scheduler``, a bad worker count, a scheduler
-            that does not answer, a local cluster whose workers do not start, a results folder
-            another nnac uses, or one whose results.csv holds cases this SPEC does not have (they
-            would be lost).
+            address that is not ``tcp://HOST:PORT``, a scheduler that does not answer within
+            ``connect_timeout`` or a peer that is not one, a local cluster whose workers do not start, a results folder
+            another nnac uses, or one whose results.csv is not what nnac wrote for this SPEC or
+            holds cases it does not have (:func:`nnac.sweep.resume.earlier_rows`; the file is
+            left as it is).
         SystemExit: called by a script's top level outside ``if __name__ == "__main__":``, in
             each worker process that re-runs the script as it starts (:data:`UNGUARDED` says so;
             the call in the main process then fails with the ConfigurationError above).
@@ -132,24 +132,20 @@ def run_sweep(
         raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
     if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
         raise ConfigurationError("--workers", f"must be a whole number 1–1024, got {workers!r}")
+    if scheduler is not None:
+        scheduler = scheduler_address(scheduler)
+    connect_timeout = positive(connect_timeout, "connect_timeout", "s")
     with ResultsFolder(out) as folder:
-        earlier = read_rows(folder / "results.csv")
-        finished = done_keys(earlier)
-        index = {case.key: case.index for case in spec.cases}
-        foreign = [row for row in earlier if row.get("case_key") not in index]
-        if foreign:  # rewriting results.csv for this spec would drop them
-            raise ConfigurationError(
-                "--out", f"{folder}/results.csv holds {len(foreign)} case(s) this SPEC does not "
-                "have: give the sweep its own folder, or a SPEC that includes them",
-            )  # fmt: skip
-        rows = [{**row, "case": index[row["case_key"]]} for row in earlier
-                if row["case_key"] in index and row["case_key"] in finished]  # fmt: skip
-        todo = [case for case in spec.cases if case.key not in finished]
+        # every row checked against the SPEC (refused: the file left as it is) before any is kept
+        rows = earlier_rows(folder / "results.csv", spec)
+        finished = {row["case"] for row in rows}
+        todo = [case for case in spec.cases if case.index not in finished]
         interrupted, waiting = False, []
         try:
             if todo:
-                interrupted, waiting = _run_cases(spec, todo, rows, folder, workers, scheduler,
-                                                  keep_logs, progress)  # fmt: skip
+                where = (workers, scheduler, connect_timeout)
+                interrupted, waiting = _run_cases(spec, todo, rows, folder, where, keep_logs,
+                                                  progress)  # fmt: skip
             _write(spec, rows, folder)  # while the local cluster's processes end
         finally:
             for thread in waiting:
@@ -157,7 +153,7 @@ def run_sweep(
         return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
 
 
-def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress):
+def _run_cases(spec, todo, rows, folder, where, keep_logs, progress):
     """Submit ``todo`` and collect rows as they come.
 
     Returns:
@@ -167,7 +163,7 @@ def _run_cases(spec, todo, rows, folder, workers, scheduler, keep_logs, progress
     """
     from distributed import as_completed
 
-    client, cluster = _connect(workers, scheduler)
+    client, cluster = _connect(*where)
     futures = {}
     progress = progress and sys.stderr is not None  # none under pythonw, or a daemon's
     terminal = progress and sys.stderr.isatty()
@@ -236,16 +232,22 @@ def _row(case, future) -> dict:
     return {"case": case.index, "case_key": case.key, **case.values, **result}
 
 
-def _connect(workers: int | None, scheduler: str | None):
-    """A Dask client, and the local cluster it owns (None for a given scheduler)."""
+def _connect(workers: int | None, scheduler: tuple | None, timeout: float = CONNECT_TIMEOUT):
+    """A Dask client, and the local cluster it owns (None for a given scheduler: the
+    ``(address, host, port)`` of :func:`~nnac.sweep.scheduler.scheduler_address`, probed here
+    before Dask's client is given it, within ``timeout`` seconds for both)."""
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
+        address = scheduler[0]
+        start = time.monotonic()
+        probe(*scheduler, timeout=timeout)
         try:
-            return Client(scheduler, timeout=CONNECT_TIMEOUT), None
+            left = max(timeout - (time.monotonic() - start), 1.0)
+            return Client(address, timeout=left), None
         except (OSError, TimeoutError) as error:
             raise ConfigurationError(
-                "--scheduler", f"no Dask scheduler answers at {scheduler}: {error}"
+                "--scheduler", f"no Dask scheduler answers at {address}: {str(error)[:SHOWN_CHARS]}"
             ) from None
     import dask
 
