@@ -10,46 +10,42 @@ it.
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import numpy as np
 
 from nnac._fast import settle_torque
-from nnac.checks import positive
+from nnac.checks import SHOWN_CHARS, boolean, positive, shown
 from nnac.control.controllers.base import (
     _FLOAT,
     Adaptive,
     Controller,
     Diagnosed,
-    JointDamped,
-    TaskDamped,
     TaskSignals,
     checked_state,
 )
-from nnac.control.stability import (
-    MARGINAL,
-    UNSTABLE,
-    LoopStiffness,
-    joint_loop_stiffness,
-    loop_stiffness,
-)
+from nnac.control.stability import LoopStiffness, check_loop
 from nnac.control.weights_file import read_weights, write_weights
 from nnac.exceptions import (
     ConfigurationError,
     ControlLoopError,
     NnacError,
-    NnacWarning,
     NotResetError,
     SignalError,
 )
 from nnac.model.ground_truth import GroundTruth
 from nnac.tasks.cartesian import Task
 from nnac.trajectories import Trajectory, Transition
+from nnac.trajectories.base import as_vector, horizon_steps
 
 #: Steps of desired motion sampled at once beyond a reset's horizon (a trajectory costs nothing
 #: per step).
 BLOCK = 1000
+#: The most memory the desired motion sampled ahead may take by default [bytes]: x_d, ẋ_d, ẍ_d over
+#: a reset's, set_trajectory's or move_to's horizon, 3 · 8 bytes per task row per step; a longer one
+#: is refused before anything is sampled. :func:`nnac.sim.simulation.simulate` gives the loop its
+#: log's budget instead (``--max-log-gb``), which governs there: a log row is larger.
+SAMPLE_BUDGET = 2**30
 
 
 class ClosedLoop:
@@ -64,6 +60,8 @@ class ClosedLoop:
         controller: Any :class:`~nnac.control.controllers.Controller`.
         period: The control period dt [s].
         limit_effort: Clip τ to the URDF's effort limits (:attr:`saturated` says when it did).
+        sample_budget: The most memory a horizon's desired motion may take [bytes]
+            (:data:`SAMPLE_BUDGET`).
 
     Attributes:
         signals: The last step's :class:`TaskSignals` (what the controller saw).
@@ -72,11 +70,19 @@ class ClosedLoop:
             or None for a controller that does not say its damping.
     """
 
-    def __init__(self, task: Task, controller: Controller, period: float, *, limit_effort=True):
+    def __init__(self, task: Task, controller: Controller, period: float, *, limit_effort=True,
+                 sample_budget: float = SAMPLE_BUDGET):  # fmt: skip
+        if not isinstance(task, Task):
+            raise ConfigurationError("task", f"must be a nnac Task (CartesianTask, AugmentedTask), "
+                                             f"got {shown(task)}")  # fmt: skip
+        if not all(callable(getattr(controller, name, None)) for name in ("reset", "compute")):
+            raise ConfigurationError("controller", f"must be a nnac Controller (reset, compute), "
+                                                   f"got {shown(controller)}")  # fmt: skip
         self.task, self.controller = task, controller
         self.robot = task.robot
         self.period = positive(period, "period", "s")
-        self.limit_effort = bool(limit_effort)
+        self.limit_effort = boolean(limit_effort, "limit_effort")
+        self.sample_budget = positive(sample_budget, "sample_budget", "bytes")
         self._upper = np.asarray(self.robot.effort_limits, dtype=float)
         self._lower = -self._upper
         self._shape = (self.robot.n,)
@@ -99,8 +105,10 @@ class ClosedLoop:
         :func:`nnac.sim.simulation.simulate` call it.
 
         Args:
+            q0: Real numbers (not text, bools or complex), finite, within the joint limits.
             horizon: Sample (and check) the desired motion over this many seconds now, so that a
-                trajectory the arm cannot reach is refused here rather than mid-run.
+                trajectory the arm cannot reach is refused here rather than mid-run; within
+                :attr:`sample_budget`.
             dynamics: The arm's ground truth, whose M(q0) the stiffness check needs; used here and
                 not kept. Default: rebuilt from the task's URDF (:meth:`GroundTruth.of`).
 
@@ -108,10 +116,14 @@ class ClosedLoop:
             The loop-stiffness figures, or None.
 
         Raises:
-            ConfigurationError: bad q0, gains the loop cannot hold, or a controller that refuses the
-                task. TrajectoryError: a desired point out of reach within ``horizon``.
+            ConfigurationError: bad q0 (ShapeError: of another shape), a horizon that is not a
+                number > 0 or whose samples would exceed :attr:`sample_budget` (refused before
+                anything is reset or allocated), gains the loop cannot hold, or a controller that
+                refuses the task. TrajectoryError: a desired point out of reach or not finite
+                within ``horizon``.
         """
         q0 = self.robot.check_configuration(q0, "q0")
+        steps = self._horizon_steps(horizon)
         self.task.reset(q0)
         self.controller.reset(self.task, self.period)
         # the compiled checks on scratch values: their compiling or loading happens here, not in
@@ -121,7 +133,6 @@ class ClosedLoop:
         dynamics = GroundTruth.of(self.robot) if dynamics is None else dynamics
         self.stiffness = check_loop(self.task, self.controller, q0, self.period, dynamics)
         self._k, self._origin = 0, 0
-        steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)
         self._sample(0, steps + 1)
         self.signals, self.saturated = None, False
         return self.stiffness
@@ -131,10 +142,13 @@ class ClosedLoop:
 
         Args:
             q: Measured joint positions [rad], (n,).  qd: measured joint velocities [rad/s], (n,).
+                Real numbers: a float64 array is used as it is; anything else is converted only
+                from ints and floats (never text, bools, complex numbers or objects).
 
         Raises:
             NotResetError: before :meth:`reset`.
-            SignalError: a q or q̇ of the wrong shape or not finite (nothing is computed).
+            SignalError: a q or q̇ of the wrong shape, not real numbers or not finite, naming it
+                (nothing is computed).
             ControlLoopError: the task or the controller gave a non-finite value, or refused;
                 stop sending torques.
             TrajectoryError: the desired motion went out of reach.
@@ -203,41 +217,77 @@ class ClosedLoop:
         """Follow ``trajectory`` from the next step on; its time 0 is the loop's current time.
 
         The switch is as smooth as the two trajectories make it (use :meth:`move_to` for a
-        guaranteed smooth one).
+        guaranteed smooth one). The new motion is sampled and checked (real numbers of its
+        dimension, finite, within reach) over the horizon before it replaces the old one: a
+        refused call changes nothing, and the next steps' desired points are the old path's,
+        bit for bit.
 
         Args:
-            horizon: Sample (and check) the new motion over this many seconds now.
+            trajectory: A :class:`~nnac.trajectories.Trajectory` of the task's dimension.
+            horizon: Sample (and check) the new motion over this many seconds now (default
+                :data:`BLOCK` steps), within :attr:`sample_budget`.
 
         Raises:
             NotResetError: before reset.
-            ConfigurationError: a trajectory of another dimension.
-            TrajectoryError: a desired point out of reach within the horizon; the loop then keeps
-                its previous trajectory.
+            ConfigurationError: not a Trajectory, one of another dimension, a horizon that is
+                not a number > 0 or over the budget, samples that are not real numbers of the
+                right shape, or a trajectory whose ``sample`` raised.
+            TrajectoryError: a desired point out of reach or not finite within the horizon.
         """
         if self._k is None:
             raise NotResetError("ClosedLoop", "set_trajectory", "reset(q0)")
-        previous, origin = self.task.trajectory, self._origin
-        self.task.replace_trajectory(trajectory)
-        self._origin = self._k
-        steps = BLOCK if horizon is None else round(positive(horizon, "horizon", "s") / self.period)
+        if not isinstance(trajectory, Trajectory):
+            raise ConfigurationError(
+                "trajectory", f"must be a nnac.trajectories.Trajectory (Circle, MinimumJerkLine, "
+                "Lissajous, Transition, PoseTrajectory, or a subclass of your own), got "
+                f"{shown(trajectory)}",
+            )  # fmt: skip
+        self._switch(trajectory, self._horizon_steps(horizon))
+
+    def _switch(self, trajectory: Trajectory, steps: int) -> None:
+        """Replace the trajectory and sample it over ``steps`` + 1 steps from now, or, if anything
+        fails, leave the old one and its samples exactly as they were."""
+        kept = (self.task.trajectory, self._origin, self._first, self._xd, self._xd_dot,
+                self._xd_ddot)  # fmt: skip
         try:
+            self.task.replace_trajectory(trajectory)
+            self._origin = self._k
             self._sample(self._k, steps + 1)
-        except NnacError:
-            self.task.replace_trajectory(previous)
-            self._origin = origin
-            self._sample(self._k, BLOCK)
+        except BaseException as error:
+            if self.task.trajectory is not kept[0]:
+                self.task.replace_trajectory(kept[0])  # of the task's dimension: it was taken
+            self._origin, self._first, self._xd, self._xd_dot, self._xd_ddot = kept[1:]
+            if isinstance(error, Exception) and not isinstance(error, NnacError):
+                raise ConfigurationError(
+                    "trajectory", f"{type(trajectory).__name__}.sample raised "
+                    f"{type(error).__name__}: {str(error)[:SHOWN_CHARS]}",
+                ) from error  # fmt: skip
             raise
+
+    def _horizon_steps(self, horizon) -> int:
+        """The steps a horizon [s] spans (:data:`BLOCK` for None), within the sample budget."""
+        if horizon is None:
+            return BLOCK
+        return horizon_steps(horizon, self.period, self.task.dimension, self.sample_budget,
+                             "ClosedLoop's sample_budget; a simulation's is its log's, "
+                             "--max-log-gb")  # fmt: skip
 
     def move_to(self, goal, duration: float) -> Transition:
         """Move the tool to the setpoint ``goal`` [m], (tool rows,), in ``duration`` [s], smoothly.
 
         The new desired motion is a :class:`~nnac.trajectories.Transition` from the current desired
-        position, velocity and acceleration to ``goal`` at rest, then holds it. Returns it.
+        position, velocity and acceleration to ``goal`` at rest, then holds it. Returns it. It is
+        checked as :meth:`set_trajectory` checks a trajectory, over ``duration``: a refused call
+        keeps the previous motion exactly.
+
+        Args:
+            goal: Real numbers (not text, bools or complex), finite, one per tool row.
+            duration: A number of seconds > 0, within :attr:`sample_budget`.
 
         Raises:
             NotResetError: before reset.
             ConfigurationError: a bad goal or duration, or a pose task.
-                TrajectoryError: a goal out of reach (the previous motion is kept).
+            TrajectoryError: a goal out of reach (the previous motion is kept).
         """
         if self._k is None:
             raise NotResetError("ClosedLoop", "move_to", "reset(q0)")
@@ -248,13 +298,15 @@ class ClosedLoop:
                 "PoseTrajectory (a MinimumJerkLine with a MinimumJerkSlerp)",
             )
         tool = self.task.tool_dimension
+        goal = as_vector(goal, "goal", tool)
+        steps = self._horizon_steps(duration)
         row = self._k - self._first
         if row >= self._xd.shape[0]:
             self._sample(self._k, BLOCK)
             row = 0
         transition = Transition(self._xd[row, :tool], goal, duration,
                                 self._xd_dot[row, :tool], self._xd_ddot[row, :tool])  # fmt: skip
-        self.set_trajectory(transition, horizon=duration)
+        self._switch(transition, steps)
         return transition
 
     def _sample(self, first: int, count: int) -> None:
@@ -347,38 +399,3 @@ class ClosedLoop:
             "period) or a singular configuration"
         )
         return f"{what}; " + "; ".join(hints)
-
-
-def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float,
-               dynamics: GroundTruth):  # fmt: skip
-    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness.
-
-    The controller must have been reset for this task and period; the task is only peeked at.
-    ``dynamics`` gives the arm's M(q0) (:mod:`nnac.control.stability`).
-
-    Raises:
-        ConfigurationError: above λ·dt = 2, with the figure, the joint and what to change.
-    """
-    _, jacobian = task.peek(q0)
-    if isinstance(controller, JointDamped):
-        stiffness = joint_loop_stiffness(
-            dynamics, controller.joint_damping(q0, jacobian), q0, period
-        )
-    elif isinstance(controller, TaskDamped):
-        stiffness = loop_stiffness(dynamics, jacobian, controller.feedback_damping(), q0, period)
-    else:
-        return None
-    if stiffness.product > UNSTABLE:
-        raise ConfigurationError(
-            "gains",
-            f"too stiff for the control period: {stiffness.describe()}; "
-            f"{stiffness.advice(task.tool_dimension)}",
-        )
-    if stiffness.product > MARGINAL:
-        warnings.warn(
-            f"gains close to what the control period can hold: {stiffness.describe()}; "
-            f"{stiffness.advice(task.tool_dimension)}",
-            NnacWarning,
-            stacklevel=3,
-        )
-    return stiffness

@@ -10,11 +10,18 @@ is a check made for the user before the run, never an input to the controller.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
+from nnac.control.controllers.base import Controller, JointDamped, TaskDamped
+from nnac.exceptions import ConfigurationError, NnacWarning
 from nnac.model.ground_truth import GroundTruth
+
+if TYPE_CHECKING:
+    from nnac.tasks.cartesian import Task
 
 #: λ·dt above which the loop is certainly unstable.
 UNSTABLE = 2.0
@@ -121,3 +128,38 @@ def loop_stiffness(
     )
     rate, joint = _fastest_mode(dynamics, mass, joint_damping(damping))
     return LoopStiffness(rate, period, joint, rows)
+
+
+def check_loop(task: Task, controller: Controller, q0: np.ndarray, period: float,
+               dynamics: GroundTruth):  # fmt: skip
+    """Refuse gains the digital loop cannot hold; warn near the limit. Returns the LoopStiffness.
+
+    The controller must have been reset for this task and period; the task is only peeked at.
+    ``dynamics`` gives the arm's M(q0) (:mod:`nnac.control.stability`).
+
+    Raises:
+        ConfigurationError: above λ·dt = 2, with the figure, the joint and what to change.
+    """
+    _, jacobian = task.peek(q0)
+    if isinstance(controller, JointDamped):
+        stiffness = joint_loop_stiffness(
+            dynamics, controller.joint_damping(q0, jacobian), q0, period
+        )
+    elif isinstance(controller, TaskDamped):
+        stiffness = loop_stiffness(dynamics, jacobian, controller.feedback_damping(), q0, period)
+    else:
+        return None
+    if stiffness.product > UNSTABLE:
+        raise ConfigurationError(
+            "gains",
+            f"too stiff for the control period: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+        )
+    if stiffness.product > MARGINAL:
+        warnings.warn(
+            f"gains close to what the control period can hold: {stiffness.describe()}; "
+            f"{stiffness.advice(task.tool_dimension)}",
+            NnacWarning,
+            stacklevel=3,
+        )
+    return stiffness

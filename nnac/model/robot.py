@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from nnac.checks import finite_number, positive, shown
 from nnac.exceptions import ConfigurationError, JointNotFoundError, TaskAxesError, UrdfError
 from nnac.model import approach_axis, catalog, posture
 from nnac.model.ground_truth import GroundTruth
@@ -112,13 +113,10 @@ class Robot:
         self.urdf_path = Path(urdf)
         self.package_dirs = tuple(Path(p) for p in package_dirs)
         self.name = name or self.description.name
-        locked = dict(locked_joints or {})
+        locked = {joint: finite_number(value, f"locked_joints[{shown(joint)}]")
+                  for joint, value in dict(locked_joints or {}).items()}  # fmt: skip
         self.locked_joints = locked
-        if not (coulomb_smoothing > 0):
-            raise ConfigurationError(
-                "coulomb_smoothing", f"must be > 0 rad/s, got {coulomb_smoothing}"
-            )
-        self.coulomb_smoothing = float(coulomb_smoothing)
+        self.coulomb_smoothing = positive(coulomb_smoothing, "coulomb_smoothing", "rad/s")
 
         description = self.description
         self.tool_frame = tool_frame if tool_frame is not None else description.default_tool_frame()

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from nnac.checks import real_floats
 from nnac.exceptions import ConfigurationError, JointLimitError, ShapeError
 from nnac.model import approach_axis
 from nnac.model.arm_state import ArmState, strict_ancestry, support_masks
@@ -305,13 +306,14 @@ class TaskKinematics:
         return array
 
     def check_configuration(self, q: np.ndarray, name: str = "q") -> np.ndarray:
-        """Return ``q`` as a float array after checking its shape (n,) and finiteness.
+        """Return ``q`` as a float64 array after checking that it holds real numbers (no string,
+        bool, complex or object array is converted), its shape (n,) and its finiteness.
 
         Raises:
             ShapeError: wrong shape.
-            ConfigurationError: a non-finite entry.
+            ConfigurationError: not real numbers, or a non-finite entry; naming ``name``.
         """
-        array = np.asarray(q, dtype=float)
+        array = real_floats(q, name)
         if array.shape != (self.n,):
             raise ShapeError(name, (self.n,), array.shape)
         if not np.all(np.isfinite(array)):

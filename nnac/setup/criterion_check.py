@@ -22,6 +22,7 @@ import json
 
 import numpy as np
 
+from nnac.checks import real_floats
 from nnac.exceptions import ConfigurationError
 from nnac.setup.criterion_loading import WHERE, user_error
 from nnac.tasks.criteria import RedundancyCriterion
@@ -65,12 +66,11 @@ class _Figures:
 
     def array(self, method: str, q: np.ndarray, shape: tuple) -> np.ndarray:
         result = self.call(method, q)
-        try:
-            array = np.array(result, dtype=float)  # a copy: a criterion may reuse its buffer
-        except (TypeError, ValueError):
-            raise self.refuse(
-                f"{method}(q) must be an array of numbers, got {_short(result)}"
-            ) from None
+
+        def refused(_, reason):  # real numbers only: text, bools, complex numbers are refused
+            return self.refuse(f"{method}(q) must be an array of real numbers; it {reason}"[:300])
+
+        array = real_floats(result, method, refused).copy()  # a criterion may reuse its buffer
         if array.shape != shape:
             raise self.refuse(f"{method}(q) has shape {array.shape}, expected {shape}")
         if not np.all(np.isfinite(array)):
@@ -109,7 +109,7 @@ def check_criterion(criterion, q0: np.ndarray, joint_names=(), label: str | None
         raise ConfigurationError(
             WHERE, f"{label}: a {type(criterion).__name__} is not a nnac.RedundancyCriterion"
         )
-    q0 = np.array(q0, dtype=float)
+    q0 = real_floats(q0, "q0").copy()
     n = q0.size
     figures = _Figures(criterion, label, joint_names)
     size = getattr(criterion, "n", None)

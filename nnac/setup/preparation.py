@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from nnac.checks import non_negative, positive
+from nnac.checks import non_negative, positive, shown
 from nnac.control.controllers import NeuralAdaptiveController
 from nnac.control.loop import ClosedLoop
 from nnac.exceptions import (
@@ -245,6 +245,10 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
             them JointLimitError, EffortLimitError, SingularConfigurationError (a start where J
             is singular) and PathOutOfReachError.
     """
+    if not isinstance(robot, Robot):
+        raise ConfigurationError("robot", f"must be a nnac.Robot, got {shown(robot)}")
+    if not callable(getattr(scenario, "strategy_choice", None)):  # (scenario.py imports this)
+        raise ConfigurationError("scenario", f"must be a nnac.Scenario, got {shown(scenario)}")
     kind = scenario.strategy_choice(robot)[0]
     check_run_size(scenario, robot)
     for name, unit in (("payload_kg", "kg"), ("payload_time", "s"), ("velocity_noise", "rad/s")):

@@ -100,7 +100,7 @@ def simulate(
     plant.check_integrator(q0)
     sensor = sensor or Sensor()
     sensor.reset(robot.n)
-    loop = ClosedLoop(task, controller, period, limit_effort=limit_effort)
+    loop = ClosedLoop(task, controller, period, limit_effort=limit_effort, sample_budget=log_budget)
     loop.reset(q0, horizon=duration, dynamics=plant.dynamics)
     if observer is not None:
         observer.start(period)

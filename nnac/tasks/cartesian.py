@@ -13,12 +13,14 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.model.orientation import rotation_difference
 from nnac.model.reach import reach
 from nnac.model.robot import Robot
 from nnac.model.task_kinematics import TaskKinematics
 from nnac.trajectories import DesiredSamples, Trajectory
+from nnac.trajectories.base import checked_samples
 
 
 class Task(ABC):
@@ -140,10 +142,11 @@ class CartesianTask(Task):
             ConfigurationError: for a trajectory of another dimension.
         """
         expected = 6 if self.robot.orientation == "axis" else self.robot.m  # a pose trajectory
-        if trajectory.dimension != expected:
+        dimension = getattr(trajectory, "dimension", None)
+        if isinstance(dimension, bool) or dimension != expected:
             raise ConfigurationError(
                 "trajectory",
-                f"has {trajectory.dimension} coordinates but the task {self.robot.axes!r} takes "
+                f"has {shown(dimension)} coordinates but the task {self.robot.axes!r} takes "
                 f"{expected}",
             )
         self.trajectory = trajectory
@@ -165,12 +168,16 @@ class CartesianTask(Task):
         return x, xd
 
     def desired(self, times: np.ndarray) -> DesiredSamples:
-        """The desired trajectory sampled at ``times`` [s]; checked to stay within reach.
+        """The desired trajectory sampled at ``times`` [s]; checked to be three arrays of real
+        numbers of shape (N, dimension), finite (:func:`~nnac.trajectories.base.checked_samples`)
+        and within reach.
 
         Raises:
-            TrajectoryError: if a desired point lies beyond the arm's reach.
+            ConfigurationError: samples of another form. TrajectoryError: a desired point,
+                velocity or acceleration that is not finite, or a point beyond the arm's reach.
         """
-        samples = self.robot.task_samples(self.trajectory.sample(times))
+        raw = checked_samples(self.trajectory.sample(times), times, self.trajectory.dimension)
+        samples = self.robot.task_samples(raw)
         check_reachable(self.robot, samples.position, times)
         return samples
 

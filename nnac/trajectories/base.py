@@ -7,7 +7,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from nnac.exceptions import ConfigurationError
+from nnac.checks import positive, real_floats, real_vector, shown
+from nnac.exceptions import ConfigurationError, ShapeError, TrajectoryError
 
 
 class DesiredSamples(NamedTuple):
@@ -48,14 +49,59 @@ class Trajectory(ABC):
 
 
 def as_vector(value, name: str, dimension: int | None = None) -> np.ndarray:
-    """``value`` as a finite float vector, with a clear error for a wrong length or a NaN."""
-    array = np.atleast_1d(np.asarray(value, dtype=float))
-    if array.ndim != 1 or (dimension is not None and array.size != dimension):
-        expected = f"({dimension},)" if dimension is not None else "a vector"
-        raise ConfigurationError(name, f"expected shape {expected}, got {array.shape}")
-    if not np.all(np.isfinite(array)):
-        raise ConfigurationError(name, f"has a non-finite entry: {array}")
-    return array
+    """``value`` as a finite float vector of real numbers (:func:`nnac.checks.real_vector`), with a
+    clear error for a wrong length, a NaN, text, a bool or a complex number."""
+    return real_vector(value, name, dimension)
+
+
+def horizon_steps(horizon, period: float, rows: int, budget: float, whose: str) -> int:
+    """The control steps ``horizon`` [s] spans at ``period`` [s], once its samples (x_d, ẋ_d, ẍ_d:
+    3 · 8 bytes per row per step, and one more step) are known to fit ``budget`` [bytes].
+
+    Raises:
+        ConfigurationError: a horizon that is not a number > 0, or one over the budget (``whose``
+            says which budget it is, and how to raise it), before anything is allocated.
+    """
+    seconds = positive(horizon, "horizon", "s")
+    steps = seconds / period
+    needed = 3 * 8 * rows * (steps + 1)
+    if not needed <= budget:
+        raise ConfigurationError(
+            "horizon", f"{seconds:g} s at a period of {period:g} s is {steps:.3g} steps, whose "
+            f"desired motion ({rows} rows of x_d, ẋ_d and ẍ_d) would need "
+            f"{needed / 2**30:.3g} GiB, over the budget of {budget / 2**30:.3g} GiB ({whose}): "
+            "give a shorter horizon",
+        )  # fmt: skip
+    return round(steps)
+
+
+def checked_samples(samples, times: np.ndarray, dimension: int) -> DesiredSamples:
+    """A trajectory's ``sample(times)`` as three C-contiguous float64 arrays of shape
+    (len(times), dimension), all finite.
+
+    Raises:
+        ConfigurationError: naming ``trajectory``: not three arrays, not real numbers (text,
+            bools, complex numbers), or another shape. TrajectoryError: the first sample that is
+            not finite, with its time.
+    """
+    if not (isinstance(samples, tuple) and len(samples) == 3):
+        raise ConfigurationError(
+            "trajectory", "sample(times) must give DesiredSamples(position, velocity, "
+            f"acceleration), got {shown(samples)}",
+        )  # fmt: skip
+    shape, checked = (len(times), dimension), []
+    for what, array in zip(("position", "velocity", "acceleration"), samples):
+        array = real_floats(array, f"trajectory {what}")
+        if array.shape != shape:
+            raise ShapeError(f"trajectory {what}", shape, array.shape)
+        bad = np.flatnonzero(~np.isfinite(array).all(axis=1))
+        if bad.size:
+            raise TrajectoryError(
+                f"the desired {what} is not finite at t = {times[bad[0]]:.4g} s: "
+                f"{array[bad[0]].tolist()}"
+            )
+        checked.append(array)
+    return DesiredSamples(*checked)
 
 
 def sample_once(sample, time: float) -> DesiredSamples:

@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, NamedTuple, Protocol, runtime_checkable
 import numpy as np
 
 from nnac._fast import state_health
+from nnac.checks import real_floats
 from nnac.exceptions import SignalError
 
 if TYPE_CHECKING:
@@ -145,10 +146,9 @@ def checked_array(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def _converted(name: str, value, shape: tuple[int, ...]) -> np.ndarray:
-    try:
-        array = np.ascontiguousarray(value, dtype=np.float64)
-    except (TypeError, ValueError):
-        raise SignalError(name, f"is not an array of numbers: {value!r}"[:200]) from None
+    """What is not already a C-contiguous float64 array of ``shape``: real numbers only (no
+    string, bool, complex or object array converted), then the shape checked."""
+    array = real_floats(value, name, SignalError)
     if array.shape != shape:
         raise SignalError(
             name, f"expected shape {shape}, got {array.shape}", expected=shape, actual=array.shape
