@@ -129,16 +129,27 @@ def _no_thread_or_child_left(before: set[int]) -> None:
 
 def test_a_port_that_accepts_and_never_answers_ends_the_sweep_at_the_deadline(tmp_path):
     spec = spec_from_tables(*SPEC)
+    outcome = {}
+
+    def sweep():  # in a thread of its own, so that a hang fails the test instead of stalling it
+        try:
+            run_sweep(spec, tmp_path / "out", scheduler=peer.address, connect_timeout=1.0,
+                      progress=False)  # fmt: skip
+        except BaseException as error:  # what the test looks at
+            outcome["error"] = error
+
     with FakePeer() as peer:
         before = {thread.ident for thread in threading.enumerate()}
         start = time.monotonic()
-        with pytest.raises(ConfigurationError) as caught:
-            run_sweep(spec, tmp_path / "out", scheduler=peer.address, connect_timeout=1.0,
-                      progress=False)  # fmt: skip
+        runner = threading.Thread(target=sweep, name="sweep-under-test", daemon=True)
+        runner.start()
+        runner.join(timeout=1.0 + MARGIN)
         elapsed = time.monotonic() - start
+        assert not runner.is_alive(), "the sweep did not end at its deadline"
         assert peer.accepted.is_set()  # the connect worked: the deadline held the handshake
         _no_thread_or_child_left(before)
-    text = _one_line(caught.value)
+    assert isinstance(outcome.get("error"), ConfigurationError), outcome
+    text = _one_line(outcome["error"])
     assert f"no Dask scheduler answered at {peer.address} within 1 s" in text
     assert 1.0 <= elapsed < 1.0 + MARGIN
     assert not (tmp_path / "out" / "results.csv").exists()
