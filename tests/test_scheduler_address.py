@@ -122,9 +122,17 @@ def test_a_good_address_is_kept(address, parsed):
     assert scheduler_address(address) == parsed
 
 
-def _no_thread_or_child_left(before: set[int]) -> None:
-    assert {thread.ident for thread in threading.enumerate()} <= before
-    assert psutil.Process().children(recursive=True) == []
+def _threads_and_children() -> tuple[set[int], set[int]]:
+    """The idents of this process's threads and the pids of its children (an earlier test's
+    cluster may still be closing its own: only what appears during the test counts)."""
+    children = {child.pid for child in psutil.Process().children(recursive=True)}
+    return {thread.ident for thread in threading.enumerate()}, children
+
+
+def _no_thread_or_child_left(before: tuple[set[int], set[int]]) -> None:
+    threads, children = _threads_and_children()
+    assert threads <= before[0]
+    assert children <= before[1]
 
 
 def test_a_port_that_accepts_and_never_answers_ends_the_sweep_at_the_deadline(tmp_path):
@@ -139,7 +147,7 @@ def test_a_port_that_accepts_and_never_answers_ends_the_sweep_at_the_deadline(tm
             outcome["error"] = error
 
     with FakePeer() as peer:
-        before = {thread.ident for thread in threading.enumerate()}
+        before = _threads_and_children()
         start = time.monotonic()
         runner = threading.Thread(target=sweep, name="sweep-under-test", daemon=True)
         runner.start()
