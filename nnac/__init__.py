@@ -35,7 +35,13 @@ from nnac.sim.plant import Plant
 from nnac.sim.simulation import simulate
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask
-from nnac.tasks.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.tasks.criteria import (
+    JointDisplacement,
+    JointLimits,
+    Manipulability,
+    RedundancyCriterion,
+    RestPosture,
+)
 
 __version__ = "0.1.0"
 
@@ -52,6 +58,7 @@ __all__ = [
     "JointLimitError",
     "JointLimits",
     "JointNotFoundError",
+    "Manipulability",
     "NetworkShape",
     "NeuralAdaptiveController",
     "NeuralGains",

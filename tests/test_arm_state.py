@@ -1,6 +1,7 @@
 """The arm's state that a criterion reading the arm receives (nnac.model.arm_state): a body point's
-Jacobian and its derivatives against central differences of Pinocchio's placements, on arms with
-revolute and prismatic joints, and the task's own pass giving the same state as a pass of its own."""
+Jacobian and its derivatives against central differences of Pinocchio's placements, the tool's
+second derivatives against central differences of Pinocchio's first, on arms with revolute and
+prismatic joints, and the task's own pass giving the same state as a pass of its own."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ import pinocchio as pin
 import pytest
 from conftest import load_robot, random_arm
 
+from nnac.model.arm_state import point_second_derivatives
+from nnac.model.jacobian_derivatives import derivatives_by_velocity
 from nnac.model.robot import Robot
 
 STEP = 1e-6
@@ -84,6 +87,35 @@ def test_prismatic_joints_have_zero_axes_and_exact_derivatives(tmp_path):
                 for e in np.eye(3)]  # fmt: skip
     np.testing.assert_allclose(state.point_jacobian_derivatives(joint_id, point),
                                np.stack(expected), atol=1e-7)  # fmt: skip
+    _second_derivatives_check(robot, q)
+
+
+def _tool_derivatives(robot, q: np.ndarray) -> np.ndarray:
+    """Pinocchio's ∂J/∂q_k of the tool frame's position rows, (n, 3, n), as J̇ along each unit
+    velocity (n passes, none of nnac's chain rule)."""
+    kinematics = robot.task_kinematics
+    model = kinematics.model
+    return derivatives_by_velocity(model, model.createData(), kinematics.tool_frame_id, q)[:, :3]
+
+
+def _second_derivatives_check(robot, q: np.ndarray) -> None:
+    """point_second_derivatives of the tool point against central differences of Pinocchio's
+    ∂J/∂q: (n, n, 3, n), entry [i, j] = ∂²J/∂q_i∂q_j."""
+    state = robot.task_kinematics.arm_state(q, robot.task_kinematics.model.createData())
+    position = state.frame_jacobian()[:3]
+    second = point_second_derivatives(state.joint_axes(), position, state.ancestry)
+    assert second.shape == (robot.n, robot.n, 3, robot.n)
+    expected = [(_tool_derivatives(robot, q + STEP * e) - _tool_derivatives(robot, q - STEP * e))
+                / (2 * STEP) for e in np.eye(robot.n)]  # fmt: skip
+    np.testing.assert_allclose(second, np.stack(expected), atol=1e-8)
+    np.testing.assert_allclose(second, second.transpose(1, 0, 2, 3), rtol=0, atol=1e-14)
+    assert np.abs(second).max() > 0.1  # the check sees something
+
+
+@pytest.mark.parametrize("name", ["panda", "ur5", "random7"])
+def test_second_derivatives_of_the_tool_jacobian_agree_with_pinocchios_first(name):
+    robot = _arms()[name]
+    _second_derivatives_check(robot, _posture(robot))
 
 
 @pytest.mark.parametrize("orientation", ["none", "full", "axis"])

@@ -45,6 +45,7 @@ from nnac.tasks.criteria import (
     JointDisplacement,
     JointLimits,
     LimitGuard,
+    Manipulability,
     RedundancyCriterion,
     RestPosture,
     WeightedSum,
@@ -110,7 +111,9 @@ class ElbowHeight(ArmCriterion):
 
 def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
     """Every shipped criterion, sized for ``robot`` (the guard with wide zones, so that some
-    postures are inside one), and one without a Hessian, alone and guarded."""
+    postures are inside one), and one without a Hessian, alone and guarded. Manipulability with a
+    rest posture, as the built-in has it: alone, w does not see the Panda's flange roll (J_e is
+    singular, and ``reset`` refuses it)."""
     n, lower, upper = robot.n, robot.lower_limits, robot.upper_limits
     rest = RestPosture(np.linspace(-0.4, 0.6, n), np.linspace(1.0, 2.0, n))
     return {
@@ -123,6 +126,7 @@ def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
             GradientOnly(n), lower, upper, robot.start_posture, 0.3
         ),
         "weighted_sum": WeightedSum([rest, GradientOnly(n)], [1.0, 0.5]),
+        "manipulability": WeightedSum([Manipulability(robot.task_kinematics), rest], [1.0, 1.0]),
         "arm_gradient_only": LimitGuard(
             WeightedSum([rest, ElbowHeight(robot)], [1.0, 2.0]),
             lower,

@@ -124,3 +124,30 @@ def point_derivatives(axes: np.ndarray, jacobian: np.ndarray, ancestry: np.ndarr
     later = ancestry.T | np.eye(ancestry.shape[0], dtype=bool)  # k precedes or is j
     out = np.where(ancestry[:, :, None], first, np.where(later[:, :, None], second, 0.0))
     return np.ascontiguousarray(out.transpose(0, 2, 1))
+
+
+def point_second_derivatives(axes: np.ndarray, jacobian: np.ndarray, ancestry: np.ndarray,
+                             first: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+    """∂²J/∂q_i∂q_j for every i, j, (n, n, 3, n) [m/rad³], of a point's Jacobian J (3, n) on a
+    serial chain with joint axes ω (3, n) and :func:`strict_ancestry` A (n, n); ``first``: its
+    :func:`point_derivatives` (n, 3, n) if already computed. Symmetric in i, j.
+
+    The derivative along q_i of :func:`point_derivatives`' rule, with ∂ω_j/∂q_i = ω_i × ω_j where
+    i precedes j (else 0, a joint's axis does not depend on the joints after it) and ∂J_k/∂q_i
+    the first derivatives: where j precedes k, ∂_i(ω_j × J_k) = (∂_i ω_j) × J_k + ω_j × ∂_i J_k;
+    where k precedes or is j, ∂_i(ω_k × J_j) = (∂_i ω_k) × J_j + ω_k × ∂_i J_j; else 0.
+    A readable reference (numpy, a few hundred microseconds for n = 7), not a hot path."""
+    n = ancestry.shape[0]
+    first = point_derivatives(axes, jacobian, ancestry) if first is None else first
+    omega, columns = axes.T, jacobian.T  # (n, 3)
+    moved = first.transpose(0, 2, 1)  # [i, k] = ∂J_k/∂q_i, (n, n, 3)
+    turned = np.where(ancestry[:, :, None], np.cross(omega[:, None, :], omega[None, :, :]), 0.0)
+    # [i, j, k] for j preceding k, then for k preceding or being j
+    distal = (np.cross(turned[:, :, None, :], columns[None, None, :, :])
+              + np.cross(omega[None, :, None, :], moved[:, None, :, :]))  # fmt: skip
+    proximal = (np.cross(turned[:, None, :, :], columns[None, :, None, :])
+                + np.cross(omega[None, None, :, :], moved[:, :, None, :]))  # fmt: skip
+    later = ancestry.T | np.eye(n, dtype=bool)  # [j, k]: k precedes or is j
+    out = np.where(ancestry[None, :, :, None], distal,
+                   np.where(later[None, :, :, None], proximal, 0.0))  # fmt: skip
+    return np.ascontiguousarray(out.transpose(0, 1, 3, 2))

@@ -65,6 +65,8 @@ class TaskKinematics:
 
     Attributes:
         n: Joints.  m: task rows.  position_rows: the task's position rows (the first ones).
+        position_indices: The rows of the tool's position (0, 1, 2 for x, y, z) that they are,
+            in order, (position_rows,).
         joint_names: The joints' names, (n,).
     """
 
@@ -88,6 +90,7 @@ class TaskKinematics:
         self._rows = [_AXIS_ROWS[a] for a in axes] + ([3, 4, 5] if full else [])
         self._task_rows_of = RowSelection(self._rows)  # of a frame Jacobian, (6, n)
         self._position_rows_of = self._task_rows_of.first(self.position_rows)  # of a position
+        self.position_indices: tuple[int, ...] = self._position_rows_of.rows
         self.effort_limits = effort_limits
         self.lower_limits, self.upper_limits = lower_limits, upper_limits
         #: The axis task's chart (the robot fixes it from its start posture), and whether the start

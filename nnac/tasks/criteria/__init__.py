@@ -18,16 +18,21 @@ from nnac.tasks.criteria.base import RedundancyCriterion
 from nnac.tasks.criteria.joint_displacement import JointDisplacement
 from nnac.tasks.criteria.joint_limits import JointLimits
 from nnac.tasks.criteria.limit_guard import LimitGuard
+from nnac.tasks.criteria.manipulability import Manipulability
 from nnac.tasks.criteria.rest_posture import RestPosture
 from nnac.tasks.criteria.weighted_sum import WeightedSum
+
+#: The shipped criteria that read the arm, by kind, with how to build one.
+ARM_KINDS = {"manipulability": "Manipulability(robot.task_kinematics)"}
 
 
 def from_dict(spec: dict) -> RedundancyCriterion:
     """Rebuild a shipped criterion from its ``to_dict()`` (as logs store it).
 
     Raises:
-        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt)
-            or a description that lacks its parameters.
+        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt),
+            one that reads the arm (:data:`ARM_KINDS`: its description holds no arm), or a
+            description that lacks its parameters.
     """
     kind = spec.get("kind")
     try:
@@ -43,6 +48,12 @@ def from_dict(spec: dict) -> RedundancyCriterion:
             return LimitGuard(base, *(spec[key] for key in keys))
         if kind == "weighted_sum":
             return WeightedSum([from_dict(term) for term in spec["terms"]], spec["weights"])
+        if kind in ARM_KINDS:
+            raise ConfigurationError(
+                "criterion", f"{kind!r} reads the arm's kinematics and cannot be rebuilt from its "
+                f"description alone: build it for the arm ({ARM_KINDS[kind]}) and attach it to "
+                "the log (SimulationLog.attach_criterion)",
+            )  # fmt: skip
     except KeyError as missing:
         raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
     raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
@@ -53,6 +64,7 @@ __all__ = [
     "JointDisplacement",
     "JointLimits",
     "LimitGuard",
+    "Manipulability",
     "RedundancyCriterion",
     "RestPosture",
     "WeightedSum",
