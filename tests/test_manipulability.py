@@ -21,9 +21,12 @@ import pinocchio as pin
 import pytest
 from conftest import load_robot, random_arm
 
-from nnac import ConfigurationError, Manipulability, Robot
+from nnac import ConfigurationError, Manipulability, Robot, SingularConfigurationError
 from nnac.model.manipulability import manipulability
-from nnac.tasks.criteria import RestPosture, WeightedSum, from_dict
+from nnac.tasks.augmented import AugmentedTask
+from nnac.tasks.cartesian import CartesianTask
+from nnac.tasks.criteria import LimitGuard, RestPosture, WeightedSum, from_dict
+from nnac.trajectories import MinimumJerkLine
 
 STEP = 1e-6
 TOLERANCE = 1e-7
@@ -181,6 +184,23 @@ def test_a_singular_position_jacobian_gives_infinity_and_nan():
     with pytest.raises(ConfigurationError, match=r"Manipulability: gradient is not finite"):
         criterion.check(q)
     assert criterion.values(np.array([q]))[0] > 30  # −log of σ₁σ₂ with σ₂ at rounding level
+
+
+def test_the_augmented_task_refuses_a_criterion_blind_to_a_self_motion():
+    """The Panda's tool is on its flange's axis: joint 7 turns it about itself, w does not change,
+    J_h N is singular; the task names the joint. With a rest posture it is regular."""
+    robot = load_robot("panda")
+    q0 = robot.start_posture
+    start = robot.position(q0)
+    cartesian = CartesianTask(robot, MinimumJerkLine(start, start, 1.0))
+    with pytest.raises(SingularConfigurationError, match=r"moves joint 'panda_joint7' most"):
+        AugmentedTask(cartesian, Manipulability(robot.task_kinematics)).reset(q0)
+    with pytest.raises(SingularConfigurationError, match=r"of LimitGuard\(Manipulability\)"):
+        guarded = LimitGuard(Manipulability(robot.task_kinematics), robot.lower_limits,
+                             robot.upper_limits, q0, 0.1)  # fmt: skip
+        AugmentedTask(cartesian, guarded).reset(q0)
+    held = WeightedSum([Manipulability(robot.task_kinematics), RestPosture(q0)], [1.0, 1.0])
+    AugmentedTask(cartesian, held).reset(q0)
 
 
 def test_a_description_does_not_rebuild_it_without_the_arm():

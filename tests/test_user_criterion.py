@@ -15,7 +15,7 @@ import pytest
 from nnac import RedundancyCriterion, RestPosture, scenario_for
 from nnac.app.arguments import scenario_from_args
 from nnac.app.cli import _parser, main
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, SingularConfigurationError
 from nnac.setup.criterion_check import check_criterion
 from nnac.setup.scenario import default_scenario
 from nnac.setup.scenario_file import load_scenario
@@ -312,16 +312,37 @@ class Elbow(RedundancyCriterion):
         return g
 
 
+class Spread(RedundancyCriterion):
+    """Ω = ½ Σ_k (q_k − target)²: every joint held, with the default (difference) Hessian."""
+
+    def __init__(self, target: float):
+        self.target = target
+
+    def value(self, q):
+        return 0.5 * float(np.sum((q - self.target) ** 2))
+
+    def gradient(self, q):
+        return q - self.target
+
+
 def test_an_instance_on_an_auto_gains_arm_is_guarded_and_tuned_for():
     panda = scenario_for("panda").with_strategy("augmented")
-    mine = Elbow(0.3)
+    mine = Spread(0.3)
     prepared = panda.prepare(criterion=mine)
     assert isinstance(prepared.task.criterion, LimitGuard) and prepared.task.criterion.base is mine
     assert prepared.tuning is not None and prepared.task.scale == prepared.tuning.h_scale
     again = panda.with_strategy("augmented", criterion=mine).prepare()
     assert again.task.criterion.base is mine
     metadata = json.loads(json.dumps(prepared.metadata()))
-    assert metadata["scenario"]["strategy"]["criterion"] == {"kind": "Elbow"}
+    assert metadata["scenario"]["strategy"]["criterion"] == {"kind": "Spread"}
+
+
+def test_an_instance_that_leaves_a_self_motion_free_is_refused():
+    """Ω of joint 2 alone holds one of the Panda's four self-motions: J_e = [J; J_h] is singular
+    (its derived h scale was 2e14 and the run diverged in 14 ms before it was refused)."""
+    panda = scenario_for("panda").with_strategy("augmented")
+    with pytest.raises(SingularConfigurationError, match=r"LimitGuard\(Elbow\) does not change"):
+        panda.prepare(criterion=Elbow(0.3))
 
 
 def test_an_instance_gets_the_gains_and_guard_its_built_in_twin_gets():

@@ -31,8 +31,13 @@ from __future__ import annotations
 import numpy as np
 
 from nnac.checks import positive
-from nnac.exceptions import ConfigurationError
-from nnac.model.singularity import SINGULAR_TOLERANCE, refuse_singular
+from nnac.exceptions import ConfigurationError, SingularConfigurationError
+from nnac.model.singularity import (
+    SINGULAR_TOLERANCE,
+    is_singular,
+    refuse_singular,
+    threshold_of,
+)
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import RedundancyCriterion
 from nnac.tasks.null_space_kernel import ALIGNED, augmented_signals
@@ -164,7 +169,8 @@ class AugmentedTask(Task):
 
         Raises:
             ConfigurationError: wrong criterion size or gradient.
-            SingularConfigurationError: J singular at q0.
+            SingularConfigurationError: J singular at q0, or J_e: a criterion whose h does not
+                change along some self-motion (J_h N singular, :meth:`_check_self_motion`).
         """
         self.criterion.check(q0)
         _, jacobian = self.robot.kinematics(q0)
@@ -180,12 +186,37 @@ class AugmentedTask(Task):
     def _warm_up(self, q0: np.ndarray) -> None:
         """One compiled step at q0 on scratch results, so that compiling or loading it happens here
         and not in the second step of a real-time loop (seconds on a fresh install)."""
-        _, _, basis, _ = self._evaluate(q0)  # no previous basis: the numpy path
+        _, j_e, basis, _ = self._evaluate(q0)  # no previous basis: the numpy path
+        self._check_self_motion(j_e, basis, q0)
         self._previous = basis
         try:
             self._evaluate(q0)  # the compiled path, aligned to that basis
         finally:
             self._previous = None
+
+    def _check_self_motion(self, j_e: np.ndarray, basis: np.ndarray, q0: np.ndarray) -> None:
+        """Refuse a criterion that does not hold every self-motion at q0: J_e = [J; J_h] is
+        regular iff J_h N ((n − m) × (n − m), for a J of full rank) is, and J_h N is singular
+        where ∇Ω's null-space part does not change along some self-motion N v (Ω flat along it,
+        as Yoshikawa's w is along a joint that only turns the tool about its own point).
+
+        Raises:
+            SingularConfigurationError: naming the joint that moves most along N v.
+        """
+        _, singular, vt = np.linalg.svd(j_e[self.tool_dimension :] @ basis)
+        if not is_singular(singular):
+            return
+        direction = basis @ vt[-1]  # the self-motion along which h does not change, (n,)
+        joint = self.robot.joint_names[int(np.argmax(np.abs(direction)))]
+        raise SingularConfigurationError(
+            "AugmentedTask",
+            f"J_e = [J; J_h] is singular at the start q0 = {np.round(q0, 4).tolist()}: "
+            f"the h = Nᵀ∇Ω of {_named(self.criterion)} does not change along the self-motion "
+            f"that moves joint {joint!r} most (J_h N has singular values "
+            f"{np.round(singular, 6).tolist()}), so nothing holds that motion; add a term that "
+            "does, e.g. a rest posture",
+            q0, singular, threshold_of(singular),
+        )  # fmt: skip
 
     @property
     def trajectory(self):
@@ -312,3 +343,11 @@ class AugmentedTask(Task):
             "criterion": self.criterion.to_dict(),
             "scale": self.scale,
         }
+
+
+def _named(criterion) -> str:
+    """A criterion's class with those of the criteria it is made of, ``LimitGuard(Manipulability)``."""
+    inner = [getattr(criterion, "base", None), *getattr(criterion, "terms", ())]
+    parts = [_named(part) for part in inner if part is not None]
+    name = type(criterion).__name__
+    return f"{name}({', '.join(parts)})" if parts else name
