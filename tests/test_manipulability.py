@@ -23,6 +23,7 @@ from conftest import load_robot, random_arm
 
 from nnac import ConfigurationError, Manipulability, Robot, SingularConfigurationError
 from nnac.model.manipulability import manipulability
+from nnac.setup.criterion_choice import criterion_for
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask
 from nnac.tasks.criteria import LimitGuard, RestPosture, WeightedSum, from_dict
@@ -201,6 +202,31 @@ def test_the_augmented_task_refuses_a_criterion_blind_to_a_self_motion():
         AugmentedTask(cartesian, guarded).reset(q0)
     held = WeightedSum([Manipulability(robot.task_kinematics), RestPosture(q0)], [1.0, 1.0])
     AugmentedTask(cartesian, held).reset(q0)
+
+
+def test_the_built_in_adds_the_rest_posture_with_its_weight():
+    robot = load_robot("panda")
+    q0 = robot.start_posture
+    strategy = {"criterion": "manipulability"}
+    built = criterion_for(strategy, True, robot, q0)
+    assert isinstance(built, LimitGuard) and isinstance(built.base, WeightedSum)
+    alone, posture = built.base.terms
+    assert isinstance(alone, Manipulability) and isinstance(posture, RestPosture)
+    assert list(built.base.term_weights) == [1.0, 1.0]
+    rest = criterion_for({"criterion": "rest_posture"}, True, robot, q0).base
+    np.testing.assert_array_equal(posture.weights, rest.weights)
+    np.testing.assert_array_equal(posture.rest, q0)
+    light = {"criterion": {"name": "manipulability", "posture_weight": 0.25, "rest": [0.1] * 7}}
+    base = criterion_for(light, True, robot, q0).base
+    assert list(base.term_weights) == [1.0, 0.25]
+    np.testing.assert_array_equal(base.terms[1].rest, [0.1] * 7)
+    pure = criterion_for({"criterion": {"name": "manipulability", "posture_weight": 0}}, False,
+                         robot, q0)  # fmt: skip
+    assert type(pure) is Manipulability
+    for bad in (-1.0, "heavy", float("nan"), True):
+        spec = {"criterion": {"name": "manipulability", "posture_weight": bad}}
+        with pytest.raises(ConfigurationError, match=r"posture_weight must be a number ≥ 0"):
+            criterion_for(spec, True, robot, q0)
 
 
 def test_a_description_does_not_rebuild_it_without_the_arm():

@@ -13,10 +13,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnac.exceptions import ConfigurationError
+from nnac.setup.criterion_loading import WHERE
 from nnac.setup.tuning import inertia_weights
-from nnac.tasks.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.tasks.criteria import (
+    JointDisplacement,
+    JointLimits,
+    Manipulability,
+    RedundancyCriterion,
+    RestPosture,
+    WeightedSum,
+)
 
 AUTO = "auto"
+#: The rest posture's weight beside −log w in the ``manipulability`` built-in
+#: (:func:`_manipulability`): the rest posture as the default criterion has it, the lightest of
+#: 0.25, 0.5 and 1 with which no torque saturated on any arm measured (docs/strategies.md).
+POSTURE_WEIGHT = 1.0
 
 
 @dataclass(frozen=True)
@@ -65,9 +78,30 @@ def _joint_limits(context: CriterionContext, parameters: dict) -> RedundancyCrit
     return JointLimits.from_robot(context.robot)
 
 
+def _manipulability(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    """−log w (:class:`~nnac.tasks.criteria.Manipulability`) plus ``posture_weight`` (default
+    :data:`POSTURE_WEIGHT`; 0: −log w alone) times the ``rest_posture`` built-in (its ``rest`` and
+    ``weights``). w alone holds no self-motion that only turns the tool about its own point (the
+    wrist's last joint, on most arms: J_e is singular there, which the augmented task refuses),
+    and its curvature along an elbow's swivel is weak and changes sign, so that the arm chases
+    its optimum with more torque than it has (docs/strategies.md has the measurements)."""
+    criterion = Manipulability(context.robot.task_kinematics)
+    weight = parameters.get("posture_weight", POSTURE_WEIGHT)
+    number = isinstance(weight, (int, float)) and not isinstance(weight, bool)
+    if not number or not (np.isfinite(weight) and weight >= 0):
+        raise ConfigurationError(
+            WHERE, f"manipulability: posture_weight must be a number ≥ 0, got {weight!r}"
+        )
+    if weight == 0:
+        return criterion
+    posture = _rest_posture(context, {k: v for k, v in parameters.items() if k != "posture_weight"})
+    return WeightedSum([criterion, posture], [1.0, float(weight)])
+
+
 #: Every built-in criterion by the name a scenario gives it.
 BUILT_INS: dict[str, BuiltIn] = {
     "joint_displacement": BuiltIn((), _joint_displacement),
     "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
     "joint_limits": BuiltIn((), _joint_limits),
+    "manipulability": BuiltIn(("posture_weight", "rest", "weights"), _manipulability),
 }

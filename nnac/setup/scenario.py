@@ -54,7 +54,8 @@ A scenario file has up to six tables, every key optional (the defaults fill the 
                                # strategy 1; "cartesian" is strategy 1 (τ = Jᵀu), "augmented"
                                # strategy 2 (h = Nᵀ∇Ω driven to 0). The paper's scenario (no robot
                                # named, or planar3r) names "cartesian", as its section 4 runs
-    criterion = "joint_displacement"   # or "rest_posture", "joint_limits"; your own class:
+    criterion = "joint_displacement"   # or "rest_posture", "joint_limits", "manipulability"
+                               # (−log w + posture_weight × rest_posture); your own class:
                                # "package.module:Class" or "path/to/file.py:Class" (a file is
                                # executed as Python; relative to this file's folder), or a table
                                # of parameters: { name = "file.py:Class", target = 1.2 }
