@@ -15,6 +15,8 @@
 from __future__ import annotations
 
 import functools
+import json
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -24,6 +26,9 @@ from conftest import load_robot, random_arm
 from nnac import ConfigurationError, Manipulability, Robot, SingularConfigurationError
 from nnac.model.manipulability import manipulability
 from nnac.setup.criterion_choice import criterion_for
+from nnac.setup.presets import scenario_for
+from nnac.setup.scenario import default_scenario
+from nnac.sim.log import SimulationLog
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask
 from nnac.tasks.criteria import LimitGuard, RestPosture, WeightedSum, from_dict
@@ -236,3 +241,34 @@ def test_a_description_does_not_rebuild_it_without_the_arm():
     summed = WeightedSum([Manipulability(robot.task_kinematics), RestPosture(robot.start_posture)])
     with pytest.raises(ConfigurationError, match=r"Manipulability\(robot.task_kinematics\)"):
         from_dict(summed.to_dict())
+
+
+def _w_by_hand(robot: Robot, qs: np.ndarray) -> np.ndarray:
+    return np.array([independent_w(robot, q)[0] for q in qs])
+
+
+@pytest.mark.parametrize("kind", ["cartesian", "augmented"])
+def test_the_summary_has_the_mean_manipulability_of_the_logged_postures(kind, tmp_path):
+    scenario = replace(default_scenario(), duration=0.3).with_strategy(kind)
+    log = scenario.run()
+    robot = scenario.robot()
+    expected = _w_by_hand(robot, log.q).mean()
+    assert log.summary()["mean_manipulability"] == pytest.approx(expected, rel=1e-12)
+    assert abs(expected - _w_by_hand(robot, log.q[:1])[0]) > 1e-6  # the arm moved: not q0's w
+    _, saved = log.save(tmp_path / "run")
+    summary = json.loads(saved.read_text())["summary"]
+    assert summary["mean_manipulability"] == pytest.approx(expected, rel=1e-12)
+    loaded = SimulationLog.load(saved)
+    assert loaded.summary()["mean_manipulability"] == summary["mean_manipulability"]
+
+
+def test_a_short_panda_run_with_the_built_in_logs_its_omega():
+    """The task's Ω (from the states of its own passes, the compiled kernel's Cholesky) is the
+    criterion's along the logged q (a pass and singular values of its own, per row)."""
+    scenario = replace(scenario_for("panda"), duration=0.2)
+    log = scenario.with_strategy("augmented", criterion="manipulability").run()
+    assert log.status == "complete"
+    criterion = criterion_for({"criterion": "manipulability"}, True, scenario.robot(), log.q[0])
+    np.testing.assert_allclose(log.omega, criterion.values(log.q), rtol=1e-10)
+    w = _w_by_hand(scenario.robot(), log.q)
+    assert log.summary()["mean_manipulability"] == pytest.approx(w.mean(), rel=1e-12)

@@ -149,7 +149,8 @@ class SimulationLog:
         return float(np.sqrt(np.mean(np.sum(error[self.window(last)] ** 2, axis=1))))
 
     def summary(self, last: float = 5.0) -> dict:
-        """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion)."""
+        """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion, the mean
+        manipulability and the wall time where :func:`~nnac.sim.simulation.simulate` gave them)."""
         norm = np.linalg.norm(self.e, axis=1)
         summary = {
             "status": self.status,
@@ -190,7 +191,8 @@ class SimulationLog:
                 h_final_abs=float(h_norm[-1]),
                 h_max_abs_last_window=float(h_norm[self.window(last)].max()),
             )
-        summary.update({k: v for k, v in self.metadata.items() if k == "wall_time_s"})
+        taken = ("mean_manipulability", "wall_time_s")  # simulate's: from the logged q, the clock
+        summary.update({k: self.metadata[k] for k in taken if k in self.metadata})
         return summary
 
     # ----------------------------------------------------------------- files
@@ -318,11 +320,8 @@ class LogRecorder:
         rows = steps + 1
         self.diagnostic_fields, self.task_fields = diagnostic_fields, task_fields
         self.q, self.qd = np.empty((rows, n)), np.empty((rows, n))
-        self.x, self.xd, self.tau = (
-            np.empty((rows, tool)),
-            np.empty((rows, tool)),
-            np.empty((rows, n)),
-        )
+        self.x, self.xd = np.empty((rows, tool)), np.empty((rows, tool))
+        self.tau = np.empty((rows, n))
         self.diagnostics = np.empty((rows, field_width(diagnostic_fields)))
         self.task = np.empty((rows, field_width(task_fields)))
         self.saturated = np.zeros(rows, dtype=bool)

@@ -24,6 +24,7 @@ from nnac.exceptions import (
     ViewerStoppedError,
 )
 from nnac.model.ground_truth import GroundTruth
+from nnac.model.manipulability import manipulability
 from nnac.model.reach import reach
 from nnac.sim.log import NOTHING, LogRecorder, SimulationLog, field_width
 from nnac.sim.observer import Observer
@@ -76,8 +77,10 @@ def simulate(
             anything is allocated.
 
     Returns:
-        The log; ``status`` is ``"interrupted"`` if Ctrl-C (or SIGTERM, SIGHUP under ``nnac``)
-        stopped the run (the log keeps what ran), ``"degraded"`` if it ended unhealthy
+        The log (its metadata's ``mean_manipulability`` [m^p]: the mean of Yoshikawa's
+        w = √det(J_p J_pᵀ) of the task's position rows over the logged q, computed after the loop,
+        :func:`nnac.model.manipulability.manipulability`); ``status`` is ``"interrupted"`` if
+        Ctrl-C (or SIGTERM, SIGHUP under ``nnac``) stopped the run (the log keeps what ran), ``"degraded"`` if it ended unhealthy
         (:mod:`nnac.sim.verdict`; the reasons in ``metadata["verdict"]``), else ``"complete"``.
 
     Raises:
@@ -115,6 +118,9 @@ def simulate(
     info = _metadata(task, controller, plant, sensor, q0, duration, period, loop)
     info.update(wall_time_s=wallclock.perf_counter() - start, **(metadata or {}))
     log = record.log(np.arange(steps + 1) * period, rows, status, info)
+    # a diagnostic from the logged q, after the loop (its cost is not the loop's wall time)
+    w = manipulability(getattr(robot, "task_kinematics", robot), log.q)
+    log.metadata["mean_manipulability"] = float(w.mean())
     if failure is not None:
         log.status = "diverged"
         failure.log = log
