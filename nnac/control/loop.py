@@ -25,7 +25,7 @@ from nnac.control.controllers.base import (
     checked_state,
 )
 from nnac.control.stability import LoopStiffness, check_loop
-from nnac.control.weights_file import read_weights, write_weights
+from nnac.control.weights_file import read_weights, weights_description, write_weights
 from nnac.exceptions import (
     ConfigurationError,
     ControlLoopError,
@@ -336,7 +336,9 @@ class ClosedLoop:
         controller = self._adaptive("save")
         if self._k is None:
             raise NotResetError("ClosedLoop", "save_weights", "reset(q0)")
-        return write_weights(path, controller.state(), self._description())
+        return write_weights(
+            path, controller.state(), weights_description(self.controller, self.robot, self.task)
+        )
 
     def load_weights(self, path: str | Path) -> None:
         """Continue from a state :meth:`save_weights` wrote, for the same controller on the same arm.
@@ -351,17 +353,8 @@ class ClosedLoop:
         controller = self._adaptive("load")
         if self._k is None:
             raise NotResetError("ClosedLoop", "load_weights", "reset(q0)")
-        state = read_weights(path, self._description())
+        state = read_weights(path, weights_description(self.controller, self.robot, self.task))
         controller.load_state(state)
-
-    def _description(self) -> dict:
-        kind = self.controller.to_dict()
-        kind = {k: v for k, v in kind.items() if k in ("kind", "shape")}
-        return {
-            "controller": kind,
-            "joint_names": list(self.robot.joint_names),
-            "task_rows": [self.task.tool_dimension, self.task.dimension],
-        }
 
     def _adaptive(self, what: str):
         if not isinstance(self.controller, Adaptive):

@@ -23,6 +23,17 @@ STATE_BUDGET = 2**30
 DESCRIPTION_BUDGET = 2**20
 
 
+def weights_description(controller, robot, task) -> dict:
+    """What a weights file records of the loop that saved it, and a load must match: the
+    controller's kind and network shape, the arm's joint names, the task's rows (tool, all)."""
+    kind = {k: v for k, v in controller.to_dict().items() if k in ("kind", "shape")}
+    return {
+        "controller": kind,
+        "joint_names": list(robot.joint_names),
+        "task_rows": [task.tool_dimension, task.dimension],
+    }
+
+
 def write_weights(path: str | Path, state: np.ndarray, description: dict) -> Path:
     """Write ``state`` (the controller's flat learnt state) and ``description`` to ``path`` with the
     suffix .npz, atomically; returns the file."""
