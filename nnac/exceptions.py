@@ -11,7 +11,8 @@ The classes name what went wrong, not where:
   :class:`ShapeError` (an array's shape), :class:`JointLimitError` (a joint beyond its URDF position
   limit), :class:`EffortLimitError` (a joint too weak to hold the arm against gravity),
   :class:`SingularConfigurationError` (J singular at a posture), :class:`PathOutOfReachError` (a
-  desired path the arm cannot follow; also a :class:`TrajectoryError`) and
+  desired path the arm cannot follow; also a :class:`TrajectoryError`),
+  :class:`StartCollisionError` (a start posture that touches an obstacle) and
   :class:`WeightsMismatchError` (saved weights that do not fit the controller).
 - :class:`NotResetError`: a :class:`~nnac.control.loop.ClosedLoop` or a controller used before its
   ``reset``. A mistake in the order of calls, not in any value, so it is not a
@@ -218,6 +219,27 @@ class SingularConfigurationError(ConfigurationError):
         self.sigma_min = float(self.singular_values[-1])
         self.threshold = None if threshold is None else float(threshold)
         super().__init__(parameter, message)
+
+
+class StartCollisionError(ConfigurationError):
+    """The start posture touches an obstacle or is inside it: no criterion can push the arm out
+    of it (a barrier on the distance is undefined where the shapes overlap).
+
+    Attributes:
+        parameter: ``"q0"``.
+        link: The arm's link that touches (its name in the URDF).
+        obstacle: The obstacle's name.
+        distance: Their signed distance [m], ≤ 0 (negative: the depth of the overlap).
+    """
+
+    def __init__(self, link: str, obstacle: str, distance: float):
+        self.link, self.obstacle, self.distance = link, obstacle, float(distance)
+        state = "touches" if self.distance == 0 else f"is {-self.distance * 1e3:.3g} mm inside"
+        super().__init__(
+            "q0",
+            f"at the start posture link {link!r} {state} {obstacle!r} (distance "
+            f"{self.distance:.4g} m); move the obstacle or start from another posture (--q0)",
+        )
 
 
 class WeightsMismatchError(ConfigurationError):

@@ -61,13 +61,29 @@ def build_visual_geometry(
     Raises:
         UrdfError: for a mesh that cannot be found, or geometry Pinocchio cannot read.
     """
+    return build_geometry(description, package_dirs, locked, pin.GeometryType.VISUAL)
+
+
+def build_geometry(
+    description: UrdfDescription,
+    package_dirs: tuple[Path, ...],
+    locked: Mapping[str, float],
+    kind: pin.GeometryType,
+) -> pin.GeometryModel:
+    """The URDF's ``kind`` geometry (visual or collision) for the reduced model, meshes resolved to
+    absolute paths; a locked joint's links are carried by the joint it is locked to.
+
+    Raises:
+        UrdfError: for a mesh that cannot be found, or geometry Pinocchio cannot read.
+    """
     xml = absolute_mesh_paths(description, package_dirs)
+    what = "visual" if kind == pin.GeometryType.VISUAL else "collision"
     try:
         full = pin.buildModelFromXML(xml)
-        geometry = pin.buildGeomFromUrdfString(full, xml, pin.GeometryType.VISUAL)
+        geometry = pin.buildGeomFromUrdfString(full, xml, kind)
     except Exception as error:  # Pinocchio raises bare ValueError/RuntimeError
         raise UrdfError(
-            f"Pinocchio cannot read the visual geometry: {error}", description.path
+            f"Pinocchio cannot read the {what} geometry: {error}", description.path
         ) from None
     if locked:
         _, geometry = pin.buildReducedModel(full, geometry, *locking(full, locked))
