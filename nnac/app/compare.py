@@ -23,6 +23,7 @@ from nnac.control.controllers.pd import CartesianPD
 from nnac.control.controllers.pd_gravity import PDGravity
 from nnac.control.controllers.slotine_li import SlotineLi
 from nnac.output.plots import save_figure
+from nnac.setup.preparation import attach_clearance
 from nnac.setup.scenario import Scenario
 from nnac.sim.log import SimulationLog
 from nnac.sim.plant import Plant
@@ -91,7 +92,9 @@ def run_entry(
         sensor=VelocityNoise(NOISE_STD) if disturbance else Sensor(),
         snapshot_every=snapshot_every, metadata={"controller_name": entry.name},
     )  # fmt: skip
-    return log, controller, prepared.task, time.perf_counter() - start
+    wall = time.perf_counter() - start
+    attach_clearance(log, robot, scenario.obstacles)
+    return log, controller, prepared.task, wall
 
 
 def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:

@@ -33,6 +33,7 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
+from nnac.model.collision import clearances
 from nnac.model.obstacles import check_obstacles
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
@@ -152,9 +153,23 @@ class PreparedRun:
             )  # fmt: skip
         except (SimulationDivergedError, ViewerStoppedError) as error:
             error.log.attach_criterion(criterion)
+            attach_clearance(error.log, self.robot, scenario.obstacles)
             raise
         log.attach_criterion(criterion)
+        attach_clearance(log, self.robot, scenario.obstacles)
         return log
+
+
+def attach_clearance(log, robot: Robot, obstacles) -> None:
+    """Give ``log`` the arm's clearance from ``obstacles`` at each logged q [m]
+    (:func:`nnac.model.collision.clearances`, computed after the run: a diagnostic of the
+    ground-truth geometry, not something the controller saw); nothing without obstacles or where
+    no shape of the arm can move near them."""
+    if not obstacles:
+        return
+    values = clearances(robot, obstacles, log.q)
+    if np.all(np.isfinite(values)):
+        log.clearance = values
 
 
 def check_run_size(scenario, robot: Robot) -> None:

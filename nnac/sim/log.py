@@ -16,6 +16,7 @@ import numpy as np
 from nnac._fast import log_row
 from nnac.atomic import AtomicFile
 from nnac.exceptions import NnacError
+from nnac.sim.log_checks import log_problem
 
 
 @dataclass
@@ -45,6 +46,9 @@ class SimulationLog:
             ``"diverged"``.
         snapshots: Where asked for, the controller's state at sampled times: ``t`` (K,) and
             ``state`` (K, dim).
+        clearance: Where the run had obstacles, the arm's clearance per row [m], (N,): the least
+            distance between its collision shapes and the obstacles
+            (:func:`nnac.model.collision.clearances`, from the logged q after the run); else None.
     """
 
     t: np.ndarray
@@ -61,6 +65,7 @@ class SimulationLog:
     status: str = "complete"
     snapshots: dict[str, np.ndarray] = field(default_factory=dict)
     stopped: np.ndarray | None = None
+    clearance: np.ndarray | None = None
 
     def __post_init__(self):
         if self.omega is None and "criterion" in self.task_values:
@@ -191,6 +196,8 @@ class SimulationLog:
                 h_final_abs=float(h_norm[-1]),
                 h_max_abs_last_window=float(h_norm[self.window(last)].max()),
             )
+        if self.clearance is not None:
+            summary["min_clearance_m"] = float(self.clearance.min())
         taken = ("mean_manipulability", "wall_time_s")  # simulate's: from the logged q, the clock
         summary.update({k: self.metadata[k] for k in taken if k in self.metadata})
         return summary
@@ -213,6 +220,8 @@ class SimulationLog:
             arrays["omega"] = self.omega
         if self.stopped is not None:
             arrays["stopped"] = self.stopped
+        if self.clearance is not None:
+            arrays["clearance"] = self.clearance
         arrays.update({f"diag_{k}": v for k, v in self.diagnostics.items()})
         arrays.update({f"task_{k}": v for k, v in self.task_values.items()})
         arrays.update({f"snap_{k}": v for k, v in self.snapshots.items()})
@@ -239,7 +248,7 @@ class SimulationLog:
             with np.load(npz_path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
-            problem = _log_problem(arrays, document)
+            problem = log_problem(arrays, document)
             if problem:
                 raise NnacError(f"{npz_path}: not a valid nnac log: {problem}")
 
@@ -249,7 +258,8 @@ class SimulationLog:
             return cls(
                 t=arrays["t"], q=arrays["q"], qd=arrays["qd"], x=arrays["x"], xd=arrays["xd"],
                 tau=arrays["tau"], saturated=arrays["saturated"], omega=arrays.get("omega"),
-                stopped=arrays.get("stopped"), diagnostics=prefixed("diag_"), task_values=prefixed("task_"),
+                stopped=arrays.get("stopped"), clearance=arrays.get("clearance"),
+                diagnostics=prefixed("diag_"), task_values=prefixed("task_"),
                 metadata=document.get("metadata", {}),
                 status=document.get("status", "complete"), snapshots=prefixed("snap_"),
             )  # fmt: skip
@@ -259,42 +269,6 @@ class SimulationLog:
             raise NnacError(
                 f"{npz_path}: not a readable nnac log ({type(error).__name__}: {error})"
             ) from None
-
-
-_REQUIRED = ("t", "q", "qd", "x", "xd", "tau", "saturated")
-_STATUSES = ("complete", "degraded", "interrupted", "diverged")
-
-
-def _log_problem(arrays: dict, document) -> str | None:
-    """What makes these arrays and this JSON document not a log :meth:`SimulationLog.save` wrote."""
-    missing = [k for k in _REQUIRED if k not in arrays]
-    if missing:
-        return f"no {', '.join(missing)} array"
-    if not isinstance(document, dict) or not isinstance(document.get("metadata", {}), dict):
-        return "its JSON summary is not a table with a metadata table"
-    if document.get("status", "complete") not in _STATUSES:
-        return f"unknown status {document.get('status')!r}"
-    t = arrays["t"]
-    if t.ndim != 1 or t.size == 0:
-        return f"t must be a non-empty 1-D array, got shape {t.shape}"
-    rows = t.size
-    for name, value in arrays.items():
-        if value.dtype.kind not in "fiub":
-            return f"{name} holds {value.dtype} values, not numbers"
-        if value.ndim == 0 or value.shape[0] != rows:
-            return f"{name} has shape {value.shape}, not {rows} rows like t"
-        if name in ("snap_t", "snap_state"):
-            continue
-        if not np.all(np.isfinite(value)):
-            row = int(np.argwhere(~np.isfinite(value))[0][0])
-            return f"{name} has a non-finite value at row {row}"
-    if np.any(np.diff(t) <= 0):
-        return "t does not increase"
-    n, m = arrays["q"].shape[1:] or (0,), arrays["x"].shape[1:] or (0,)
-    for name, width in (("q", n), ("qd", n), ("tau", n), ("x", m), ("xd", m)):
-        if arrays[name].ndim != 2 or arrays[name].shape[1:] != width or width[0] < 1:
-            return f"{name} has shape {arrays[name].shape}, expected ({rows}, {width[0]})"
-    return None
 
 
 def _stem(path: str | Path) -> Path:

@@ -20,7 +20,7 @@ from nnac.setup.scenario_file import scenario_from_table
 #: The log summary's figures a results row keeps, under the same names as log.json's summary.
 FIGURES = ("status", "rms_error_last_5s_m", "rms_orientation_error_last_5s_rad", "peak_error_m",
            "final_error_m", "peak_torque_Nm", "saturated_steps", "stopped_steps", "omega_mean",
-           "theta_norm_final")  # fmt: skip
+           "theta_norm_final", "mean_manipulability", "min_clearance_m")  # fmt: skip
 
 
 def run_case(table: dict, log_folder: str | None = None) -> dict:
