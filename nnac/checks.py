@@ -1,13 +1,28 @@
-"""Checks of user-given numbers that every layer shares, each raising one :class:`ConfigurationError`
-(or, for :func:`real_floats`, the error class its caller names)."""
+"""Checks of user-given numbers and paths that every layer shares, each raising one
+:class:`ConfigurationError` (or, for :func:`real_floats`, the error class its caller names), and
+:func:`shown`, how every message repeats a user's value (cut short)."""
 
 from __future__ import annotations
 
 import math
+import os
+import unicodedata
+from pathlib import Path
 
 import numpy as np
 
+# the rest of nnac takes these from here (one helper each)
+from nnac._messages import SHOWN_CHARS as SHOWN_CHARS
+from nnac._messages import label as label
+from nnac._messages import one_line as one_line
+from nnac._messages import shown
 from nnac.exceptions import ConfigurationError, ShapeError
+
+#: The longest path nnac takes [characters]: Linux's PATH_MAX.
+PATH_CHARS = 4096
+#: What a path may not hold, by Unicode category (:data:`nnac._messages.UNPRINTED`'s).
+_UNPRINTED = {"Cc": "a control character", "Cs": "a byte that is not UTF-8",
+              "Zl": "a line separator", "Zp": "a paragraph separator"}  # fmt: skip
 
 #: The dtype kinds read as real numbers: floating point, signed and unsigned integers. Not bool
 #: (True is not 1 rad), complex (the imaginary part would be dropped), text, bytes, objects, dates.
@@ -23,7 +38,11 @@ def _number(value, name: str, what: str) -> float:
     ):
         raise ConfigurationError(name, f"must be a number{' ' + what if what else ''}, got "
                                        f"{shown(value)}")  # fmt: skip
-    return float(value)
+    try:
+        return float(value)
+    except OverflowError:  # an int beyond any float
+        raise ConfigurationError(name, f"must be a number{' ' + what if what else ''}, got "
+                                       f"{shown(value)}, beyond any float") from None  # fmt: skip
 
 
 def positive(value, name: str, unit: str) -> float:
@@ -31,7 +50,9 @@ def positive(value, name: str, unit: str) -> float:
     finite and > 0 (``unit`` for the message)."""
     number = _number(value, name, "> 0")
     if not (math.isfinite(number) and number > 0):
-        raise ConfigurationError(name, f"must be > 0{' ' + unit if unit else ''}, got {value!r}")
+        raise ConfigurationError(
+            name, f"must be > 0{' ' + unit if unit else ''}, got {shown(value)}"
+        )
     return number
 
 
@@ -40,7 +61,9 @@ def non_negative(value, name: str, unit: str = "") -> float:
     finite and >= 0 (``unit`` for the message)."""
     number = _number(value, name, ">= 0")
     if not (math.isfinite(number) and number >= 0):
-        raise ConfigurationError(name, f"must be >= 0{' ' + unit if unit else ''}, got {value!r}")
+        raise ConfigurationError(
+            name, f"must be >= 0{' ' + unit if unit else ''}, got {shown(value)}"
+        )
     return number
 
 
@@ -49,8 +72,37 @@ def finite_number(value, name: str) -> float:
     finite."""
     number = _number(value, name, "")
     if not math.isfinite(number):
-        raise ConfigurationError(name, f"must be a finite number, got {value!r}")
+        raise ConfigurationError(name, f"must be a finite number, got {shown(value)}")
     return number
+
+
+def checked_path(value, name: str) -> Path:
+    """``value`` as a :class:`~pathlib.Path`, where it can name a file: text or a path-like of
+    text, not empty, at most :data:`PATH_CHARS` characters, without NUL (which the system cannot
+    take) or another control character, a line separator, or bytes that are not UTF-8. Every door of nnac that takes a path calls it first (the
+    command line's options, a scenario file's ``urdf``, a SPEC, :meth:`Robot.load`, the files a log
+    or an export is written to), so that each refuses such a path by name, in one line.
+
+    Raises:
+        ConfigurationError: naming ``name``, and the character and its position (from 0).
+    """
+    text = os.fspath(value) if isinstance(value, (str, os.PathLike)) else None
+    if not isinstance(text, str):
+        raise ConfigurationError(name, f"must be a path, got {shown(value)}")
+    if not text:
+        raise ConfigurationError(name, "is empty: give a path")
+    for index, char in enumerate(text):
+        what = _UNPRINTED.get(unicodedata.category(char))
+        if what:
+            raise ConfigurationError(
+                name, f"holds {what} ({char!r}) at position {index}: {shown(text)}"
+            )
+    if len(text) > PATH_CHARS:
+        raise ConfigurationError(
+            name, f"is {len(text)} characters long, more than any path ({PATH_CHARS}): "
+            f"{shown(text)}",
+        )  # fmt: skip
+    return Path(text)
 
 
 def check_keys(table: dict, valid: set[str], where: str) -> None:
@@ -62,7 +114,7 @@ def check_keys(table: dict, valid: set[str], where: str) -> None:
     unknown = sorted(set(table) - set(valid))
     if unknown:
         raise ConfigurationError(
-            where, f"unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(valid))}"
+            where, f"unknown key {shown(unknown[0])}; valid keys: {', '.join(sorted(valid))}"
         )
 
 
@@ -73,22 +125,8 @@ def boolean(value, name: str) -> bool:
         ConfigurationError: for anything else (1, "true", None).
     """
     if not isinstance(value, (bool, np.bool_)):
-        raise ConfigurationError(name, f"must be true or false, got {value!r}")
+        raise ConfigurationError(name, f"must be true or false, got {shown(value)}")
     return bool(value)
-
-
-#: The most characters of a user's value that a message repeats.
-SHOWN_CHARS = 200
-
-
-def shown(value, limit: int = SHOWN_CHARS) -> str:
-    """``value`` as a message repeats it: its repr, cut to ``limit`` characters with its length
-    said (``'aaaa…' (100000 characters)``) where it is longer."""
-    text = repr(value) if isinstance(value, str) else " ".join(repr(value).split())  # one line
-    if len(text) <= limit:
-        return text
-    length = f"{len(value)} characters" if isinstance(value, str) else f"{len(text)} characters"
-    return f"{text[:limit]}… ({length})"
 
 
 def real_floats(value, name: str, error=ConfigurationError) -> np.ndarray:

@@ -34,9 +34,11 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac._messages import shown
+
 
 def _names(names: Iterable[str]) -> str:
-    return ", ".join(repr(name) for name in names)
+    return ", ".join(shown(name) for name in names)
 
 
 class NnacError(Exception):
@@ -54,7 +56,7 @@ class UrdfError(NnacError):
     def __init__(self, message: str, path: str | Path | None = None, element: str | None = None):
         self.path = None if path is None else Path(path)
         self.element = element
-        where = f"{self.path}: " if self.path is not None else ""
+        where = f"{shown(self.path)}: " if self.path is not None else ""
         super().__init__(f"{where}{message}")
 
 
@@ -70,9 +72,9 @@ class FrameNotFoundError(NnacError):
         self.frame = frame
         self.available = list(available)
         self.path = None if path is None else Path(path)
-        where = f"{self.path}: " if self.path is not None else ""
+        where = f"{shown(self.path)}: " if self.path is not None else ""
         super().__init__(
-            f"{where}no frame named {frame!r}; frames that exist: {_names(self.available)}"
+            f"{where}no frame named {shown(frame)}; frames that exist: {_names(self.available)}"
         )
 
 
@@ -87,7 +89,7 @@ class JointNotFoundError(NnacError):
     def __init__(self, joint: str, available: Iterable[str], reason: str = "no joint named"):
         self.joint = joint
         self.available = list(available)
-        super().__init__(f"{reason} {joint!r}; joints that exist: {_names(self.available)}")
+        super().__init__(f"{reason} {shown(joint)}; joints that exist: {_names(self.available)}")
 
 
 class TaskAxesError(NnacError):
@@ -101,7 +103,7 @@ class TaskAxesError(NnacError):
     def __init__(self, axes: str, message: str, valid: Iterable[str] = ("x", "y", "z")):
         self.axes = axes
         self.valid = list(valid)
-        super().__init__(f"task axes {axes!r}: {message} (valid axes: {_names(self.valid)})")
+        super().__init__(f"task axes {shown(axes)}: {message} (valid axes: {_names(self.valid)})")
 
 
 class UnknownRobotError(NnacError):
@@ -116,7 +118,7 @@ class UnknownRobotError(NnacError):
         self.name = name
         self.available = list(available)
         super().__init__(
-            f"unknown robot {name!r}; known robots: {', '.join(self.available)} "
+            f"unknown robot {shown(name)}; known robots: {', '.join(self.available)} "
             "(nnac info --list describes each), or give the path of a URDF file"
         )
 
@@ -167,7 +169,7 @@ class JointLimitError(ConfigurationError):
         self.limit = self.lower if self.side == "lower" else self.upper
         super().__init__(
             parameter,
-            f"joint {joint!r} at {value:.4g} is outside its limits [{lower:.4g}, {upper:.4g}]",
+            f"joint {shown(joint)} at {value:.4g} is outside its limits [{lower:.4g}, {upper:.4g}]",
         )
 
 
@@ -237,7 +239,7 @@ class StartCollisionError(ConfigurationError):
         state = "touches" if self.distance == 0 else f"is {-self.distance * 1e3:.3g} mm inside"
         super().__init__(
             "q0",
-            f"at the start posture link {link!r} {state} {obstacle!r} (distance "
+            f"at the start posture link {shown(link)} {state} {shown(obstacle)} (distance "
             f"{self.distance:.4g} m); move the obstacle or start from another posture (--q0)",
         )
 

@@ -197,8 +197,10 @@ def test_a_log_that_cannot_be_saved_where_asked_is_saved_elsewhere(tmp_path, mon
         return real(handle, **arrays)
 
     monkeypatch.setattr(np, "savez", disk_full)
-    assert main(["run", "--duration", "0.2", "--out", str(folder), "--quiet"]) == 0
+    # the log is not where --out asked, nor the figures: status 4, in one line that says where it is
+    assert main(["run", "--duration", "0.2", "--out", str(folder), "--quiet"]) == 4
     err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "the figures were not drawn" in err, err
     rescue = Path(err.split("it is saved in ")[1].split("/ instead")[0])
     assert f"could not write the log into {folder} (No space left on device)" in err
     assert SimulationLog.load(rescue / "log").t.size == 201

@@ -107,7 +107,7 @@ BAD_TABLES = [
     ({**BOX, "size": [0.1, 0.0, 0.1]}, r"size must be 3 numbers > 0 m"),
     ({**CAPSULE, "axis": [0, 0, 0]}, r"axis must not be zero"),
     ({**CAPSULE, "axis": [0, 0, math.nan]}, r"axis must be finite and within ±1000, got nan"),
-    ({**SPHERE, "x" * 100_000: 1}, r"a sphere takes no key 'xxx.*\(100002 characters\)"),
+    ({**SPHERE, "x" * 100_000: 1}, r"a sphere takes no key 'xxx.*\(100000 characters\)"),
     ({**SPHERE, "center": [0.0] * 100_000}, r"center must be 3 numbers .*characters\)$"),
     ("sphere", r"obstacles\[1\]: must be a table with a shape, got 'sphere'"),
 ]
@@ -147,9 +147,9 @@ BAD_TEXTS = [
     ("cube:0,0,0,1", r"takes sphere:X,Y,Z,R; box:X,Y,Z,SX,SY,SZ; capsule:"),
     ("sphere", r"takes sphere:X,Y,Z,R"),
     ("", r"--obstacle '': takes sphere"),
-    ("sphere:" + "1" * 100_000 + ",0,0,1", r"\(100015 characters\): center must be finite"),
+    ("sphere:" + "1" * 100_000 + ",0,0,1", r"\(100013 characters\): center must be finite"),
     ("sphere:" + "0," * 50_000 + "1", r"a sphere takes sphere:X,Y,Z,R, got 50001 numbers"),
-    ("x" * 100_000, r"--obstacle 'x{79}… \(100002 characters\): takes sphere"),
+    ("x" * 100_000, r"--obstacle 'x{79}… \(100000 characters\): takes sphere"),
 ]
 
 

@@ -126,7 +126,7 @@ def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
 def test_run_sweep_returns_once_the_local_cluster_processes_have_ended(tmp_path, monkeypatch):
     from nnac.sweep import run as sweep
 
-    monkeypatch.setattr(sweep, "_write", lambda *args: None)  # the cluster closes during the report
+    monkeypatch.setattr(sweep, "_write", lambda *args: [])  # the cluster closes during the report
     before = {child.pid for child in _alive(_children(os.getpid()))}
     spec = spec_from_tables(SHORT, {"controller.seed": [0, 1]})
     assert run_sweep(spec, tmp_path / "out", workers=2, progress=False).ran == 2

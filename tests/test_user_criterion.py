@@ -417,7 +417,10 @@ def test_the_api_refuses_what_is_not_a_criterion():
             r"building it raised ValueError: could not "
             r"convert string to float: 'high'$",
         ),
-        ('"crit.py:LongComplaint"', r"building it raised ValueError: (no ){50,}.*…$"),
+        (
+            '"crit.py:LongComplaint"',
+            r"building it raised ValueError: (no ){50,}.*… \(\d+ characters\)$",
+        ),
         (
             '"energy"',
             r"unknown 'energy'; valid: joint_displacement, rest_posture, joint_limits, "

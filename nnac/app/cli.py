@@ -12,13 +12,16 @@ nnac info [ROBOT]             what nnac knows of a robot: joints, limits, start 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 import warnings
 from pathlib import Path
 
 from nnac.app import commands
+from nnac.app.info import command_info
 from nnac.app.stop_signals import exit_status, signal_name, stopping_on_signals
+from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
 from nnac.exceptions import NnacError, NnacWarning
 from nnac.model.obstacles import TEXT_FORMS
 from nnac.setup.criterion_choice import CRITERIA
@@ -28,13 +31,33 @@ from nnac.setup.scenario import GAIN_MODES, TASKS
 #: Options whose value is a list of numbers: "-0.5,-1.0" there is a value, not an option.
 NUMBER_LISTS = ("--q0", "--goal", "--weights")
 _NUMBERS = re.compile(r"^[-+]?(\d|\.\d)")
+#: Each subcommand's arguments that name a file or a folder, as its messages name them (a robot
+#: may be a URDF path): each is checked (:func:`nnac.checks.checked_path`) before anything starts.
+PATHS = {
+    "run": {"scenario": "--scenario", "robot": "--robot", "urdf": "--urdf", "out": "--out",
+            "export_html": "--export-html"},
+    "replay": {"log": "LOG", "robot": "--robot", "export_html": "--export-html"},
+    "compare": {"robot": "--robot", "scenario": "--scenario", "out": "--out"},
+    "sweep": {"spec": "SPEC", "out": "--out"},
+    "info": {"robot": "ROBOT"},
+}  # fmt: skip
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but a refused option is one line like nnac's other errors (no usage block), cut
+    where the value it echoes is long (argparse repeats it whole: ``invalid float value: 'aaa…'``)."""
+
+    def error(self, message: str):
+        text = one_line(message, 2 * SHOWN_CHARS)
+        sys.stderr.write(f"nnac: error: {text} (see {self.prog} --help)\n")
+        raise SystemExit(2)
 
 
 def _numbers(text: str) -> list[float]:
     try:
         return [float(v) for v in text.replace(",", " ").split()]
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected numbers, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected numbers, got {shown(text)}") from None
 
 
 def _lock(text: str) -> tuple[str, float]:
@@ -42,7 +65,7 @@ def _lock(text: str) -> tuple[str, float]:
     try:
         return name, float(value)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {text!r}") from None
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {shown(text)}") from None
 
 
 def _criterion(text: str) -> str:
@@ -50,10 +73,13 @@ def _criterion(text: str) -> str:
     absolute against the working directory), or a sum of them joined by ``+``."""
     parts = text.split("+")
     if all(part in CRITERIA or is_user_name(part) for part in parts):
-        return resolved_spec(text, Path.cwd())
+        try:
+            return resolved_spec(text, Path.cwd())
+        except NnacError as error:  # a file path no file can have: named as --criterion
+            raise argparse.ArgumentTypeError(str(error).partition(": ")[2]) from None
     bad = next(part for part in parts if not (part in CRITERIA or is_user_name(part)))
     raise argparse.ArgumentTypeError(
-        f"unknown criterion {bad[:200]!r}; valid: {', '.join(CRITERIA)}, or your own class as "
+        f"unknown criterion {shown(bad)}; valid: {', '.join(CRITERIA)}, or your own class as "
         "module:Class or path/to/file.py:Class, or a sum of them such as rest_posture+clearance"
     )
 
@@ -164,7 +190,7 @@ def _run_parser(commands) -> None:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="nnac", description="Neural-network adaptive Cartesian control of robot arms."
     )
     commands = parser.add_subparsers(dest="command", required=True)
@@ -240,23 +266,41 @@ def _viewer_options(group) -> None:
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    text = message.for_command_line() if isinstance(message, NnacWarning) else message
-    print(f"nnac: warning: {text}", file=sys.stderr)
+    text = message.for_command_line() if isinstance(message, NnacWarning) else str(message)
+    print(f"nnac: warning: {one_line(text)}", file=sys.stderr)
+
+
+def os_error_text(error: OSError) -> str:
+    """An OSError on one line, its file names cut (Python's own text repeats them whole)."""
+    names = [shown(Path(os.fsdecode(name))) for name in (error.filename, error.filename2)
+             if isinstance(name, (str, bytes))]  # fmt: skip
+    reason = error.strerror or type(error).__name__
+    return f"{' → '.join(names)}: {reason}" if names else one_line(str(error) or reason)
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Refuse an argument of :data:`PATHS` that no file can be named (a control character, a
+    path longer than any), naming the option, before the command starts."""
+    for dest, option in PATHS.get(args.command, {}).items():
+        value = getattr(args, dest, None)
+        if value is not None:
+            checked_path(value, option)
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nnac`` command; returns the exit status."""
     argv = joined_number_lists(sys.argv[1:] if argv is None else list(argv))
-    args = _parser().parse_args(argv)
     previous, warnings.showwarning = warnings.showwarning, _show_warning  # one line, like errors
     try:
+        args = _parser().parse_args(argv)  # an option's own check (--criterion) may raise
+        check_paths(args)
         with stopping_on_signals():
             return _dispatch(commands, args)
     except NnacError as error:
-        print(f"nnac: error: {error}", file=sys.stderr)
+        print(f"nnac: error: {one_line(str(error))}", file=sys.stderr)
         return 2
     except OSError as error:  # a results folder or file that cannot be written
-        print(f"nnac: error: {error}", file=sys.stderr)
+        print(f"nnac: error: {os_error_text(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"nnac: interrupted ({signal_name()})", file=sys.stderr)
@@ -274,7 +318,7 @@ def _dispatch(commands, args: argparse.Namespace) -> int:
         return commands.command_compare(args)
     if args.command == "sweep":
         return commands.command_sweep(args)
-    return commands.command_info(args)
+    return command_info(args)
 
 
 if __name__ == "__main__":

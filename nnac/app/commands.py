@@ -9,14 +9,12 @@ import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
-from nnac.app import arm_list
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.stop_signals import exit_status, received, signal_name
+from nnac.checks import one_line, shown
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
 from nnac.model.obstacles import obstacles_from_texts
-from nnac.output.results import ResultsFolder, write_results
+from nnac.output.results import Outputs, ResultsFolder, add_figure, write_results
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario, default_scenario
@@ -25,6 +23,11 @@ from nnac.sim.log import SimulationLog
 
 #: The exit status of a run that ended but was not healthy (:mod:`nnac.sim.verdict`).
 DEGRADED_EXIT = 3
+#: The exit status of a command that did its work but could not write an output asked for (an
+#: --export-html page, a figure, the log where --out says, a sweep's --keep-logs): the log is
+#: saved all the same, and one line names what is missing and why. It outranks 3 (a degraded run
+#: still says so on stderr and in log.json); an error (2) and a signal (128 + N) outrank it.
+OUTPUT_EXIT = 4
 
 
 def _results_folder(args: argparse.Namespace, scenario: Scenario) -> Path:
@@ -39,12 +42,13 @@ def _simulate(prepared, quiet: bool, observer=None):
     try:
         return prepared.run(progress=not quiet, observer=observer), 0
     except (SimulationDivergedError, ViewerStoppedError) as error:
-        print(f"nnac: error: {error}", file=sys.stderr)
+        print(f"nnac: error: {one_line(str(error))}", file=sys.stderr)
         return error.log, 2
 
 
-def _open_viewer(robot, args):
-    """A live viewer, or None: with --viewer-errors continue a viewer that cannot start is skipped."""
+def _open_viewer(robot, args, outputs: Outputs):
+    """A live viewer, or None: with --viewer-errors continue a viewer that cannot start is skipped
+    (the run goes on; an --export-html it would have written is in ``outputs.missing``)."""
     from nnac.viewer.meshcat_viewer import Viewer, ViewerError
 
     try:
@@ -52,22 +56,26 @@ def _open_viewer(robot, args):
     except ViewerError as error:
         if getattr(args, "viewer_errors", "stop") == "stop":
             raise
-        print(f"nnac: warning: {error}; running without the viewer", file=sys.stderr)
+        if args.viewer:
+            print(f"nnac: warning: {one_line(str(error))}; running without the viewer",
+                  file=sys.stderr)  # fmt: skip
+        if args.export_html:
+            outputs.miss("--export-html", args.export_html, error)
         return None
     print(f"nnac: viewer at {viewer.url}")
     return viewer
 
 
-def _finish_viewer(viewer, log, args) -> list[Path]:
-    """Export the run if asked and keep the server up if asked (the caller closes it)."""
+def _finish_viewer(viewer, log, args, outputs: Outputs) -> None:
+    """Export the run if asked (into ``outputs``: the page, or why not) and keep the server up if
+    asked (the caller closes it)."""
     from nnac.viewer.meshcat_viewer import ViewerError
 
-    written = []
     if args.export_html:
         try:
-            written.append(viewer.export_html(log, args.export_html))
-        except ViewerError as error:
-            print(f"nnac: error: {error}", file=sys.stderr)
+            outputs.written.append(viewer.export_html(log, args.export_html))
+        except (ViewerError, OSError) as error:  # the server gone; a folder in the way, a full disk
+            outputs.miss("--export-html", args.export_html, error)
     if args.keep_open:
         print(f"nnac: viewer still at {viewer.url}; Ctrl-C to close")
         try:
@@ -76,7 +84,6 @@ def _finish_viewer(viewer, log, args) -> list[Path]:
         except KeyboardInterrupt:
             if received() not in (None, signal.SIGINT):
                 raise  # SIGTERM or SIGHUP: nnac was stopped, not the viewer closed
-    return written
 
 
 def _report(log: SimulationLog, label: str = "") -> None:
@@ -86,8 +93,8 @@ def _report(log: SimulationLog, label: str = "") -> None:
               "was simulated")  # fmt: skip
     for reason in log.metadata.get("verdict", []):
         print(f"nnac: degraded run: {reason}", file=sys.stderr)
-    shown = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
-    print((f"{label}: " if label else "") + json.dumps(shown, indent=2))
+    figures = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
+    print((f"{label}: " if label else "") + json.dumps(figures, indent=2))
 
 
 def _prepare_all(scenario: Scenario, kinds: list[str]) -> dict:
@@ -120,7 +127,10 @@ def _strategies(args: argparse.Namespace, scenario: Scenario) -> list[str]:
 
 
 def _run_one(prepared, args, folder: Path, figures: bool):
-    viewer = _open_viewer(prepared.robot, args) if args.viewer or args.export_html else None
+    outputs = Outputs()
+    viewer = None
+    if args.viewer or args.export_html:
+        viewer = _open_viewer(prepared.robot, args, outputs)
     try:
         observer = None
         if viewer is not None:
@@ -129,14 +139,16 @@ def _run_one(prepared, args, folder: Path, figures: bool):
             observer = viewer.observer(args.speed, errors=args.viewer_errors)
             viewer.show_desired_path(prepared.trajectory, prepared.q0, prepared.scenario.duration)
         log, code = _simulate(prepared, args.quiet, observer)
-        written = write_results(log, prepared.robot, folder, figures)
+        missing, outputs.missing = outputs.missing, []  # the log's and the figures' first
+        outputs.add(write_results(log, prepared.robot, folder, figures))
+        outputs.missing += missing
         if viewer is not None:
-            written += _finish_viewer(viewer, log, args)
+            _finish_viewer(viewer, log, args, outputs)
     finally:
         if viewer is not None:
             viewer.close()
     _report(log)
-    return log, code, written
+    return log, code, outputs
 
 
 def command_run(args: argparse.Namespace) -> int:
@@ -162,24 +174,24 @@ def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
     robot, scenario = first.robot, first.scenario
     print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
           f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
-    shown: set[str] = set()
+    noted: set[str] = set()
     for kind, run in prepared.items():
         for note in run.notes:
-            if note not in shown:
+            if note not in noted:
                 label = f"{kind}: " if len(prepared) > 1 and note.startswith("gains") else ""
                 print(f"nnac: {label}{note}")
-                shown.add(note)
+                noted.add(note)
     figures = not args.no_figures
     logs: dict[str, SimulationLog] = {}
-    written: list[Path] = []
+    outputs = Outputs()
     code = 0
     if args.strategy != "both":
-        logs["run"], code, written = _run_one(first, args, folder, figures)
+        logs["run"], code, outputs = _run_one(first, args, folder, figures)
     else:
         for kind, run in prepared.items():
             logs[kind], status = _simulate(run, args.quiet)
             code = max(code, status)
-            written += write_results(logs[kind], robot, folder / kind, figures)
+            outputs.add(write_results(logs[kind], robot, folder / kind, figures))
             _report(logs[kind], kind)
             if logs[kind].status == "interrupted":
                 break
@@ -189,11 +201,23 @@ def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
             and "cartesian" in logs
             and logs["augmented"].h is not None
         ):
-            written.append(plots.plot_omega_comparison(logs["augmented"], logs["cartesian"],
-                                                       folder / "omega_comparison.png"))  # fmt: skip
-    names = ", ".join(_shown_path(p, folder) for p in written)
+            add_figure(outputs, folder / "omega_comparison.png", lambda path:
+                       plots.plot_omega_comparison(logs["augmented"], logs["cartesian"], path))  # fmt: skip
+    names = ", ".join(_shown_path(p, folder) for p in outputs.written)
     print(f"nnac: results in {folder}/ ({names})")
-    return _exit_status(logs.values(), code)
+    _say_missing(outputs, logs.values())
+    return _exit_status(logs.values(), code, bool(outputs.missing))
+
+
+def _say_missing(outputs: Outputs, logs) -> None:
+    """One line naming every output asked for and not written, and what the run itself is."""
+    if not outputs.missing:
+        return
+    statuses = " and ".join(sorted({log.status for log in logs}))
+    where = ", ".join(sorted({f"{p.parent}/" for p in outputs.written if p.name == "log.npz"}))
+    saved = f", its log saved in {where}" if where else ""
+    print("nnac: error: " + one_line("; ".join(outputs.missing) + f" (the run itself is "
+          f"{statuses}{saved})"), file=sys.stderr)  # fmt: skip
 
 
 def _shown_path(path: Path, folder: Path) -> str:
@@ -204,13 +228,16 @@ def _shown_path(path: Path, folder: Path) -> str:
         return str(path)
 
 
-def _exit_status(logs, code: int) -> int:
-    """Interrupted: 128 + the signal; an error (2) next; a degraded run: 3; else 0."""
+def _exit_status(logs, code: int, missing: bool = False) -> int:
+    """Interrupted: 128 + the signal; an error (2) next; an output asked for and not written (4);
+    a degraded run: 3; else 0."""
     statuses = {log.status for log in logs}
     if "interrupted" in statuses:
         return exit_status()
     if code:
         return code
+    if missing:
+        return OUTPUT_EXIT
     return DEGRADED_EXIT if "degraded" in statuses else 0
 
 
@@ -227,12 +254,16 @@ def command_replay(args: argparse.Namespace) -> int:
     meta = log.metadata
     # the user's robot takes its own tool and axes; the viewer checks that the joints match
     robot = Robot.load(args.robot) if args.robot else Robot.load(*_logged_robot(meta))
+    outputs = Outputs()
     with Viewer(robot, port=args.port, host=args.host) as viewer:
         print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
         viewer.play(log, args.speed)
-        written = _finish_viewer(viewer, log, args)
-    for path in written:
+        _finish_viewer(viewer, log, args, outputs)
+    for path in outputs.written:
         print(f"nnac: wrote {path}")
+    if outputs.missing:
+        print(f"nnac: error: {one_line('; '.join(outputs.missing))}", file=sys.stderr)
+        return OUTPUT_EXIT
     return 0
 
 
@@ -252,14 +283,15 @@ def _logged_robot(meta: dict) -> tuple:
     for key, value in texts.items():
         if value is not None and not isinstance(value, str):
             raise ConfigurationError(
-                "--robot", f"the log's {key} is {value!r}, not a name: name the robot with --robot"
+                "--robot",
+                f"the log's {key} is {shown(value)}, not a name: name the robot with --robot",
             )
     if locked is not None and not (
         isinstance(locked, dict)
         and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in locked.values())
     ):
         raise ConfigurationError(
-            "--robot", f"the log's locked joints {locked!r} are not joint = value"
+            "--robot", f"the log's locked joints {shown(locked)} are not joint = value"
         )
     return name, tool, axes, locked
 
@@ -293,8 +325,9 @@ def command_compare(args: argparse.Namespace) -> int:
 
 
 def command_sweep(args: argparse.Namespace) -> int:
-    """``nnac sweep``: every case of a SPEC; 0 if all complete, 3 if any did not, 128 + N on a
-    signal (the finished cases kept)."""
+    """``nnac sweep``: every case of a SPEC; 0 if all complete, 3 if any did not, 4 if an output
+    could not be written (a --keep-logs log, figure.png), 128 + N on a signal (the finished cases
+    kept)."""
     from nnac.sweep.run import run_sweep
     from nnac.sweep.scheduler import scheduler_address
     from nnac.sweep.spec import load_spec
@@ -309,75 +342,13 @@ def command_sweep(args: argparse.Namespace) -> int:
     print(f"nnac: {len(result.rows)} of {len(spec.cases)} cases finished ({counts}); "
           f"{result.ran} run now, {result.skipped} done before")  # fmt: skip
     print(f"nnac: results in {folder}/ (results.csv, summary.md, figure.png)")
+    if result.missing:
+        print(f"nnac: error: {one_line('; '.join(result.missing))} (the cases' rows are in "
+              "results.csv all the same)", file=sys.stderr)  # fmt: skip
     if result.interrupted:
         print(f"nnac: interrupted ({signal_name()}); a rerun into {folder} goes on from here",
               file=sys.stderr)  # fmt: skip
         return exit_status()
+    if result.missing:
+        return OUTPUT_EXIT
     return 0 if result.statuses.get("complete", 0) == len(spec.cases) else DEGRADED_EXIT
-
-
-def command_info(args: argparse.Namespace) -> int:
-    """``nnac info``: the joints, the start posture and its figures, the default path's margins.
-
-    With ``--list``: one line per named arm instead (:mod:`nnac.app.arm_list`).
-
-    Raises:
-        ConfigurationError: ``--list`` with a robot name or a robot option.
-    """
-    if args.list:
-        options = (("--tool", args.tool), ("--axes", args.axes), ("--task", args.task),
-                   ("--lock", args.lock))  # fmt: skip
-        given = [f"the robot {args.robot!r}"] if args.robot else []
-        given += [option for option, value in options if value]
-        if given:
-            raise ConfigurationError(
-                "--list",
-                f"lists every arm: give it without {' and '.join(given)} "
-                "(nnac info NAME describes one arm)",
-            )
-        print("\n".join(arm_list.arm_lines(arm_list.arm_rows())))
-        return 0
-    robot_name = args.robot or "planar3r"
-    robot_table = {"name": robot_name}
-    if args.tool:
-        robot_table["tool"] = args.tool
-    if args.axes:
-        robot_table["axes"] = args.axes
-    if args.task:
-        robot_table["task"] = args.task
-    if args.lock:
-        robot_table["lock"] = dict(args.lock)
-    scenario = apply_overrides(scenario_for(robot_name), {"robot": robot_table})
-    prepared = scenario.prepare()
-    robot, start, path = prepared.robot, prepared.start, prepared.path
-    print(f"{robot.name}: {robot.urdf_path}")
-    turn = {"none": "", "full": ", orientation (3 rows)", "axis": ", approach axis (2 rows)"}
-    rows = f"position {robot.axes!r}{turn[robot.orientation]}"
-    print(f"  tool frame {robot.tool_frame!r}, task rows: {rows} (m = {robot.m}), n = {robot.n}")
-    if robot.auto_locked:
-        print(f"  locked off the chain: {robot.auto_locked}")
-    user_locked = {k: v for k, v in robot.locked_joints.items() if k not in robot.auto_locked}
-    if user_locked:
-        print(f"  locked: {user_locked}")
-    gravity = robot.gravity(prepared.q0)
-    print(f"  {'joint':<24}{'lower':>9}{'upper':>9}{'effort':>9}{'damping':>9}{'q0':>9}"
-          f"{'gravity':>9}{'share':>7}")  # fmt: skip
-    for k, name in enumerate(robot.joint_names):
-        print(f"  {name:<24}{robot.lower_limits[k]:9.3f}{robot.upper_limits[k]:9.3f}"
-              f"{robot.effort_limits[k]:9.1f}{robot.damping[k]:9.3f}{prepared.q0[k]:9.3f}"
-              f"{gravity[k]:9.3f}{100 * start.gravity_share[k]:6.0f}%")  # fmt: skip
-    source = (
-        "given" if scenario.q0 is not None
-        else "catalog" if robot.start_given
-        else "chosen for the path" if scenario.path_start(robot) is not None
-        else "chosen"
-    )  # fmt: skip
-    print(f"  start posture ({source}): σ_min(J) = {start.sigma_min:.4g} m/rad (reach "
-          f"{start.reach:.3g} m), tool at {np.round(robot.tool_position(prepared.q0), 4).tolist()} m")  # fmt: skip
-    print(
-        f"  default path: {prepared.trajectory.to_dict()['kind']}, σ_min(J) along it ≥ "
-        f"{path.sigma_min:.4g} m/rad, reach margin {path.reach_margin:.3g} m, largest gravity "
-        f"load {100 * path.gravity_share:.0f} % (joint {path.gravity_joint!r})"
-    )
-    print(f"  redundancy n − m = {robot.n - robot.m}")
-    return 0

@@ -17,6 +17,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from nnac.atomic import AtomicFile
+from nnac.checks import checked_path
 from nnac.control.controllers import Controller
 from nnac.control.controllers.osc import OperationalSpaceController
 from nnac.control.controllers.pd import CartesianPD
@@ -145,7 +146,7 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
     Returns:
         One dict of metrics per controller (with its ``name``), in table order.
     """
-    folder = Path(folder)
+    folder = checked_path(folder, "--out")
     folder.mkdir(parents=True, exist_ok=True)
     robot = scenario.robot()
     criterion = scenario.criterion(robot)

@@ -6,14 +6,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from nnac.atomic import AtomicFile
-from nnac.checks import shown
-from nnac.exceptions import ConfigurationError, NnacError, WeightsMismatchError
+from nnac.checks import checked_path, shown
+from nnac.exceptions import NnacError, WeightsMismatchError
 
 #: The description entries a loaded file must share with the loop that loads it.
 MATCHED = ("controller", "joint_names", "task_rows")
@@ -37,7 +36,7 @@ def weights_description(controller, robot, task) -> dict:
 def write_weights(path: str | Path, state: np.ndarray, description: dict) -> Path:
     """Write ``state`` (the controller's flat learnt state) and ``description`` to ``path`` with the
     suffix .npz, atomically; returns the file."""
-    path = Path(path).with_suffix(".npz")
+    path = checked_path(path, "weights file").with_suffix(".npz")
     path.parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(description)
     with AtomicFile(path, "wb") as handle:
@@ -54,14 +53,12 @@ def read_weights(path: str | Path, description: dict) -> np.ndarray:
     text description of at most :data:`DESCRIPTION_BUDGET`.
 
     Raises:
-        ConfigurationError: a path that is not a str or path-like.
+        ConfigurationError: a path that is not a str or path-like, or holds a control character.
         NnacError: a missing or unreadable file, arrays of another kind or size than nnac writes,
             or a description that is not a JSON object with the :data:`MATCHED` entries.
         WeightsMismatchError: weights of another controller, arm or task.
     """
-    if not isinstance(path, (str, os.PathLike)):
-        raise ConfigurationError("weights file", f"must be a path, got {shown(path)}")
-    path = Path(path)
+    path = checked_path(path, "weights file")
     try:
         with np.load(path, allow_pickle=False) as data:
             _check_headers(path, data)

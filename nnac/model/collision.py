@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from nnac.checks import shown
 from nnac.exceptions import StartCollisionError
 from nnac.model.broad_phase import near_pairs
 from nnac.model.collision_geometry import arm_geometry, bounding_sphere, obstacle_object
@@ -191,8 +192,8 @@ class CollisionModel:
         """``link 'panda_link4' and obstacle 1`` (or two links) for a contact."""
         first, second = contact.shapes
         other = self.link_names[second]
-        where = f"obstacle {other!r}" if second in self.obstacles else f"link {other!r}"
-        return f"link {self.link_names[first]!r} and {where}"
+        where = f"obstacle {shown(other)}" if second in self.obstacles else f"link {shown(other)}"
+        return f"link {shown(self.link_names[first])} and {where}"
 
 
 def posture_data(robot, q: np.ndarray, data: pin.Data | None = None) -> pin.Data:

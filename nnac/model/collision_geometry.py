@@ -27,6 +27,7 @@ import coal
 import numpy as np
 import pinocchio as pin
 
+from nnac.checks import shown
 from nnac.exceptions import UrdfError
 from nnac.model.obstacles import Obstacle
 from nnac.model.pinocchio_model import build_geometry
@@ -82,7 +83,7 @@ def measurable(shape, name: str, path=None):
                 points.append(np.array([radius * np.cos(angle), radius * np.sin(angle), z]))
         return coal.Convex.convexHull(points, True, QHULL)
     raise UrdfError(
-        f"collision geometry {name!r} is a {type(shape).__name__}, which nnac does not measure "
+        f"collision geometry {shown(name)} is a {type(shape).__name__}, which nnac does not measure "
         "(it measures boxes, spheres, cylinders, capsules and meshes)",
         path,
     )

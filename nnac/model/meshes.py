@@ -6,6 +6,7 @@ import os
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+from nnac.checks import shown
 from nnac.exceptions import UrdfError
 from nnac.model.urdf import UrdfDescription
 
@@ -37,7 +38,7 @@ def resolve_mesh_uri(uri: str, urdf_path: Path | None, package_dirs: tuple[Path,
     if uri.startswith("package://"):
         package, _, rest = uri[len("package://") :].partition("/")
         if package in ("", ".", "..") or "\\" in package:
-            raise UrdfError(f"mesh {uri!r} names no package folder", urdf_path, uri)
+            raise UrdfError(f"mesh {shown(uri)} names no package folder", urdf_path, uri)
         roots = [Path(d) / package for d in package_dirs]
         if urdf_path is not None:
             for ancestor in Path(urdf_path).resolve().parents:
@@ -46,7 +47,7 @@ def resolve_mesh_uri(uri: str, urdf_path: Path | None, package_dirs: tuple[Path,
                 if ancestor.parent != ancestor:  # not /NAME: the system's folders are no package
                     roots.append(ancestor / package)
         candidates = [(root, root / rest) for root in roots]
-        outside = f"package {package!r}"
+        outside = f"package {shown(package)}"
     else:
         relative = Path(uri[len("file://") :] if uri.startswith("file://") else uri)
         candidates = [(urdf_folder, relative if relative.is_absolute() else urdf_folder / relative)]
@@ -54,18 +55,18 @@ def resolve_mesh_uri(uri: str, urdf_path: Path | None, package_dirs: tuple[Path,
     for root, candidate in candidates:
         # refused before it is looked at: whether a file outside exists is no business of the URDF
         if not _inside(candidate, root):
-            raise UrdfError(f"mesh {uri!r} points outside {outside}", urdf_path, uri)
+            raise UrdfError(f"mesh {shown(uri)} points outside {outside}", urdf_path, uri)
     if Path(uri).suffix.lower() not in MESH_SUFFIXES:
         raise UrdfError(
-            f"mesh {uri!r} is not a mesh file (nnac reads {', '.join(MESH_SUFFIXES)})",
+            f"mesh {shown(uri)} is not a mesh file (nnac reads {', '.join(MESH_SUFFIXES)})",
             urdf_path, uri,
         )  # fmt: skip
     for _, candidate in candidates:
         if candidate.is_file():
             return candidate
-    searched = [str(candidate) for _, candidate in candidates]
+    searched = [shown(candidate) for _, candidate in candidates]
     where = ", ".join(searched[:6]) + (" …" if len(searched) > 6 else "")
-    raise UrdfError(f"mesh {uri!r} not found (looked in: {where})", urdf_path, uri)
+    raise UrdfError(f"mesh {shown(uri)} not found (looked in: {where})", urdf_path, uri)
 
 
 def _inside(candidate: Path, root: Path) -> bool:

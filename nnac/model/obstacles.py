@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 
 SHAPES = ("sphere", "box", "capsule")
@@ -36,7 +37,7 @@ LARGEST = 1e3
 #: The most obstacles a scenario takes (each one is drawn, and checked at every step by a criterion
 #: that keeps clear of them).
 MAX_OBSTACLES = 1000
-#: Characters of a value a message echoes.
+#: The most characters of an obstacle's name, and of a value its messages echo.
 ECHO = 80
 _Z = (0.0, 0.0, 1.0)
 
@@ -70,7 +71,7 @@ class Obstacle:
     def __post_init__(self):
         if not isinstance(self.name, str) or not 0 < len(self.name) <= ECHO:
             raise ConfigurationError("obstacle", f"name must be 1–{ECHO} characters, got "
-                                     f"{_short(self.name)}")  # fmt: skip
+                                     f"{shown(self.name, ECHO)}")  # fmt: skip
         checked = _checked(self.shape, self.center, self.radius, self.size, self.length,
                            self.axis, self.name)  # fmt: skip
         for key, value in checked.items():
@@ -93,7 +94,7 @@ def _checked(shape, center, radius, size, length, axis, where: str) -> dict:
     """Every field of an obstacle checked and made floats, or one ConfigurationError at ``where``."""
     if not isinstance(shape, str) or shape not in SHAPES:
         raise ConfigurationError(
-            where, f"shape must be one of {', '.join(SHAPES)}, got {_short(shape)}"
+            where, f"shape must be one of {', '.join(SHAPES)}, got {shown(shape, ECHO)}"
         )
     fields = {"shape": shape, "center": _vector(center, where, "center")}
     if shape in ("sphere", "capsule"):
@@ -113,7 +114,7 @@ def _checked(shape, center, radius, size, length, axis, where: str) -> dict:
               "axis": (axis, _Z)}  # fmt: skip
     for key, (value, default) in unused.items():
         if key not in fields and not _is_default(value, default):
-            raise ConfigurationError(where, f"a {shape} takes no {key}, got {_short(value)}")
+            raise ConfigurationError(where, f"a {shape} takes no {key}, got {shown(value, ECHO)}")
     return fields
 
 
@@ -131,7 +132,8 @@ def _vector(value, where: str, key: str, unit: str = "m") -> tuple[float, float,
         count = -1
     if count != 3 or not all(_is_number(entry) for entry in value):
         raise ConfigurationError(
-            where, f"{key} must be 3 numbers{f' [{unit}]' if unit else ''}, got {_short(value)}"
+            where,
+            f"{key} must be 3 numbers{f' [{unit}]' if unit else ''}, got {shown(value, ECHO)}",
         )
     return tuple(_number(entry, where, key, unit) for entry in value)  # type: ignore[return-value]
 
@@ -145,7 +147,7 @@ def _is_number(value) -> bool:
 def _number(value, where: str, key: str, unit: str = "m") -> float:
     if not _is_number(value):
         raise ConfigurationError(
-            where, f"{key} must be a number{f' [{unit}]' if unit else ''}, got {_short(value)}"
+            where, f"{key} must be a number{f' [{unit}]' if unit else ''}, got {shown(value, ECHO)}"
         )
     try:
         number = float(value)
@@ -154,7 +156,7 @@ def _number(value, where: str, key: str, unit: str = "m") -> float:
     if not (math.isfinite(number) and abs(number) <= LARGEST):
         raise ConfigurationError(
             where, f"{key} must be finite and within ±{LARGEST:g} {unit}".rstrip()
-            + f", got {_short(value)}",
+            + f", got {shown(value, ECHO)}",
         )  # fmt: skip
     return number
 
@@ -162,17 +164,8 @@ def _number(value, where: str, key: str, unit: str = "m") -> float:
 def _positive(value, where: str, key: str) -> float:
     number = _number(value, where, key)
     if number <= 0:
-        raise ConfigurationError(where, f"{key} must be > 0 m, got {_short(value)}")
+        raise ConfigurationError(where, f"{key} must be > 0 m, got {shown(value, ECHO)}")
     return number
-
-
-def _short(value) -> str:
-    """``repr(value)``, cut to :data:`ECHO` characters (an integer too long to print, described)."""
-    try:
-        text = repr(value)
-    except ValueError:  # Python refuses to print an int of more than 4300 digits
-        return f"an integer of {value.bit_length()} bits"
-    return text if len(text) <= ECHO else f"{text[:ECHO]}… ({len(text)} characters)"
 
 
 def obstacle_from_table(table, index: int = 1) -> Obstacle:
@@ -184,15 +177,15 @@ def obstacle_from_table(table, index: int = 1) -> Obstacle:
     """
     where = f"obstacles[{index}]"
     if not isinstance(table, dict):
-        raise ConfigurationError(where, f"must be a table with a shape, got {_short(table)}")
+        raise ConfigurationError(where, f"must be a table with a shape, got {shown(table, ECHO)}")
     shape = table.get("shape")
     if not isinstance(shape, str) or shape not in SHAPES:
         raise ConfigurationError(
-            where, f"shape must be one of {', '.join(SHAPES)}, got {_short(shape)}"
+            where, f"shape must be one of {', '.join(SHAPES)}, got {shown(shape, ECHO)}"
         )
     unknown = sorted(str(key) for key in set(table) - set(KEYS[shape]))
     if unknown:
-        raise ConfigurationError(where, f"a {shape} takes no key {_short(unknown[0])} (its keys: "
+        raise ConfigurationError(where, f"a {shape} takes no key {shown(unknown[0], ECHO)} (its keys: "
                                  f"{', '.join(KEYS[shape])})")  # fmt: skip
     missing = [key for key in KEYS[shape] if key not in table and key != "axis"]
     if missing:
@@ -216,7 +209,7 @@ def obstacles_from_tables(tables, first: int = 1) -> tuple[Obstacle, ...]:
                                  "(two brackets: an array of tables), not [obstacles]")  # fmt: skip
     if not isinstance(tables, (list, tuple)):
         raise ConfigurationError(
-            "obstacles", f"must be an array of [[obstacles]] tables, got {_short(tables)}"
+            "obstacles", f"must be an array of [[obstacles]] tables, got {shown(tables, ECHO)}"
         )
     if len(tables) > MAX_OBSTACLES:
         raise ConfigurationError(
@@ -235,7 +228,7 @@ def check_obstacles(obstacles) -> tuple[Obstacle, ...]:
     """
     if isinstance(obstacles, (str, bytes, dict)) or not hasattr(obstacles, "__iter__"):
         raise ConfigurationError(
-            "obstacles", f"must be a list of Obstacle, got {_short(obstacles)}"
+            "obstacles", f"must be a list of Obstacle, got {shown(obstacles, ECHO)}"
         )
     obstacles = tuple(obstacles)
     if len(obstacles) > MAX_OBSTACLES:
@@ -247,7 +240,7 @@ def check_obstacles(obstacles) -> tuple[Obstacle, ...]:
         if not isinstance(obstacle, Obstacle):
             raise ConfigurationError(
                 f"obstacles[{k}]", f"must be an Obstacle (obstacle_from_table makes one from a "
-                f"table), got {_short(obstacle)}",
+                f"table), got {shown(obstacle, ECHO)}",
             )  # fmt: skip
     return obstacles
 
@@ -270,7 +263,7 @@ def obstacle_from_text(text: str, index: int = 1) -> Obstacle:
         ConfigurationError: one line, ``--obstacle TEXT: …`` (TEXT cut short), with the forms
             it takes.
     """
-    where = f"--obstacle {_short(text)}"
+    where = f"--obstacle {shown(text, ECHO)}"
     if not isinstance(text, str):
         raise ConfigurationError(where, "must be text such as sphere:0.4,0,0.5,0.05")
     shape, _, numbers = text.partition(":")

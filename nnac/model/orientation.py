@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 
 #: What a task controls of the tool's orientation: nothing, all of it (a pose task, 3 rows), or its
@@ -25,7 +26,7 @@ def check_orientation(orientation) -> str:
     """
     if orientation not in ORIENTATIONS:
         raise ConfigurationError(
-            "orientation", f"unknown {orientation!r}; valid: {', '.join(ORIENTATIONS)}"
+            "orientation", f"unknown {shown(orientation)}; valid: {', '.join(ORIENTATIONS)}"
         )
     return orientation
 

@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from nnac.checks import finite_number, positive, shown
+from nnac.checks import checked_path, finite_number, positive, shown
 from nnac.exceptions import ConfigurationError, JointNotFoundError, TaskAxesError, UrdfError
 from nnac.model import approach_axis, catalog, posture
 from nnac.model.ground_truth import GroundTruth
@@ -247,7 +247,10 @@ class Robot:
 
         Raises:
             UnknownRobotError: for a name that is neither known nor an existing file.
+            ConfigurationError: for a ``robot`` that is not text or a path, or holds a control
+                character (:func:`nnac.checks.checked_path`).
         """
+        checked_path(robot, "robot")  # a name or a path: neither holds a control character
         text = str(robot)
         if text in catalog.robot_names():
             spec = catalog.resolve(text)

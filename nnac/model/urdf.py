@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.checks import checked_path, shown
 from nnac.exceptions import FrameNotFoundError, UrdfError
 from nnac.model import urdf_checks
 from nnac.model.urdf_joint import MOVABLE_JOINT_TYPES, UrdfJoint
@@ -106,7 +107,9 @@ class UrdfDescription:
             chain.append(by_child[link].name)
             link = by_child[link].parent
         if link != self.root_link:
-            raise UrdfError(f"no path from {self.root_link!r} to {frame!r}", self.path, frame)
+            raise UrdfError(
+                f"no path from {shown(self.root_link)} to {shown(frame)}", self.path, frame
+            )
         chain.reverse()
         urdf_checks.check_chain(self.joints, self.link_masses, self.path, tuple(chain), frame)
         return tuple(chain)
@@ -134,12 +137,14 @@ def _parse_joints(root: ET.Element, path: Path | None) -> dict[str, UrdfJoint]:
         if not name:
             raise UrdfError("a <joint> has no name attribute", path, "joint")
         if name in joints:
-            raise UrdfError(f"joint {name!r} is defined twice", path, name)
+            raise UrdfError(f"joint {shown(name)} is defined twice", path, name)
         joint_type = element.get("type", "")
         parent = element.find("parent")
         child = element.find("child")
         if parent is None or child is None or not parent.get("link") or not child.get("link"):
-            raise UrdfError(f"joint {name!r} lacks a <parent link> or <child link>", path, name)
+            raise UrdfError(
+                f"joint {shown(name)} lacks a <parent link> or <child link>", path, name
+            )
         joints[name] = _joint_with_limits(
             element, name, joint_type, parent.get("link"), child.get("link"), path
         )
@@ -151,7 +156,7 @@ def _joint_with_limits(
 ) -> UrdfJoint:
     limit = element.find("limit")
     if joint_type in ("revolute", "prismatic") and limit is None:
-        raise UrdfError(f"{joint_type} joint {name!r} has no <limit> element", path, name)
+        raise UrdfError(f"{joint_type} joint {shown(name)} has no <limit> element", path, name)
     values = {}
     for key in ("effort", "lower", "upper"):
         text = None if limit is None else limit.get(key)
@@ -159,17 +164,19 @@ def _joint_with_limits(
             values[key] = None if text is None else float(text)
         except ValueError:
             raise UrdfError(
-                f"joint {name!r} has a non-numeric {key} limit {text!r}", path, name
+                f"joint {shown(name)} has a non-numeric {key} limit {shown(text)}", path, name
             ) from None
         if values[key] is not None and not math.isfinite(values[key]):
-            raise UrdfError(f"joint {name!r} has a non-finite {key} limit {text!r}", path, name)
+            raise UrdfError(
+                f"joint {shown(name)} has a non-finite {key} limit {shown(text)}", path, name
+            )
     effort = values["effort"]
     effort_given = effort is not None and effort > 0
     lower = -math.inf if values["lower"] is None else values["lower"]
     upper = math.inf if values["upper"] is None else values["upper"]
     if lower > upper:
         raise UrdfError(
-            f"joint {name!r} has its lower limit {lower:g} above its upper limit {upper:g}",
+            f"joint {shown(name)} has its lower limit {lower:g} above its upper limit {upper:g}",
             path,
             name,
         )
@@ -197,35 +204,35 @@ def _check_tree(links: tuple[str, ...], joints: dict[str, UrdfJoint], path: Path
     for joint in joints.values():
         if joint.type in REFUSED_JOINT_TYPES:
             raise UrdfError(
-                f"joint {joint.name!r} is {joint.type}: nnac controls fixed-base serial arms "
+                f"joint {shown(joint.name)} is {joint.type}: nnac controls fixed-base serial arms "
                 "(a floating base or a planar joint is not one)",
                 path,
                 joint.name,
             )
         if joint.type not in (*MOVABLE_JOINT_TYPES, "fixed"):
             raise UrdfError(
-                f"joint {joint.name!r} has unknown type {joint.type!r}; URDF types are "
+                f"joint {shown(joint.name)} has unknown type {shown(joint.type)}; URDF types are "
                 "revolute, continuous, prismatic, fixed, floating, planar",
                 path,
                 joint.name,
             )
         if joint.parent == joint.child:
             raise UrdfError(
-                f"joint {joint.name!r} has link {joint.child!r} as both parent and child",
+                f"joint {shown(joint.name)} has link {shown(joint.child)} as both parent and child",
                 path,
                 joint.name,
             )
         for role, link in (("parent", joint.parent), ("child", joint.child)):
             if link not in link_set:
                 raise UrdfError(
-                    f"joint {joint.name!r} names {role} link {link!r}, which is not defined",
+                    f"joint {shown(joint.name)} names {role} link {shown(link)}, which is not defined",
                     path,
                     joint.name,
                 )
         if joint.child in children:
             raise UrdfError(
-                f"link {joint.child!r} is the child of two joints, {children[joint.child]!r} and "
-                f"{joint.name!r}: a URDF must be a tree",
+                f"link {shown(joint.child)} is the child of two joints, {shown(children[joint.child])} and "
+                f"{shown(joint.name)}: a URDF must be a tree",
                 path,
                 joint.child,
             )
@@ -271,8 +278,9 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
             link, a link with two parents, several roots, a loop, a floating or planar joint, a
             revolute or prismatic joint without limits, and what :mod:`nnac.model.urdf_checks` refuses
             (too large, a DTD, impossible masses and inertias, zero axes).
+        ConfigurationError: a path with a control character (:func:`nnac.checks.checked_path`).
     """
-    path = None if is_string else Path(source)
+    path = None if is_string else checked_path(source, "urdf")
     if path is not None:
         if not path.is_file():
             raise UrdfError("no such URDF file", path)
@@ -300,7 +308,7 @@ def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription
         raise UrdfError("a <link> has no name attribute", path, "link")
     duplicates = sorted({link for link in links if links.count(link) > 1})
     if duplicates:
-        raise UrdfError(f"link {duplicates[0]!r} is defined twice", path, duplicates[0])
+        raise UrdfError(f"link {shown(duplicates[0])} is defined twice", path, duplicates[0])
     joints = _parse_joints(root, path)
     root_link = _check_tree(links, joints, path)
     urdf_checks.check_joint_geometry(root, path)

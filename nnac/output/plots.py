@@ -14,6 +14,7 @@ import pinocchio as pin
 from matplotlib.figure import Figure
 
 from nnac.atomic import AtomicFile
+from nnac.checks import checked_path
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.model.robot import Robot
 from nnac.output.path_plane import PathView, path_view, task_positions
@@ -170,7 +171,7 @@ def _figure(width: float, height: float):
 
 def save_figure(figure: Figure, path: str | Path) -> Path:
     """Write ``figure`` to ``path`` (its suffix the format) atomically; returns the path."""
-    path = Path(path)
+    path = checked_path(path, "figure path")
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.tight_layout()
     with AtomicFile(path, "wb") as handle:  # a kill mid-write leaves no torn figure

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 from nnac.setup.criterion_loading import WHERE
 from nnac.setup.tuning import inertia_weights
@@ -90,7 +91,7 @@ def _manipulability(context: CriterionContext, parameters: dict) -> RedundancyCr
     number = isinstance(weight, (int, float)) and not isinstance(weight, bool)
     if not number or not (np.isfinite(weight) and weight >= 0):
         raise ConfigurationError(
-            WHERE, f"manipulability: posture_weight must be a number ≥ 0, got {weight!r}"
+            WHERE, f"manipulability: posture_weight must be a number ≥ 0, got {shown(weight)}"
         )
     if weight == 0:
         return criterion

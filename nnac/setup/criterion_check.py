@@ -22,7 +22,7 @@ import json
 
 import numpy as np
 
-from nnac.checks import real_floats
+from nnac.checks import real_floats, shown
 from nnac.exceptions import ConfigurationError
 from nnac.setup.criterion_loading import WHERE, user_error
 from nnac.tasks.criteria import RedundancyCriterion
@@ -55,11 +55,11 @@ class _Figures:
     def value(self, q: np.ndarray) -> float:
         value = self.call("value", q)
         if np.ndim(value) != 0 or not np.isrealobj(value):
-            raise self.refuse(f"value(q) must be a real scalar, got {_short(value)}")
+            raise self.refuse(f"value(q) must be a real scalar, got {shown(value)}")
         try:
             number = float(value)
         except (TypeError, ValueError):
-            raise self.refuse(f"value(q) must be a number, got {_short(value)}") from None
+            raise self.refuse(f"value(q) must be a number, got {shown(value)}") from None
         if not np.isfinite(number):
             raise self.refuse(f"value(q) is {number} at q = {_rounded(q)}")
         return number
@@ -68,18 +68,14 @@ class _Figures:
         result = self.call(method, q)
 
         def refused(_, reason):  # real numbers only: text, bools, complex numbers are refused
-            return self.refuse(f"{method}(q) must be an array of real numbers; it {reason}"[:300])
+            return self.refuse(f"{method}(q) must be an array of real numbers; it {reason}")
 
         array = real_floats(result, method, refused).copy()  # a criterion may reuse its buffer
         if array.shape != shape:
             raise self.refuse(f"{method}(q) has shape {array.shape}, expected {shape}")
         if not np.all(np.isfinite(array)):
-            raise self.refuse(f"{method}(q) is not finite at q = {_rounded(q)}: {_short(array)}")
+            raise self.refuse(f"{method}(q) is not finite at q = {_rounded(q)}: {shown(array)}")
         return array
-
-
-def _short(value) -> str:
-    return " ".join(repr(value).split())[:120]
 
 
 def _rounded(q: np.ndarray) -> list:

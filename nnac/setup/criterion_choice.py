@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from nnac.checks import label, shown
 from nnac.exceptions import ConfigurationError
 from nnac.setup.built_in_criteria import AUTO, BUILT_INS, CriterionContext
 from nnac.setup.criterion_check import check_criterion
 from nnac.setup.criterion_loading import (
-    MESSAGE_CHARS,
     WHERE,
     build,
     check_parameters,
@@ -51,7 +51,7 @@ def terms_of(spec) -> list:
         if all(part in CRITERIA or is_user_name(part) for part in parts):
             return parts
         if any(not part for part in parts):
-            raise ConfigurationError(WHERE, f"{spec[:MESSAGE_CHARS]!r} has an empty term")
+            raise ConfigurationError(WHERE, f"{shown(spec)} has an empty term")
     return [spec]
 
 
@@ -61,7 +61,9 @@ def _term(spec) -> tuple[str, dict, float]:
     weight = parameters.pop(WEIGHT, 1.0)
     number = isinstance(weight, (int, float)) and not isinstance(weight, bool)
     if not number or not (np.isfinite(weight) and weight > 0):
-        raise ConfigurationError(WHERE, f"{name}: weight must be a number > 0, got {weight!r}")
+        raise ConfigurationError(
+            WHERE, f"{label(name)}: weight must be a number > 0, got {shown(weight)}"
+        )
     return name, parameters, float(weight)
 
 
@@ -82,7 +84,7 @@ def check_spec(spec) -> None:
         elif is_user_name(name):
             check_parameters(name, parameters)
         else:
-            raise ConfigurationError(WHERE, f"unknown {name[:MESSAGE_CHARS]!r}; {_VALID}")
+            raise ConfigurationError(WHERE, f"unknown {shown(name)}; {_VALID}")
 
 
 def _built_in_parameters(name: str, parameters: dict) -> None:
@@ -91,7 +93,8 @@ def _built_in_parameters(name: str, parameters: dict) -> None:
     if unknown:
         listed = ", ".join((*takes, WEIGHT))
         raise ConfigurationError(
-            WHERE, f"{name} takes no parameter {unknown[0]!r} (its parameters: {listed})"
+            WHERE,
+            f"{label(name)} takes no parameter {shown(unknown[0])} (its parameters: {listed})",
         )
 
 
@@ -151,7 +154,7 @@ def _built_term(spec, context: CriterionContext) -> tuple[RedundancyCriterion, f
         check_criterion(criterion, q0, robot.joint_names, name)
         return criterion, weight
     if name not in CRITERIA:
-        raise ConfigurationError(WHERE, f"unknown {name[:MESSAGE_CHARS]!r}; {_VALID}")
+        raise ConfigurationError(WHERE, f"unknown {shown(name)}; {_VALID}")
     _built_in_parameters(name, parameters)
     return BUILT_INS[name].build(context, parameters), weight
 
@@ -165,6 +168,6 @@ def _guard_share(strategy: dict, auto_gains: bool) -> float:
     if not number or not 0.0 <= share <= 0.5:
         raise ConfigurationError(
             "strategy.limit_guard",
-            f"must be a share of each joint's range in [0, 0.5] (0: none) or 'auto', got {share!r}",
+            f"must be a share of each joint's range in [0, 0.5] (0: none) or 'auto', got {shown(share)}",
         )
     return float(share)

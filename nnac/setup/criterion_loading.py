@@ -27,13 +27,12 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.checks import SHOWN_CHARS, checked_path, label, one_line, shown
 from nnac.exceptions import ConfigurationError
 from nnac.tasks.criteria import RedundancyCriterion
 
 #: Where a criterion's errors are reported.
 WHERE = "strategy.criterion"
-#: How much of a user's error message a line keeps [characters].
-MESSAGE_CHARS = 300
 #: Modules executed from criterion files, by (path, modification time, size): a file is executed
 #: once per process, again only where it changed.
 _FILES: dict[tuple[str, int, int], object] = {}
@@ -41,9 +40,7 @@ _FILES: dict[tuple[str, int, int], object] = {}
 
 def user_error(error: BaseException) -> str:
     """``Type: message`` of an exception raised by a user's code, on one line, truncated."""
-    text = " ".join(str(error).split())
-    if len(text) > MESSAGE_CHARS:
-        text = text[: MESSAGE_CHARS - 1] + "…"
+    text = one_line(" ".join(str(error).split()), SHOWN_CHARS)
     return f"{type(error).__name__}: {text}" if text else type(error).__name__
 
 
@@ -61,7 +58,7 @@ def split_spec(spec) -> tuple[str, dict]:
     raise ConfigurationError(
         WHERE,
         'must be a name ("rest_posture", "module:Class", "file.py:Class") or a table '
-        f'{{name = "...", parameter = value, ...}}, got {spec!r}'[:MESSAGE_CHARS],
+        f'{{name = "...", parameter = value, ...}}, got {shown(spec)}',
     )
 
 
@@ -91,7 +88,7 @@ def _resolved_term(spec, folder: str | Path):
     if not isinstance(name, str) or not is_user_name(name):
         return spec
     where, _, attribute = name.rpartition(":")
-    if not _is_file(where) or Path(where).is_absolute():
+    if not _is_file(where) or checked_path(where, WHERE).is_absolute():
         return spec
     absolute = f"{(Path(folder) / where).resolve()}:{attribute}"
     return {**spec, "name": absolute} if isinstance(spec, dict) else absolute
@@ -99,7 +96,7 @@ def _resolved_term(spec, folder: str | Path):
 
 def _module_from_file(path: Path, name: str):
     if not path.is_file():
-        raise ConfigurationError(WHERE, f"{name}: no such file")
+        raise ConfigurationError(WHERE, f"{label(name)}: no such file")
     stat = path.stat()
     key = (str(path.resolve()), stat.st_mtime_ns, stat.st_size)
     if key in _FILES:
@@ -107,7 +104,9 @@ def _module_from_file(path: Path, name: str):
     module_name = "nnac_criterion_" + hashlib.sha256(key[0].encode()).hexdigest()[:16]
     spec = importlib.util.spec_from_file_location(module_name, path)
     if spec is None or spec.loader is None:
-        raise ConfigurationError(WHERE, f"{name}: {str(path)!r} cannot be loaded as Python")
+        raise ConfigurationError(
+            WHERE, f"{label(name)}: {shown(str(path))} cannot be loaded as Python"
+        )
     module = importlib.util.module_from_spec(spec)
     sys.modules[module_name] = module  # dataclasses and pickle look classes up there
     try:
@@ -115,7 +114,7 @@ def _module_from_file(path: Path, name: str):
     except (Exception, SystemExit) as error:
         sys.modules.pop(module_name, None)
         raise ConfigurationError(
-            WHERE, f"{name}: executing {path.name} raised {user_error(error)}"
+            WHERE, f"{label(name)}: executing {label(path.name)} raised {user_error(error)}"
         ) from None
     _FILES[key] = module
     return module
@@ -127,14 +126,15 @@ def _module(where: str, name: str):
     except ModuleNotFoundError as error:
         if error.name is not None and (where + ".").startswith(error.name + "."):
             raise ConfigurationError(
-                WHERE, f"{name}: no module named {error.name!r} on Python's path (PYTHONPATH)"
+                WHERE,
+                f"{label(name)}: no module named {shown(error.name)} on Python's path (PYTHONPATH)",
             ) from None
         raise ConfigurationError(
-            WHERE, f"{name}: importing {where} raised {user_error(error)}"
+            WHERE, f"{label(name)}: importing {label(where)} raised {user_error(error)}"
         ) from None
     except (Exception, SystemExit) as error:
         raise ConfigurationError(
-            WHERE, f"{name}: importing {where} raised {user_error(error)}"
+            WHERE, f"{label(name)}: importing {label(where)} raised {user_error(error)}"
         ) from None
 
 
@@ -146,23 +146,30 @@ def load_class(name: str) -> type[RedundancyCriterion]:
             or an attribute that is not a RedundancyCriterion subclass.
     """
     where, _, attribute = name.rpartition(":")
-    module = _module_from_file(Path(where), name) if _is_file(where) else _module(where, name)
+    if _is_file(where):
+        module = _module_from_file(checked_path(where, WHERE), name)
+    else:
+        module = _module(where, name)
     try:
         found = getattr(module, attribute)
     except AttributeError:
-        raise ConfigurationError(WHERE, f"{name}: {where} has no attribute {attribute!r}") from None
+        raise ConfigurationError(
+            WHERE, f"{label(name)}: {label(where)} has no attribute {shown(attribute)}"
+        ) from None
     except Exception as error:  # a module's own __getattr__
         raise ConfigurationError(
-            WHERE, f"{name}: reading {attribute!r} raised {user_error(error)}"
+            WHERE, f"{label(name)}: reading {shown(attribute)} raised {user_error(error)}"
         ) from None
     if not (inspect.isclass(found) and issubclass(found, RedundancyCriterion)):
         raise ConfigurationError(
-            WHERE, f"{name}: {attribute} is a {type(found).__name__}, not a subclass of "
+            WHERE, f"{label(name)}: {label(attribute)} is a {type(found).__name__}, not a subclass of "
             "nnac.RedundancyCriterion",
         )  # fmt: skip
     if inspect.isabstract(found):
         missing = ", ".join(sorted(found.__abstractmethods__))
-        raise ConfigurationError(WHERE, f"{name}: {attribute} does not define {missing}")
+        raise ConfigurationError(
+            WHERE, f"{label(name)}: {label(attribute)} does not define {missing}"
+        )
     return found
 
 
@@ -190,7 +197,7 @@ def check_parameters(name: str, parameters: dict) -> type[RedundancyCriterion]:
     except TypeError as error:
         what = f"{cls.__name__}.for_arm" if takes_arm else cls.__name__
         raise ConfigurationError(
-            WHERE, f"{name}: wrong parameters for {what}{signature}: {user_error(error)}"
+            WHERE, f"{label(name)}: wrong parameters for {what}{signature}: {user_error(error)}"
         ) from None
     return cls
 
@@ -211,9 +218,11 @@ def build(name: str, parameters: dict, robot, q0: np.ndarray) -> RedundancyCrite
         criterion = builder(*arguments, **parameters)
     except (Exception, SystemExit) as error:
         what = "for_arm" if takes_arm else "building it"
-        raise ConfigurationError(WHERE, f"{name}: {what} raised {user_error(error)}") from None
+        raise ConfigurationError(
+            WHERE, f"{label(name)}: {what} raised {user_error(error)}"
+        ) from None
     if not isinstance(criterion, RedundancyCriterion):
         raise ConfigurationError(
-            WHERE, f"{name}: for_arm returned a {type(criterion).__name__}, not a criterion"
+            WHERE, f"{label(name)}: for_arm returned a {type(criterion).__name__}, not a criterion"
         )
     return criterion

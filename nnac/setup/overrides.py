@@ -10,7 +10,7 @@ from dataclasses import fields, replace
 
 import numpy as np
 
-from nnac.checks import check_keys
+from nnac.checks import check_keys, shown
 from nnac.control.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
 from nnac.model.obstacles import obstacles_from_tables
@@ -74,7 +74,7 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
         mode = controller.pop("gains")
         if mode not in GAIN_MODES:
             raise ConfigurationError(
-                "controller.gains", f"unknown {mode!r}; valid: {', '.join(GAIN_MODES)}"
+                "controller.gains", f"unknown {shown(mode)}; valid: {', '.join(GAIN_MODES)}"
             )
         changes["gain_mode"] = mode
     explicit = dict(scenario.gain_overrides)
@@ -92,7 +92,7 @@ def _controller_changes(scenario: Scenario, controller: dict) -> dict:
     )
     if "adaptation" in controller and not isinstance(controller["adaptation"], bool):
         raise ConfigurationError(
-            "controller.adaptation", f"must be true or false, got {controller['adaptation']!r}"
+            "controller.adaptation", f"must be true or false, got {shown(controller['adaptation'])}"
         )
     changes.update(controller)  # adaptation, backend, input_bias (typed by check_types)
     return changes
@@ -102,7 +102,7 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     check_keys(table, _TABLES | _ARRAYS, "scenario")
     for name, value in table.items():
         if name not in _ARRAYS and not isinstance(value, dict):
-            raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {value!r}"[:300])
+            raise ConfigurationError(f"[{name}]", f"must be a table of keys, got {shown(value)}")
     check_types(table)
     changes = _robot_changes(dict(table.get("robot", {})))
     if "obstacles" in table:

@@ -182,7 +182,7 @@ def check_run_size(scenario, robot: Robot) -> None:
     for name in ("duration", "period"):
         value = getattr(scenario, name)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigurationError(name, f"must be a number of seconds, got {value!r}")
+            raise ConfigurationError(name, f"must be a number of seconds, got {shown(value)}")
     steps = run_steps(scenario.duration, scenario.period)
     budget = positive(scenario.max_log_gb, "max_log_gb", "GiB")
     dimension = robot.n if scenario.strategy_choice(robot)[0] == "augmented" else robot.m

@@ -99,7 +99,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from nnac.checks import check_keys
+from nnac.checks import check_keys, shown
 from nnac.control.controllers import NetworkShape, NeuralAdaptiveController, NeuralGains
 from nnac.exceptions import ConfigurationError, TrajectoryError
 from nnac.model.obstacles import Obstacle
@@ -129,7 +129,7 @@ def _load_robot(
     """The arm for a task kind, loaded once per process (:mod:`nnac.model.robot_cache`: so that its
     start posture is chosen once, and its load's warnings come with every use)."""
     if task not in TASKS:
-        raise ConfigurationError("task", f"unknown {task!r}; valid: {', '.join(TASKS)}")
+        raise ConfigurationError("task", f"unknown {shown(task)}; valid: {', '.join(TASKS)}")
     return load_robot(name, tool, axes, locked, TASKS[task])
 
 
@@ -282,7 +282,7 @@ class Scenario:
         kind = self.strategy.get("kind", AUTO)
         if kind not in STRATEGY_KINDS:
             raise ConfigurationError(
-                "strategy.kind", f"unknown {kind!r}; valid: {', '.join(STRATEGY_KINDS)}"
+                "strategy.kind", f"unknown {shown(kind)}; valid: {', '.join(STRATEGY_KINDS)}"
             )
         return kind
 
@@ -339,7 +339,7 @@ class Scenario:
             bias = self.gain_mode == AUTO
         if not isinstance(bias, (bool, np.bool_)):
             raise ConfigurationError(
-                "controller.input_bias", f'must be true, false or "auto", got {bias!r}'[:200]
+                "controller.input_bias", f'must be true, false or "auto", got {shown(bias)}'
             )
         return replace(self.shape, input_bias=bool(bias))
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
 from nnac.exceptions import ConfigurationError
 from nnac.setup.criterion_loading import resolved_spec
 from nnac.setup.overrides import apply_overrides
@@ -41,30 +42,38 @@ def read_table(path: str | Path) -> dict:
     """A TOML scenario file as a dict of tables, a relative ``urdf`` or criterion file made absolute.
 
     Raises:
-        ConfigurationError: a missing, oversized, non-UTF-8 or invalid TOML file.
+        ConfigurationError: a missing, oversized, non-UTF-8 or invalid TOML file; a path (of the
+            file, or its ``urdf`` or robot ``name``) with a control character.
     """
-    path = Path(path)
+    path = checked_path(path, "scenario")
     if not path.is_file():
-        raise ConfigurationError("scenario", f"{path}: no such file")
+        raise ConfigurationError("scenario", f"{shown(path)}: no such file")
     if path.stat().st_size > MAX_FILE_BYTES:
         raise ConfigurationError(
-            "scenario", f"{path}: {path.stat().st_size} bytes, more than a scenario file's "
+            "scenario", f"{shown(path)}: {path.stat().st_size} bytes, more than a scenario file's "
             f"{MAX_FILE_BYTES}",
         )  # fmt: skip
     try:
         table = tomllib.loads(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError as error:
         raise ConfigurationError(
-            "scenario", f"{path}: not a UTF-8 text file (byte {error.start})"
+            "scenario", f"{shown(path)}: not a UTF-8 text file (byte {error.start})"
         ) from None
     except RecursionError:
         raise ConfigurationError(
-            "scenario", f"{path}: nested too deeply to be a scenario"
+            "scenario", f"{shown(path)}: nested too deeply to be a scenario"
         ) from None
     except ValueError as error:  # TOMLDecodeError, or an integer of more than 4300 digits
-        raise ConfigurationError("scenario", f"{path}: invalid TOML: {error}") from None
+        raise ConfigurationError(
+            "scenario", f"{shown(path)}: invalid TOML: {one_line(str(error), SHOWN_CHARS)}"
+        ) from None
     robot = table.get("robot", {})
-    if isinstance(robot, dict) and "urdf" in robot and not Path(str(robot["urdf"])).is_absolute():
+    _check_robot_paths(robot)
+    if (
+        isinstance(robot, dict)
+        and isinstance(robot.get("urdf"), str)
+        and not Path(robot["urdf"]).is_absolute()
+    ):
         robot["urdf"] = str((path.parent / str(robot["urdf"])).resolve())
     strategy = table.get("strategy", {})
     if isinstance(strategy, dict) and "criterion" in strategy:
@@ -80,10 +89,20 @@ def scenario_from_table(table: dict, base: Scenario | None = None) -> Scenario:
         ConfigurationError: an unknown or invalid entry.
     """
     robot = table.get("robot", {})
+    _check_robot_paths(robot)
     if base is None:
         name = (robot.get("name") or robot.get("urdf")) if isinstance(robot, dict) else None
         base = scenario_for(str(name)) if name else default_scenario()
     return apply_overrides(base, table)
+
+
+def _check_robot_paths(robot) -> None:
+    """Refuse a ``[robot]`` ``name`` or ``urdf`` (a catalog name or a URDF path) that holds a
+    control character, naming the key (other types are refused by the schema, naming it too)."""
+    if isinstance(robot, dict):
+        for key in ("name", "urdf"):
+            if isinstance(robot.get(key), str):
+                checked_path(robot[key], f"robot.{key}")
 
 
 def validated(scenario: Scenario) -> Scenario:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from nnac.checks import boolean, check_keys
+from nnac.checks import boolean, check_keys, shown
 from nnac.exceptions import ConfigurationError
 from nnac.model.robot import Robot
 from nnac.setup import placement
@@ -87,7 +87,7 @@ def _position_trajectory(robot: Robot, spec: dict, q0: np.ndarray) -> Trajectory
     kind = spec.pop("kind", "circle")
     if kind not in TRAJECTORY_KEYS:
         raise ConfigurationError(
-            "trajectory.kind", f"unknown {kind!r}; valid: {', '.join(TRAJECTORY_KINDS)}"
+            "trajectory.kind", f"unknown {shown(kind)}; valid: {', '.join(TRAJECTORY_KINDS)}"
         )
     check_keys(spec, TRAJECTORY_KEYS[kind], f"[trajectory] ({kind})")
     start = robot.position(q0)[: robot.position_rows]

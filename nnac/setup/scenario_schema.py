@@ -11,6 +11,7 @@ import math
 import sys
 from dataclasses import fields
 
+from nnac.checks import shown
 from nnac.control.controllers import NetworkShape, NeuralGains
 from nnac.exceptions import ConfigurationError
 
@@ -100,4 +101,4 @@ def check_types(table: dict) -> None:
             if kinds is None or any(_matches(value, kind) for kind in kinds.split("|")):
                 continue
             wanted = " or ".join(_WHAT[kind] for kind in kinds.split("|"))
-            raise ConfigurationError(f"{name}.{key}", f"must be {wanted}, got {value!r}"[:300])
+            raise ConfigurationError(f"{name}.{key}", f"must be {wanted}, got {shown(value)}")

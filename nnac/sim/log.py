@@ -15,6 +15,7 @@ import numpy as np
 
 from nnac._fast import log_row
 from nnac.atomic import AtomicFile
+from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
 from nnac.exceptions import NnacError
 from nnac.sim.log_checks import log_problem
 
@@ -209,6 +210,10 @@ class SimulationLog:
 
         Each file is written to a temporary name in the same folder and then renamed, so an
         interrupted save never leaves a torn file. Returns the two paths.
+
+        Raises:
+            ConfigurationError: a path with a control character (:func:`nnac.checks.checked_path`).
+            OSError: files that cannot be written there.
         """
         base = _stem(path)
         base.parent.mkdir(parents=True, exist_ok=True)
@@ -239,18 +244,19 @@ class SimulationLog:
 
         Raises:
             NnacError: if the files are missing or not an nnac log.
+            ConfigurationError: a path with a control character (:func:`nnac.checks.checked_path`).
         """
         base = _stem(path)
         npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
         if not npz_path.is_file():
-            raise NnacError(f"{npz_path}: no such log file")
+            raise NnacError(f"{shown(npz_path)}: no such log file")
         try:
             with np.load(npz_path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files}
             document = json.loads(json_path.read_text()) if json_path.is_file() else {}
             problem = log_problem(arrays, document)
             if problem:
-                raise NnacError(f"{npz_path}: not a valid nnac log: {problem}")
+                raise NnacError(f"{shown(npz_path)}: not a valid nnac log: {problem}")
 
             def prefixed(prefix):
                 return {k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}
@@ -267,12 +273,13 @@ class SimulationLog:
             raise
         except Exception as error:  # zip, pickle, JSON and shape errors all mean the same here
             raise NnacError(
-                f"{npz_path}: not a readable nnac log ({type(error).__name__}: {error})"
+                f"{shown(npz_path)}: not a readable nnac log ({type(error).__name__}: "
+                f"{one_line(str(error), SHOWN_CHARS)})"
             ) from None
 
 
 def _stem(path: str | Path) -> Path:
-    base = Path(path)
+    base = checked_path(path, "log path")
     return base.with_suffix("") if base.suffix in (".npz", ".json") else base
 
 

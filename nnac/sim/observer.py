@@ -8,7 +8,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from nnac.checks import positive
+from nnac.checks import positive, shown
 from nnac.exceptions import ConfigurationError, NnacWarning
 
 ERROR_POLICIES = ("continue", "stop")
@@ -34,9 +34,9 @@ class Observer:
 
     def __init__(self, callback: Callable, rate: float = 30.0, errors: str = "continue"):
         if not callable(callback):
-            raise ConfigurationError("observer", f"must be callable, got {callback!r}")
+            raise ConfigurationError("observer", f"must be callable, got {shown(callback)}")
         if errors not in ERROR_POLICIES:
-            raise ConfigurationError("errors", f"must be 'continue' or 'stop', got {errors!r}")
+            raise ConfigurationError("errors", f"must be 'continue' or 'stop', got {shown(errors)}")
         self.callback, self.rate, self.errors = (
             callback,
             positive(rate, "observer rate", "1/s"),

@@ -14,7 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from nnac._fast import stop_in_place
-from nnac.checks import non_negative, positive
+from nnac.checks import non_negative, positive, shown
 from nnac.exceptions import ConfigurationError
 from nnac.model.ground_truth import GroundTruth
 from nnac.model.robot import Robot
@@ -75,10 +75,12 @@ class Plant:
     ):
         if integrator not in INTEGRATORS:
             raise ConfigurationError(
-                "integrator", f"unknown {integrator!r}; valid: {', '.join(INTEGRATORS)}"
+                "integrator", f"unknown {shown(integrator)}; valid: {', '.join(INTEGRATORS)}"
             )
         if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
-            raise ConfigurationError("substeps", f"must be a whole number >= 1, got {substeps!r}")
+            raise ConfigurationError(
+                "substeps", f"must be a whole number >= 1, got {shown(substeps)}"
+            )
         self.dynamics = dynamics = robot.ground_truth if isinstance(robot, Robot) else robot
         self.period = positive(period, "period", "s")
         self.integrator = integrator

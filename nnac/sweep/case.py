@@ -32,7 +32,9 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
     Returns:
         ``status`` (complete, degraded, diverged, refused or error), the summary's figures, the
         verdict's reasons or the error's ``message``, the ``warnings`` the case gave (the URDF's
-        included, joined by " | "), and ``wall_time_s``.
+        included, joined by " | "), and ``wall_time_s``; where the log could not be kept in
+        ``log_folder``, ``log_error`` says why (and the warnings say so too): the case's own status
+        stands.
     """
     import warnings
 
@@ -58,12 +60,23 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
         row["status"] = log.status
         if summary.get("verdict"):
             row.setdefault("message", "; ".join(summary["verdict"]))
-        if log_folder is not None:
-            from nnac.output.results import save_log
-
-            Path(log_folder).mkdir(parents=True, exist_ok=True)
-            save_log(log, Path(log_folder))
-    if caught:  # beside a verdict or an error too: a URDF's oddities may explain them
-        row["warnings"] = " | ".join(sorted({str(w.message) for w in caught}))[:500]
+        problem = _kept(log, Path(log_folder)) if log_folder is not None else None
+        if problem:
+            row["log_error"] = problem
+    kept = [f"log not kept: {row['log_error']}"] if "log_error" in row else []
+    if caught or kept:  # beside a verdict or an error too: a URDF's oddities may explain them
+        row["warnings"] = " | ".join(kept + sorted({str(w.message) for w in caught}))[:500]
     row["wall_time_s"] = time.perf_counter() - start
     return row
+
+
+def _kept(log, folder: Path) -> str | None:
+    """Save ``log`` into ``folder``: None, or why it could not be (a full disk, a file in the way)."""
+    from nnac.output.results import reason
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        log.save(folder / "log")
+    except OSError as error:
+        return reason(error)
+    return None

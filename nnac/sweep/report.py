@@ -113,7 +113,7 @@ def load_figure_modules():
     return Figure, save_figure
 
 
-def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
+def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> Path:
     """``figure.png``: the RMS error of every case against each swept key's values, one row of axes
     per key (wider for more values, up to :data:`MAX_WIDTH`), each value labelled as
     :func:`tick_labels` shortens it, at most :data:`MAX_LABELS` labels per key.
@@ -147,7 +147,7 @@ def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> None:
         ax.set_ylabel("RMS error, last 5 s [mm]")
         ax.grid(alpha=0.3, which="both")
     figure.suptitle("Each case (dots) and the median (bar) per swept value")
-    save_figure(figure, path)
+    return save_figure(figure, path)
 
 
 def _error_axis(ax) -> None:

@@ -75,7 +75,7 @@ def earlier_rows(path: Path, spec: SweepSpec) -> list[dict]:
             _refuse(path, f"line {reader.line_num} does not parse as CSV ({error})")
     if foreign:  # rewriting results.csv for this spec would drop them
         raise ConfigurationError(
-            "--out", f"{path} holds {foreign} case(s) this SPEC does not have: give the sweep its "
+            "--out", f"{shown(path)} holds {foreign} case(s) this SPEC does not have: give the sweep its "
             "own folder, or a SPEC that includes them",
         )  # fmt: skip
     return rows
@@ -83,7 +83,7 @@ def earlier_rows(path: Path, spec: SweepSpec) -> list[dict]:
 
 def _refuse(path: Path, what: str):
     raise ConfigurationError(
-        "--out", f"{path} {what}; it is left as it is: move it away, or give the sweep another "
+        "--out", f"{shown(path)} {what}; it is left as it is: move it away, or give the sweep another "
         "folder",
     )  # fmt: skip
 

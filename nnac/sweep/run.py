@@ -19,10 +19,10 @@ import os
 import sys
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-from nnac.checks import SHOWN_CHARS, positive
+from nnac.checks import SHOWN_CHARS, positive, shown
 from nnac.exceptions import ConfigurationError
 from nnac.output.results import ResultsFolder
 from nnac.sweep.case import run_case
@@ -72,6 +72,8 @@ class SweepResult:
         ran: Cases this run ran.  skipped: cases an earlier run had finished.
         interrupted: Whether a signal stopped it before every case finished.
         folder: The results folder.
+        missing: What it was asked for and could not write, one phrase each: the logs of
+            ``keep_logs`` (how many, and why the first), ``figure.png``. Empty when all was written.
     """
 
     rows: list[dict]
@@ -79,6 +81,7 @@ class SweepResult:
     skipped: int
     interrupted: bool
     folder: Path
+    missing: list[str] = field(default_factory=list)
 
     @property
     def statuses(self) -> dict[str, int]:
@@ -131,7 +134,9 @@ def run_sweep(
     if workers is not None and scheduler is not None:
         raise ConfigurationError("--workers/--scheduler", "give one of them, not both")
     if workers is not None and not (isinstance(workers, int) and 1 <= workers <= 1024):
-        raise ConfigurationError("--workers", f"must be a whole number 1–1024, got {workers!r}")
+        raise ConfigurationError(
+            "--workers", f"must be a whole number 1–1024, got {shown(workers)}"
+        )
     if scheduler is not None:
         scheduler = scheduler_address(scheduler)
     connect_timeout = positive(connect_timeout, "connect_timeout", "s")
@@ -146,11 +151,13 @@ def run_sweep(
                 where = (workers, scheduler, connect_timeout)
                 interrupted, waiting = _run_cases(spec, todo, rows, folder, where, keep_logs,
                                                   progress)  # fmt: skip
-            _write(spec, rows, folder)  # while the local cluster's processes end
+            missing = _write(spec, rows, folder)  # while the local cluster's processes end
         finally:
             for thread in waiting:
                 thread.join()
-        return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder)
+        missing = _logs_not_kept(rows, folder) + missing
+        return SweepResult(rows, len(todo), len(spec.cases) - len(todo), interrupted, folder,
+                           missing)  # fmt: skip
 
 
 def _run_cases(spec, todo, rows, folder, where, keep_logs, progress):
@@ -278,8 +285,25 @@ def _called_as_a_spawned_process_starts() -> bool:
     return False
 
 
-def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> None:
+def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> list[str]:
+    """results.csv and summary.md (an error that stops the sweep: they are its result), then
+    figure.png; returns why the figure was not drawn, if it was not."""
+    from nnac.output.results import Outputs, add_figure
+
     write_rows(folder / "results.csv", spec.keys, rows)
     write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases))
+    outputs = Outputs()
     if rows:
-        write_figure(folder / "figure.png", spec.keys, rows)
+        add_figure(outputs, folder / "figure.png",
+                   lambda path: write_figure(path, spec.keys, rows))  # fmt: skip
+    return outputs.missing
+
+
+def _logs_not_kept(rows: list[dict], folder: Path) -> list[str]:
+    """The phrase for the cases of this run whose log ``keep_logs`` could not keep, if any."""
+    lost = [row for row in rows if row.get("log_error")]
+    if not lost:
+        return []
+    first = lost[0]
+    return [f"--keep-logs: {len(lost)} case log(s) not written into {shown(folder / 'cases')} "
+            f"(case {first['case']}: {first['log_error']})"]  # fmt: skip

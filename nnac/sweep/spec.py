@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+from nnac.checks import checked_path, label, shown
 from nnac.exceptions import ConfigurationError
 from nnac.model import catalog
 from nnac.setup.criterion_loading import resolved_spec
@@ -84,7 +85,9 @@ def load_spec(path: str | Path) -> SweepSpec:
     table = read_table(path)
     sweep = table.pop("sweep", None)
     if not isinstance(sweep, dict):
-        raise ConfigurationError("sweep", f"{path}: no [sweep] table of keys to lists of values")
+        raise ConfigurationError(
+            "sweep", f"{shown(Path(path))}: no [sweep] table of keys to lists of values"
+        )
     criteria = sweep.get("strategy.criterion")
     if isinstance(criteria, list):  # criterion files relative to the SPEC, as in its [strategy]
         sweep["strategy.criterion"] = [resolved_spec(c, Path(path).parent) for c in criteria]
@@ -97,7 +100,7 @@ def spec_from_tables(base: dict, sweep: dict) -> SweepSpec:
     sweep = dict(sweep)
     mode = sweep.pop("mode", "grid")
     if mode not in MODES:
-        raise ConfigurationError("sweep.mode", f"unknown {mode!r}; valid: {', '.join(MODES)}")
+        raise ConfigurationError("sweep.mode", f"unknown {shown(mode)}; valid: {', '.join(MODES)}")
     if not sweep:
         raise ConfigurationError("sweep", 'names no key to sweep (give "table.key" = [values])')
     keys, values = tuple(sweep), tuple(_checked_values(key, value) for key, value in sweep.items())
@@ -113,24 +116,21 @@ def spec_from_tables(base: dict, sweep: dict) -> SweepSpec:
 
 
 def _checked_values(key, value) -> tuple:
+    where = f"sweep.{label(key)}"
     if not isinstance(key, str) or key.count(".") != 1:
-        raise ConfigurationError(
-            f"sweep.{key}", 'a swept key is "table.key", e.g. "controller.seed"'
-        )
+        raise ConfigurationError(where, 'a swept key is "table.key", e.g. "controller.seed"')
     table, entry = key.split(".")
     if table not in SCHEMA:
         raise ConfigurationError(
-            f"sweep.{key}", f"unknown table {table!r}; valid: {', '.join(sorted(SCHEMA))}"
+            where, f"unknown table {shown(table)}; valid: {', '.join(sorted(SCHEMA))}"
         )
     if entry not in SCHEMA[table]:
         raise ConfigurationError(
-            f"sweep.{key}",
-            f"unknown key {entry!r} of [{table}]; valid: {', '.join(sorted(SCHEMA[table]))}",
+            where,
+            f"unknown key {shown(entry)} of [{table}]; valid: {', '.join(sorted(SCHEMA[table]))}",
         )
     if not isinstance(value, list) or not value:
-        raise ConfigurationError(
-            f"sweep.{key}", f"must be a non-empty list of values, got {value!r}"[:200]
-        )
+        raise ConfigurationError(where, f"must be a non-empty list of values, got {shown(value)}")
     return tuple(value)
 
 
@@ -140,7 +140,7 @@ def _case(index: int, base: dict, values: dict) -> SweepCase:
     for key, value in values.items():
         name, entry = key.split(".")
         table.setdefault(name, {})[entry] = value
-    where = ", ".join(f"{k} = {v!r}" for k, v in values.items())
+    where = ", ".join(f"{k} = {shown(v)}" for k, v in values.items())
     try:
         scenario = scenario_from_table(table)  # every key and type checked; nothing built yet
     except ConfigurationError as error:
@@ -151,9 +151,9 @@ def _case(index: int, base: dict, values: dict) -> SweepCase:
 
 
 def _check_robot(name: str, index: int, where: str) -> None:
-    if name in catalog.robot_names() or Path(name).is_file():
+    if name in catalog.robot_names() or checked_path(name, f"sweep case {index}: robot").is_file():
         return
     raise ConfigurationError(
         f"sweep case {index} ({where})",
-        f"robot {name!r} is neither a name nnac knows (nnac info --list) nor a URDF file",
+        f"robot {shown(name)} is neither a name nnac knows (nnac info --list) nor a URDF file",
     )

@@ -15,6 +15,7 @@ import tempfile
 import time
 import warnings
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError, NnacWarning, ViewerError
 
 LOOPBACK = "127.0.0.1"
@@ -29,7 +30,9 @@ def check_port(port) -> None:
     if port is None:
         return
     if isinstance(port, bool) or not isinstance(port, int) or not 1 <= port <= 65535:
-        raise ConfigurationError("--port", f"must be a whole number from 1 to 65535, got {port!r}")
+        raise ConfigurationError(
+            "--port", f"must be a whole number from 1 to 65535, got {shown(port)}"
+        )
 
 
 class MeshcatServer:

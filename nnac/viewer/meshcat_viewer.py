@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.atomic import AtomicFile
+from nnac.checks import checked_path, shown
 from nnac.exceptions import ViewerError
 from nnac.model.orientation import desired_rotation
 from nnac.model.reach import reach
@@ -286,8 +287,8 @@ class Viewer:
             names is not None and list(names) != list(self.robot.joint_names)
         ):
             raise ViewerError(
-                f"the log is of robot {log.metadata.get('robot', '?')!r} with joints {names}, "
-                f"not of {self.robot.name!r} ({list(self.robot.joint_names)}): replay it on its own robot"
+                f"the log is of robot {shown(log.metadata.get('robot', '?'))} with joints {names}, "
+                f"not of {shown(self.robot.name)} ({list(self.robot.joint_names)}): replay it on its own robot"
             )
 
     def _frames(self, log: SimulationLog) -> np.ndarray:
@@ -342,7 +343,10 @@ class Viewer:
 
         Raises:
             ViewerError: if the log is of another robot, or the server is gone.
+            ConfigurationError: a path with a control character (before anything is drawn).
+            OSError: a page that cannot be written there (a folder in the way, a full disk).
         """
+        path = checked_path(path, "export path")  # before anything is drawn
         with server_errors():
             return self._export_html(log, path)
 
@@ -367,7 +371,6 @@ class Viewer:
                     at[f"{_ROOT}/frames/desired"].set_transform(self._logged_pose(log, k))
         self.meshcat.set_animation(animation, play=True, repetitions=1000)
         html = self.meshcat.static_html()
-        path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         with AtomicFile(path, "w", encoding="utf-8") as handle:
             handle.write(html)

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from nnac.checks import non_negative
+from nnac.checks import non_negative, shown
 from nnac.exceptions import ConfigurationError
 
 #: The sign in the hidden→output law's regressor σ ∓ σ'⊙a: derived (−) or as printed (+).
@@ -17,9 +17,9 @@ REGRESSOR_SIGNS = {"derived": -1.0, "paper": 1.0}
 def _row_gain(value, name: str, unit: str) -> float | tuple[float, ...]:
     array = np.atleast_1d(np.asarray(value, dtype=float))
     if array.ndim != 1 or array.size == 0:
-        raise ConfigurationError(name, f"must be a number or a list of numbers, got {value!r}")
+        raise ConfigurationError(name, f"must be a number or a list of numbers, got {shown(value)}")
     if not np.all(np.isfinite(array)) or np.any(array <= 0):
-        raise ConfigurationError(name, f"must be > 0 {unit} on every row, got {value!r}")
+        raise ConfigurationError(name, f"must be > 0 {unit} on every row, got {shown(value)}")
     return float(array[0]) if np.ndim(value) == 0 else tuple(float(v) for v in array)
 
 
@@ -35,7 +35,7 @@ def _non_negative_rows(value, name: str) -> float | tuple[float, ...]:
         or array.size == 0
         or not (np.all(np.isfinite(array)) and np.all(array >= 0))
     ):
-        raise ConfigurationError(name, f"must be >= 0 on every row, got {value!r}")
+        raise ConfigurationError(name, f"must be >= 0 on every row, got {shown(value)}")
     return float(array[0]) if np.ndim(value) == 0 else tuple(array.tolist())
 
 
@@ -108,7 +108,7 @@ class NeuralGains:
         if self.regressor_sign not in REGRESSOR_SIGNS:
             raise ConfigurationError(
                 "regressor_sign",
-                f"unknown value {self.regressor_sign!r}; valid: {', '.join(REGRESSOR_SIGNS)}",
+                f"unknown value {shown(self.regressor_sign)}; valid: {', '.join(REGRESSOR_SIGNS)}",
             )
 
     @property
@@ -212,19 +212,19 @@ class NetworkShape:
         for name in ("hidden_m", "hidden_c", "hidden_h"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
-                raise ConfigurationError(name, f"must be a whole number >= 1, got {value!r}")
+                raise ConfigurationError(name, f"must be a whole number >= 1, got {shown(value)}")
             if value > MAX_HIDDEN:
                 raise ConfigurationError(
                     name, f"{value} hidden neurons: at most {MAX_HIDDEN} (the paper uses 5)"
                 )
         seed = self.seed
         if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
-            raise ConfigurationError("seed", f"must be a whole number >= 0, got {seed!r}")
+            raise ConfigurationError("seed", f"must be a whole number >= 0, got {shown(seed)}")
         if not (np.isfinite(self.init_range) and self.init_range >= 0):
-            raise ConfigurationError("init_range", f"must be >= 0, got {self.init_range!r}")
+            raise ConfigurationError("init_range", f"must be >= 0, got {shown(self.init_range)}")
         if not isinstance(self.input_bias, (bool, np.bool_)):
             raise ConfigurationError(
-                "input_bias", f"must be true or false, got {self.input_bias!r}"[:200]
+                "input_bias", f"must be true or false, got {shown(self.input_bias)}"
             )
 
     def hidden_sizes(self) -> Sequence[int]:

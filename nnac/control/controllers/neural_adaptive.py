@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nnac.checks import positive
+from nnac.checks import positive, shown
 from nnac.control import networks
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
@@ -51,7 +51,7 @@ class NeuralAdaptiveController(Controller):
         self.shape = shape or NetworkShape()
         if backend not in BACKENDS:
             raise ConfigurationError(
-                "backend", f"unknown {backend!r}; valid: {', '.join(BACKENDS)}"
+                "backend", f"unknown {shown(backend)}; valid: {', '.join(BACKENDS)}"
             )
         self.backend = backend
         self.weights: networks.NetworkWeights | None = None

@@ -12,6 +12,7 @@ A new criterion subclasses :class:`RedundancyCriterion` and implements ``value``
             return g
 """
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 from nnac.tasks.criteria.base import RedundancyCriterion
@@ -50,13 +51,17 @@ def from_dict(spec: dict) -> RedundancyCriterion:
             return WeightedSum([from_dict(term) for term in spec["terms"]], spec["weights"])
         if kind in ARM_KINDS:
             raise ConfigurationError(
-                "criterion", f"{kind!r} reads the arm's kinematics and cannot be rebuilt from its "
+                "criterion", f"{shown(kind)} reads the arm's kinematics and cannot be rebuilt from its "
                 f"description alone: build it for the arm ({ARM_KINDS[kind]}) and attach it to "
                 "the log (SimulationLog.attach_criterion)",
             )  # fmt: skip
     except KeyError as missing:
-        raise ConfigurationError("criterion", f"the {kind!r} description lacks {missing}") from None
-    raise ConfigurationError("criterion", f"cannot rebuild criterion {kind!r} from a description")
+        raise ConfigurationError(
+            "criterion", f"the {shown(kind)} description lacks {missing}"
+        ) from None
+    raise ConfigurationError(
+        "criterion", f"cannot rebuild criterion {shown(kind)} from a description"
+    )
 
 
 __all__ = [

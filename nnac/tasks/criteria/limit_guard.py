@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from nnac._fast import guard_depths
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 from nnac.tasks.criteria.base import RedundancyCriterion
 
@@ -60,7 +61,7 @@ class LimitGuard(RedundancyCriterion):
                 "LimitGuard", f"the base criterion has {base.n} joints, the limits {start.size}"
             )
         if not 0.0 < share <= 0.5:
-            raise ConfigurationError("LimitGuard.share", f"must be in (0, 0.5], got {share!r}")
+            raise ConfigurationError("LimitGuard.share", f"must be in (0, 0.5], got {shown(share)}")
         if np.any((start < lower) | (start > upper)):
             raise ConfigurationError("LimitGuard.start", f"is outside the limits: {start}")
         self.n, self.share = start.size, float(share)
