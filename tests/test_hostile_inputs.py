@@ -113,6 +113,26 @@ TOML_CASES = {
         b"[robot]\nq0 = [0.3, 1" + b"0" * 400 + b", 0.9]\n",
         r"robot\.q0: must be a list of numbers",
     ),
+    "an unknown key of 100,000 characters": (
+        b"[controller]\n" + b"k" * 100_000 + b" = 1\n",
+        r"\[controller\]: unknown key 'k{199}… \(100000 characters\); valid keys: ",
+    ),
+    "a gain of 100,000 characters of text": (
+        b'[controller]\nkv = "' + b"2" * 100_000 + b'"\n',
+        r"controller\.kv: must be a number or a list of numbers, got '2{199}… \(100000 characters\)",
+    ),
+    "a tool frame of 100,000 characters": (
+        b'[robot]\ntool = "' + b"t" * 100_000 + b'"\n',
+        r"no frame named 't{199}… \(100000 characters\); frames that exist: 'base_link'",
+    ),
+    "a criterion of 100,000 characters": (
+        b'[strategy]\nkind = "augmented"\ncriterion = "' + b"c" * 100_000 + b'"\n',
+        r"strategy\.criterion: unknown 'c{199}… \(100000 characters\)",
+    ),
+    "a robot name of 100,000 characters": (
+        b'[robot]\nname = "' + b"r" * 100_000 + b'"\n',
+        r"robot\.name: is 100000 characters long, more than any path \(4096\)",
+    ),
     "an integer too long for Python to read": (
         b"[controller]\nkv = 1" + b"0" * 5000 + b"\n",
         r"invalid TOML: Exceeds the limit \(4300 digits\)",
@@ -140,7 +160,7 @@ def one_line_error(capsys, arguments: list[str]) -> str:
     err = capsys.readouterr().err
     assert code == 2, err
     assert err.count("\n") == 1 and err.startswith("nnac: error: "), err
-    assert "Traceback" not in err
+    assert "Traceback" not in err and len(err) < 1000, err[:2000]
     return err
 
 
