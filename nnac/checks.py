@@ -20,6 +20,9 @@ from nnac.exceptions import ConfigurationError, ShapeError
 
 #: The longest path nnac takes [characters]: Linux's PATH_MAX.
 PATH_CHARS = 4096
+#: The longest name of one file or folder in a path [bytes, UTF-8]: NAME_MAX of Linux's file
+#: systems (the system refuses a longer one with ENAMETOOLONG, an OSError a check would raise).
+NAME_BYTES = 255
 #: What a path may not hold, by Unicode category (:data:`nnac._messages.UNPRINTED`'s).
 _UNPRINTED = {"Cc": "a control character", "Cs": "a byte that is not UTF-8",
               "Zl": "a line separator", "Zp": "a paragraph separator"}  # fmt: skip
@@ -78,7 +81,8 @@ def finite_number(value, name: str) -> float:
 
 def checked_path(value, name: str) -> Path:
     """``value`` as a :class:`~pathlib.Path`, where it can name a file: text or a path-like of
-    text, not empty, at most :data:`PATH_CHARS` characters, without NUL (which the system cannot
+    text, not empty, at most :data:`PATH_CHARS` characters and :data:`NAME_BYTES` per name,
+    without NUL (which the system cannot
     take) or another control character, a line separator, or bytes that are not UTF-8. Every door of nnac that takes a path calls it first (the
     command line's options, a scenario file's ``urdf``, a SPEC, :meth:`Robot.load`, the files a log
     or an export is written to), so that each refuses such a path by name, in one line.
@@ -101,6 +105,12 @@ def checked_path(value, name: str) -> Path:
         raise ConfigurationError(
             name, f"is {len(text)} characters long, more than any path ({PATH_CHARS}): "
             f"{shown(text)}",
+        )  # fmt: skip
+    longest = max(text.split(os.sep), key=lambda part: len(part.encode()))
+    if len(longest.encode()) > NAME_BYTES:
+        raise ConfigurationError(
+            name, f"has a name of {len(longest.encode())} bytes, more than a file's "
+            f"({NAME_BYTES}): {shown(Path(text))}",
         )  # fmt: skip
     return Path(text)
 

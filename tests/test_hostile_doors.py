@@ -1,70 +1,26 @@
 """Hostile input at every door (issue #30): the command line through its real entry point, scenario
 files, sweep SPECs and their results.csv, the Python API. Each case must end in a non-zero exit
 status or the right NnacError subclass, one line (no traceback) under 1000 characters, and leave
-nothing half-written. Outputs that cannot be written are in tests/test_hostile_outputs.py.
+nothing half-written. The API's own doors are in tests/test_hostile_api.py, outputs that cannot be
+written in tests/test_hostile_outputs.py.
 
-Every case runs under a 60 s alarm, so that a hang fails it instead of blocking the suite; none
-starts a process or a cluster (each refusal comes before one would start).
+Every case runs under a 60 s alarm (tests/hostile.py), so that a hang fails it instead of blocking
+the suite; none starts a process or a cluster (each refusal comes before one would start).
 """
 
 from __future__ import annotations
 
 import re
-import signal
 from pathlib import Path
 
-import numpy as np
 import pytest
+from hostile import CONTROL, LINE, LONG, alarm, one_error, refused, spec_file  # noqa: F401 (alarm)
 
-from nnac.app.cli import main
-from nnac.checks import PATH_CHARS, checked_path, shown
-from nnac.exceptions import ConfigurationError, NnacError, SignalError, TrajectoryError
+from nnac.checks import shown
+from nnac.exceptions import ConfigurationError
 from nnac.sweep.report import write_rows
 from nnac.sweep.run import run_sweep
 from nnac.sweep.spec import load_spec
-
-#: The most characters an error line may have (the issue's bound; messages cut far earlier).
-LINE = 1000
-LONG = "a" * 100_000
-#: The characters no path may hold, each by its kind.
-CONTROL = {"NUL": "\x00", "newline": "\n", "escape": "\x1b", "DEL": "\x7f", "C1": "\x85",
-           "line separator": "\u2028", "undecodable byte": "\udcff"}  # fmt: skip
-SPEC = '[simulation]\nduration = 0.2\n\n[sweep]\n"controller.seed" = [0, 1]\n'
-
-
-@pytest.fixture(autouse=True)
-def alarm():
-    def expired(signum, frame):
-        raise TimeoutError("a hostile input took more than 60 s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, previous)
-
-
-def refused(capsys, arguments: list[str], status: int = 2) -> str:
-    """Run ``nnac ARGUMENTS``; check the status, one stderr line, no traceback, the bound (an
-    option argparse refuses exits as ``nnac`` does: SystemExit(2))."""
-    try:
-        code = main(arguments)
-    except SystemExit as stop:
-        code = stop.code
-    err = capsys.readouterr().err
-    assert code == status, err
-    assert err.count("\n") == 1 and err.startswith("nnac: error: "), err
-    assert "Traceback" not in err and len(err) < LINE, err[:2000]
-    return err
-
-
-def one_error(kind, call) -> str:
-    """``call()`` raises ``kind``, in one line under the bound; returns its message."""
-    with pytest.raises(kind) as caught:
-        call()
-    text = str(caught.value)
-    assert "\n" not in text and len(text) < LINE, text[:2000]
-    return text
 
 
 def _run(tmp_path, *arguments) -> list[str]:
@@ -159,60 +115,6 @@ def test_a_control_character_in_a_spec_is_refused(sweep, words, capsys, tmp_path
     assert words in err and not (tmp_path / "out").exists(), err
 
 
-def _api_doors(tmp_path):
-    from nnac import Robot, SimulationLog
-    from nnac.output.plots import save_figure
-    from nnac.output.results import ResultsFolder
-    from nnac.setup.scenario_file import load_scenario
-
-    bad = f"{tmp_path}/x\x00y"
-    return {
-        "Robot.load": lambda: Robot.load(bad),
-        "Robot": lambda: Robot(bad, tool_frame="tool"),
-        "load_scenario": lambda: load_scenario(bad),
-        "load_spec": lambda: load_spec(bad),
-        "SimulationLog.load": lambda: SimulationLog.load(bad),
-        "ResultsFolder": lambda: ResultsFolder(bad).__enter__(),
-        "run_sweep": lambda: run_sweep(load_spec(_spec(tmp_path)), bad, progress=False),
-        "save_figure": lambda: save_figure(None, bad + ".png"),
-        "checked_path of bytes": lambda: checked_path(b"x", "path"),
-        "a path longer than any": lambda: checked_path("a" * (PATH_CHARS + 1), "path"),
-    }
-
-
-def _spec(folder: Path) -> Path:
-    (folder / "spec.toml").write_text(SPEC)
-    return folder / "spec.toml"
-
-
-@pytest.mark.parametrize(
-    "door",
-    ["Robot.load", "Robot", "load_scenario", "load_spec", "SimulationLog.load", "ResultsFolder",
-     "run_sweep", "save_figure", "checked_path of bytes", "a path longer than any"],
-)  # fmt: skip
-def test_a_control_character_at_an_api_door_is_a_configuration_error(door, tmp_path):
-    text = one_error(ConfigurationError, _api_doors(tmp_path)[door])
-    assert "embedded null byte" not in text
-    assert "holds a control character" in text or "must be a path" in text or " long, " in text
-    assert list(tmp_path.iterdir()) in ([], [tmp_path / "spec.toml"])
-
-
-def test_a_loop_s_weights_file_with_a_control_character(planar3r, tmp_path):
-    from nnac.control.controllers import NeuralAdaptiveController
-    from nnac.control.loop import ClosedLoop
-    from nnac.tasks.cartesian import CartesianTask
-    from nnac.trajectories import Circle
-
-    start = planar3r.position(planar3r.start_posture)
-    loop = ClosedLoop(CartesianTask(planar3r, Circle.starting_at(start, 0.1, 5.0)),
-                      NeuralAdaptiveController(), 1e-3)  # fmt: skip
-    loop.reset(planar3r.start_posture)
-    for call in (loop.save_weights, loop.load_weights):
-        text = one_error(ConfigurationError, lambda call=call: call(f"{tmp_path}/w\x00.npz"))
-        assert text.startswith("weights file: holds a control character"), text
-    assert not any(tmp_path.iterdir())
-
-
 # -------------------------------------------------------------------- scheduler addresses
 
 ADDRESSES = ["notaurl", "tcp://host", "tcp://host:99999", "tcp://host:0", "tls://host:8786",
@@ -221,15 +123,13 @@ ADDRESSES = ["notaurl", "tcp://host", "tcp://host:99999", "tcp://host:0", "tls:/
 
 @pytest.mark.parametrize("address", ADDRESSES, ids=lambda a: shown(a, 20))
 def test_a_bad_scheduler_address_is_one_line_before_anything_starts(address, capsys, tmp_path):
-    out = tmp_path / "out"
-    err = refused(
-        capsys, ["sweep", str(_spec(tmp_path)), "--scheduler", address, "--out", str(out)]
-    )
-    assert "--scheduler" in err and not out.exists(), err
+    out, absent = tmp_path / "out", tmp_path / "absent.toml"  # refused before the SPEC is read
+    err = refused(capsys, ["sweep", str(absent), "--scheduler", address, "--out", str(out)])
+    assert "error: --scheduler: " in err and not out.exists(), err
 
 
 def test_a_bad_scheduler_address_at_the_api(tmp_path):
-    text = one_error(ConfigurationError, lambda: run_sweep(load_spec(_spec(tmp_path)),
+    text = one_error(ConfigurationError, lambda: run_sweep(load_spec(spec_file(tmp_path)),
                                                            tmp_path / "out", scheduler="notaurl"))  # fmt: skip
     assert text.startswith("--scheduler: ") and not (tmp_path / "out").exists()
 
@@ -273,7 +173,7 @@ TAMPERED = {
 @pytest.mark.parametrize("case", list(TAMPERED))
 def test_a_tampered_results_table_is_refused_and_left_as_it_is(case, capsys, tmp_path):
     change, words = TAMPERED[case]
-    spec_path = _spec(tmp_path)
+    spec_path = spec_file(tmp_path)
     data = _tampered(tmp_path / "out", load_spec(spec_path), change)
     err = refused(capsys, ["sweep", str(spec_path), "--out", str(tmp_path / "out"), "--quiet"])
     assert words in err, err
@@ -284,7 +184,7 @@ def test_a_tampered_results_table_is_refused_and_left_as_it_is(case, capsys, tmp
 def test_a_tampered_table_deep_in_long_folders_is_named_in_a_short_line(capsys, tmp_path):
     out = tmp_path.joinpath(*["d" * 250] * 5, "out")  # a path of 1300 characters
     out.parent.mkdir(parents=True)
-    data = _tampered(out, load_spec(_spec(tmp_path)), lambda data: b"\xff" * 10)
+    data = _tampered(out, load_spec(spec_file(tmp_path)), lambda data: b"\xff" * 10)
     err = refused(capsys, ["sweep", str(tmp_path / "spec.toml"), "--out", str(out), "--quiet"])
     assert "characters) is not text: byte 0 is not UTF-8" in err and "out/results.csv" in err
     assert (out / "results.csv").read_bytes() == data
@@ -354,47 +254,3 @@ def test_a_bad_criterion_list_in_a_scenario_file_is_one_line(case, capsys, tmp_p
     err = refused(capsys, _run(tmp_path, "--scenario", str(tmp_path / "s.toml"), "--out",
                                str(tmp_path / "out")))  # fmt: skip
     assert "strategy.criterion" in err and not (tmp_path / "out").exists(), err
-
-
-# ------------------------------------------------ types at the API, and half-done changes
-
-
-def _loop(robot):
-    from nnac.control.controllers import NeuralAdaptiveController
-    from nnac.control.loop import ClosedLoop
-    from nnac.tasks.cartesian import CartesianTask
-    from nnac.trajectories import Circle
-
-    start = robot.position(robot.start_posture)
-    loop = ClosedLoop(CartesianTask(robot, Circle.starting_at(start, 0.1, 5.0)),
-                      NeuralAdaptiveController(), 1e-3)  # fmt: skip
-    loop.reset(robot.start_posture)
-    return loop
-
-
-API = {
-    "step with text": (SignalError, lambda loop, q: loop.step(np.array(["0.3", "0.9", "0.9"]), q)),
-    "step with complex": (SignalError, lambda loop, q: loop.step(q + 0.1j, q)),
-    "step with a long string": (SignalError, lambda loop, q: loop.step(LONG, q)),
-    "reset over the budget": (ConfigurationError, lambda loop, q: loop.reset(q, horizon=1e12)),
-    "reset with a q0 of objects": (ConfigurationError,
-                                   lambda loop, q: loop.reset(np.array([LONG] * 3, dtype=object))),
-    "set_trajectory of a name": (ConfigurationError, lambda loop, q: loop.set_trajectory(LONG)),
-    "set_trajectory, NaN horizon": (ConfigurationError, lambda loop, q: loop.set_trajectory(
-        loop.task.trajectory, horizon=float("nan"))),
-    "move_to a NaN goal": (NnacError, lambda loop, q: loop.move_to([np.nan, 0.0], 1.0)),
-    "move_to out of reach": (TrajectoryError, lambda loop, q: loop.move_to([5.0, 0.0], 1.0)),
-}  # fmt: skip
-
-
-@pytest.mark.parametrize("case", list(API))
-def test_a_bad_api_call_is_one_error_and_changes_nothing(case, planar3r):
-    kind, call = API[case]
-    loop, twin = _loop(planar3r), _loop(planar3r)
-    q = planar3r.start_posture.copy()
-    qd = np.zeros(3)
-    loop.step(q, qd), twin.step(q, qd)
-    one_error(kind, lambda: call(loop, qd))
-    if not case.startswith("reset"):  # a refused change keeps the old path, bit for bit
-        for _ in range(50):
-            assert loop.step(q, qd).tobytes() == twin.step(q, qd).tobytes()
