@@ -221,3 +221,21 @@ def test_a_urdf_cylinder_becomes_a_prism_that_contains_it(tmp_path):
         gaps.append(clearances(robot, (obstacle,), np.zeros((1, 1)))[0] - 0.05)
     assert min(gaps) == pytest.approx(-slack, abs=1e-9)
     assert max(gaps) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_self_pairs_are_of_different_bodies_that_are_not_parent_and_child():
+    """The Panda's 17 shapes on 8 bodies (the hand and its fingers on one): 75 self pairs."""
+    robot = load_robot("panda")
+    model = CollisionModel(robot)
+    parents = list(model.model.parents)
+    for pair in model.self_pairs:
+        a, b = (int(model.joints[s]) for s in model.pair_shapes[pair])
+        assert a != b and parents[a] != b and parents[b] != a, model.describe_pair(pair)
+    joints = model.joints
+    expected = sum(
+        1
+        for a in range(len(joints))
+        for b in range(a + 1, len(joints))
+        if abs(int(joints[a]) - int(joints[b])) > 1  # a serial chain: parent and child differ by 1
+    )
+    assert len(model.self_pairs) == expected == 75

@@ -38,15 +38,19 @@ import pytest
 from conftest import load_robot, random_arm
 
 from nnac import Robot
+from nnac.model.collision import clearances
+from nnac.model.obstacles import Obstacle
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import (
     ArmCriterion,
+    Clearance,
     JointDisplacement,
     JointLimits,
     LimitGuard,
     RedundancyCriterion,
     RestPosture,
+    SelfCollision,
     WeightedSum,
 )
 from nnac.trajectories import ConstantOrientation, MinimumJerkLine, PoseTrajectory
@@ -108,6 +112,22 @@ class ElbowHeight(ArmCriterion):
         return (point[2] - 0.3) * arm.point_jacobian(self.joint, point)[2]
 
 
+@functools.cache
+def ball_beside(robot: Robot) -> Obstacle:
+    """A sphere a few centimetres from the arm's middle link at its start, so that a clearance of
+    0.3 m acts at the postures tested (the first placement that is clear of the arm)."""
+    model = robot.task_kinematics.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.start_posture)
+    middle = data.oMi[1 + robot.n // 2].translation
+    for offset in (0.12, 0.16, 0.2, 0.25):
+        for axis in (np.array(v, dtype=float) for v in np.eye(3).tolist() + (-np.eye(3)).tolist()):
+            ball = Obstacle("sphere", tuple(middle + offset * axis), radius=0.04)
+            if clearances(robot, (ball,), robot.start_posture[None])[0] > 0.02:
+                return ball
+    raise AssertionError(f"no clear place for a ball beside {robot.name}")
+
+
 def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
     """Every shipped criterion, sized for ``robot`` (the guard with wide zones, so that some
     postures are inside one), and one without a Hessian, alone and guarded."""
@@ -123,6 +143,15 @@ def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
             GradientOnly(n), lower, upper, robot.start_posture, 0.3
         ),
         "weighted_sum": WeightedSum([rest, GradientOnly(n)], [1.0, 0.5]),
+        "clearance": LimitGuard(
+            WeightedSum([rest, Clearance(robot, (ball_beside(robot),), safety=0.3)], [1.0, 2.0]),
+            lower,
+            upper,
+            robot.start_posture,
+            0.3,
+        ),
+        # two safety distances: a pair of some arm acts at the postures tested under either
+        "self_collision": WeightedSum([SelfCollision(robot, 0.15), SelfCollision(robot, 0.4)]),
         "arm_gradient_only": LimitGuard(
             WeightedSum([rest, ElbowHeight(robot)], [1.0, 2.0]),
             lower,

@@ -399,7 +399,8 @@ def test_the_api_refuses_what_is_not_a_criterion():
         ('"crit.py:LongComplaint"', r"building it raised ValueError: (no ){50,}.*…$"),
         (
             '"energy"',
-            r"unknown 'energy'; valid: joint_displacement, rest_posture, joint_limits, or "
+            r"unknown 'energy'; valid: joint_displacement, rest_posture, joint_limits, clearance, "
+            r"self_collision, or "
             r"your own class",
         ),
         ("3", r"must be a string or a table \{ name = \"module:Class\""),

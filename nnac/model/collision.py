@@ -13,11 +13,15 @@ the URDF gives none) and the obstacles, and two lists of pairs:
   at their joint by design), base shapes included. Shapes on one body (a locked finger and its
   hand) are never paired.
 
-Per posture (:meth:`CollisionModel.contacts`) the shapes are placed from a Pinocchio data whose
-joint placements ``oMi`` are at q (an :class:`~nnac.model.arm_state.ArmState`'s: no second pass of
-the kinematics), each shape's bounding sphere (coal's local bounding box about its centre, placed
-with oMi) gives a lower bound on each pair's distance, and only the pairs whose bound is below the
-distance asked for go to coal. A bound never exceeds the distance, so no pair within it is missed.
+Per posture (:meth:`CollisionModel.contacts`, :meth:`CollisionModel.near`) the shapes are placed
+from a Pinocchio data whose joint placements ``oMi`` are at q (an
+:class:`~nnac.model.arm_state.ArmState`'s: no second pass of the kinematics). The broad phase
+(:mod:`nnac.model.broad_phase`, compiled) bounds each pair's distance from below by the gap of
+the shapes' bounding spheres (coal's local bounding box about its centre), then by that of their
+bounding capsules (along a box's longest side, a hull's principal axis), placed with the joint
+placements (computed from q where it is given: reading them out of Pinocchio costs more); only the
+pairs whose bound is below the distance asked for go to coal. A bound never exceeds the distance,
+so no pair within it is missed.
 
 A :class:`Contact` keeps coal's signed distance and witness points in world axes: coal's ``normal``
 is the unit vector from the first shape (the arm's, in a self pair the one listed first) toward
@@ -34,8 +38,14 @@ import numpy as np
 import pinocchio as pin
 
 from nnac.exceptions import StartCollisionError
-from nnac.model.broad_phase import near_pairs
-from nnac.model.collision_geometry import arm_geometry, bounding_sphere, obstacle_object
+from nnac.model.broad_phase import joint_placements, near_pairs
+from nnac.model.collision_geometry import (
+    arm_geometry,
+    bounding_capsule,
+    bounding_sphere,
+    obstacle_object,
+)
+from nnac.model.distance_derivatives import FEATURE_TOLERANCE, shape_table
 
 #: coal's GJK tolerance for the queries [m]: witness points good to about this much.
 GJK_TOLERANCE = 1e-9
@@ -71,6 +81,8 @@ class CollisionData:
             request.gjk_tolerance = GJK_TOLERANCE
         self.centres = model.local_centres.copy()  # the base's and the obstacles' stay
         self.kept = np.zeros(len(model.pair_shapes), dtype=np.int64)  # the broad phase's pairs
+        self.placements = np.zeros((model.model.njoints, 4, 4))  # the joints', world
+        self.segments = model.segments.copy()  # the bounding capsules', world
 
 
 class CollisionModel:
@@ -87,6 +99,12 @@ class CollisionModel:
         obstacle_pairs, self_pairs: Pair indices (into ``geometry.collisionPairs``), (P,) each.
         joints: Each shape's parent joint, (S,).
         link_names: Each shape's link (the name of the frame it hangs from).
+        shapes: Each shape's coal geometry.  radii: its bounding radius [m], (S,).
+        codes, parameters, vertices, vertex_offsets, tolerances: The shapes as the distance
+            derivatives read them (:func:`nnac.model.distance_derivatives.shape_table`).
+        shape_placements: Each shape's placement in its parent joint's frame (the world's for an
+            obstacle), (S, 4, 4).  pair_first, pair_second: each pair's shapes, (P,) each.
+        moved: For each joint id, the joints (velocity indices) that move its body, (J, n) bool.
 
     Raises:
         UrdfError: for collision geometry that cannot be read or measured.
@@ -102,16 +120,27 @@ class CollisionModel:
         objects = list(self.geometry.geometryObjects)
         self.obstacles = np.arange(arm, len(objects))
         self.obstacle_names = tuple(obstacle.name for obstacle in obstacles)
-        self.joints = np.array([item.parentJoint for item in objects], dtype=int)
+        self.joints = np.array([item.parentJoint for item in objects], dtype=np.int64)
         frames = self.model.frames
         self.link_names = tuple(frames[item.parentFrame].name for item in objects[:arm])
         self.link_names += self.obstacle_names
+        self.shapes = [item.geometry for item in objects]  # coal's shapes, by index
+        self.shape_placements = np.array([item.placement.homogeneous for item in objects])
+        self.shape_placements = self.shape_placements.reshape(-1, 4, 4)
+        self.codes, self.parameters, self.vertices, self.vertex_offsets = shape_table(self.shapes)
         spheres = [bounding_sphere(item) for item in objects]
         self.local_centres = np.array([centre for centre, _ in spheres]).reshape(-1, 3)
         self.radii = np.array([radius for _, radius in spheres])
-        self._moving = sorted({int(j) for j in self.joints[:arm] if j != 0})
-        self._carried = np.flatnonzero(self.joints != 0)  # shapes a joint moves
-        self._slot = np.searchsorted(self._moving, self.joints[self._carried]).astype(np.int64)
+        capsules = [bounding_capsule(item) for item in objects]
+        self.segments = np.array([ends for ends, _ in capsules]).reshape(-1, 2, 3)
+        self.capsule_radii = np.array([radius for _, radius in capsules])
+        self.tolerances = FEATURE_TOLERANCE * self.radii
+        self.moved = np.zeros((self.model.njoints, self.model.nv), dtype=bool)
+        for joint in range(1, self.model.njoints):
+            for parent in self.model.supports[joint][1:]:
+                self.moved[joint, self.model.joints[parent].idx_v] = True
+        self._carried = np.flatnonzero(self.joints != 0).astype(np.int64)  # shapes a joint moves
+        self._chain = _chain(self.model)
         pairs = [(a, o) for a in range(arm) if self.joints[a] != 0 for o in self.obstacles]
         count = len(pairs)
         parents = list(self.model.parents)
@@ -128,7 +157,9 @@ class CollisionModel:
         self.obstacle_pairs = np.arange(count, dtype=np.int64)
         self.self_pairs = np.arange(count, len(pairs), dtype=np.int64)
         self.pair_shapes = np.array(pairs, dtype=int).reshape(-1, 2)
+        self.pair_lists = [(int(a), int(b)) for a, b in pairs]  # as Python ints, for indexing
         self._first, self._second = self.pair_shapes[:, 0], self.pair_shapes[:, 1]
+        self.pair_first, self.pair_second = self._first, self._second
         self._reach = self.radii[self._first] + self.radii[self._second]
 
     def data(self) -> CollisionData:
@@ -139,13 +170,20 @@ class CollisionModel:
         """Place every shape from ``data``'s joint placements ``oMi`` (at the posture asked about)."""
         self._near(data, collision, self.obstacle_pairs[:0], 0.0)
 
-    def _near(self, data: pin.Data, collision: CollisionData, pairs: np.ndarray, within: float):
-        """Place the shapes and return the ``pairs`` whose bound is below ``within`` [m]."""
+    def _near(self, data: pin.Data, collision: CollisionData, pairs: np.ndarray, within: float,
+              q: np.ndarray | None = None):  # fmt: skip
+        """Place the shapes and return the ``pairs`` whose bound is below ``within`` [m]; the joint
+        placements compiled from ``q`` where given (the posture of ``data``), else read."""
         pin.updateGeometryPlacements(self.model, data, self.geometry, collision.geometry)
-        oMi = data.oMi
-        placements = np.array([oMi[joint].homogeneous for joint in self._moving]).reshape(-1, 4, 4)
-        count = near_pairs(placements, self._slot, self._carried, self.local_centres,
-                           collision.centres, self._first, self._second, self._reach, pairs,
+        placements = collision.placements
+        if q is not None and self._chain is not None:
+            joint_placements(np.asarray(q, dtype=float), *self._chain, placements)
+        else:
+            for joint, placement in enumerate(data.oMi.tolist()):
+                placements[joint] = placement.homogeneous
+        count = near_pairs(placements, self.joints, self._carried, self.local_centres,
+                           collision.centres, self._first, self._second, self._reach,
+                           self.segments, collision.segments, self.capsule_radii, pairs,
                            float(within), collision.kept)  # fmt: skip
         return collision.kept[:count]
 
@@ -155,6 +193,18 @@ class CollisionModel:
         first, second = self._first[pairs], self._second[pairs]
         gap = collision.centres[first] - collision.centres[second]
         return np.sqrt(np.einsum("ij,ij->i", gap, gap)) - self._reach[pairs]
+
+    def distance_result(self, collision: CollisionData, pair: int):
+        """coal's DistanceResult for one pair (after :meth:`place`), valid until the next query."""
+        return pin.computeDistance(self.geometry, collision.geometry, int(pair))
+
+    def near(self, data: pin.Data, collision: CollisionData, pairs: np.ndarray, within: float,
+             q: np.ndarray | None = None):  # fmt: skip
+        """Place the shapes at the posture of ``data`` (q [rad], (n,), if known: the broad phase
+        then computes the joint placements itself, faster than it reads them) and return the
+        ``pairs`` (an int64 array) whose broad-phase bound is below ``within`` [m] (a view into
+        ``collision``, valid until its next query)."""
+        return self._near(data, collision, pairs, within, q)
 
     def contact(self, collision: CollisionData, pair: int) -> Contact:
         """coal's distance and witness points for one pair (after :meth:`place`)."""
@@ -193,6 +243,43 @@ class CollisionModel:
         other = self.link_names[second]
         where = f"obstacle {other!r}" if second in self.obstacles else f"link {other!r}"
         return f"link {self.link_names[first]!r} and {where}"
+
+    def describe_pair(self, pair: int) -> str:
+        """``panda_link4–obstacle 1``: the pair's links (or link and obstacle) by name."""
+        first, second = self.pair_shapes[pair]
+        return f"{self.link_names[first]}–{self.link_names[second]}"
+
+
+def _chain(model: pin.Model):
+    """The joints as :func:`nnac.model.broad_phase.joint_placements` reads them (parents, velocity
+    indices, fixed placements, motion subspaces), or None where that pass does not reproduce
+    Pinocchio's placements (a joint other than revolute or prismatic of one degree of freedom)."""
+    data = model.createData()
+    q = pin.neutral(model)
+    pin.computeJointJacobians(model, data, q)
+    count = model.njoints
+    linear, angular = np.zeros((count, 3)), np.zeros((count, 3))
+    for joint in range(1, count):
+        column = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL)
+        motion = np.asarray(column).reshape(6, model.nv)[:, model.joints[joint].idx_v]
+        linear[joint], angular[joint] = motion[:3], motion[3:]
+    chain = (
+        np.array(list(model.parents), dtype=np.int64),
+        np.array([0] + [model.joints[j].idx_v for j in range(1, count)], dtype=np.int64),
+        np.array([placement.homogeneous for placement in model.jointPlacements]),
+        linear,
+        angular,
+    )
+    out = np.zeros((count, 4, 4))
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        q = rng.uniform(-2.0, 2.0, model.nq)
+        pin.forwardKinematics(model, data, q)
+        joint_placements(q, *chain, out)
+        expected = np.array([placement.homogeneous for placement in data.oMi])
+        if not np.allclose(out, expected, atol=1e-9):
+            return None
+    return chain
 
 
 def posture_data(robot, q: np.ndarray, data: pin.Data | None = None) -> pin.Data:

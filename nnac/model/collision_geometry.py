@@ -154,3 +154,31 @@ def bounding_sphere(item: pin.GeometryObject) -> tuple[np.ndarray, float]:
     shape.computeLocalAABB()
     centre = item.placement.act(np.asarray(shape.aabb_center, dtype=float))
     return centre, float(shape.aabb_radius)
+
+
+def bounding_capsule(item: pin.GeometryObject) -> tuple[np.ndarray, float]:
+    """A capsule that contains the object: its segment's ends in the parent joint's frame [m],
+    (2, 3), and its radius [m]. A sphere's is its centre; a capsule's itself; a box's along its
+    longest side; a convex shape's along its vertices' principal axis, from the least to the
+    largest projection, with the largest distance from that axis."""
+    shape, placement = item.geometry, item.placement
+    if isinstance(shape, coal.Sphere):
+        ends, radius = np.zeros((2, 3)), float(shape.radius)
+    elif isinstance(shape, coal.Capsule):
+        ends = np.array([[0.0, 0.0, -shape.halfLength], [0.0, 0.0, shape.halfLength]])
+        radius = float(shape.radius)
+    elif isinstance(shape, coal.Box):
+        half = np.asarray(shape.halfSide, dtype=float)
+        longest = int(np.argmax(half))
+        ends = np.zeros((2, 3))
+        ends[0, longest], ends[1, longest] = -half[longest], half[longest]
+        radius = float(np.sqrt(np.sum(np.delete(half, longest) ** 2)))
+    else:
+        points = np.asarray(shape.points(), dtype=float)
+        middle = points.mean(axis=0)
+        axis = np.linalg.svd(points - middle, full_matrices=False)[2][0]
+        along = (points - middle) @ axis
+        across = points - middle - np.outer(along, axis)
+        ends = middle + np.outer([along.min(), along.max()], axis)
+        radius = float(np.sqrt(np.max(np.sum(across**2, axis=1))))
+    return np.array([placement.act(end) for end in ends]), radius

@@ -14,7 +14,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnac.setup.tuning import inertia_weights
-from nnac.tasks.criteria import JointDisplacement, JointLimits, RedundancyCriterion, RestPosture
+from nnac.tasks.criteria import (
+    Clearance,
+    JointDisplacement,
+    JointLimits,
+    RedundancyCriterion,
+    RestPosture,
+    SelfCollision,
+)
+from nnac.tasks.criteria.distance_barrier import SAFETY
 
 AUTO = "auto"
 
@@ -65,9 +73,21 @@ def _joint_limits(context: CriterionContext, parameters: dict) -> RedundancyCrit
     return JointLimits.from_robot(context.robot)
 
 
+def _clearance(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    """Refuses a start inside an obstacle here, before the run."""
+    safety = parameters.get("safety", SAFETY)
+    return Clearance(context.robot, context.obstacles, safety, start=context.q0)
+
+
+def _self_collision(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    return SelfCollision(context.robot, parameters.get("safety", SAFETY), start=context.q0)
+
+
 #: Every built-in criterion by the name a scenario gives it.
 BUILT_INS: dict[str, BuiltIn] = {
     "joint_displacement": BuiltIn((), _joint_displacement),
     "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
     "joint_limits": BuiltIn((), _joint_limits),
+    "clearance": BuiltIn(("safety",), _clearance),
+    "self_collision": BuiltIn(("safety",), _self_collision),
 }

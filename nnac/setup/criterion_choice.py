@@ -156,6 +156,16 @@ def _built_term(spec, context: CriterionContext) -> tuple[RedundancyCriterion, f
     return BUILT_INS[name].build(context, parameters), weight
 
 
+def criterion_notes(criterion: RedundancyCriterion) -> list[str]:
+    """The one-line notes of a criterion and of the criteria it is made of (a guard's base, a sum's
+    terms): an arm whose collision geometry is approximated, pairs of links left out."""
+    found = list(getattr(criterion, "notes", ()))
+    for part in (getattr(criterion, "base", None), *getattr(criterion, "terms", ())):
+        if part is not None:
+            found += criterion_notes(part)
+    return found
+
+
 def _guard_share(strategy: dict, auto_gains: bool) -> float:
     """The guard's zone as a share of each joint's range; 0 for no guard."""
     share = strategy.get("limit_guard", AUTO if auto_gains else 0.0)

@@ -36,6 +36,7 @@ from nnac.exceptions import (
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
 from nnac.model.singularity import refuse_singular
+from nnac.setup.criterion_choice import criterion_notes
 from nnac.setup.placement import PathCheck, check_path
 from nnac.setup.preparation_warnings import (
     warn_about_friction,
@@ -343,8 +344,10 @@ def _notes(prepared: PreparedRun) -> list[str]:
                 f"{prepared.task.scale:.3g}"
             )
         notes.append(text + f"; λ·dt = {report['loop_rate_dt']:.2g}")
-    if isinstance(prepared.task, AugmentedTask) and not prepared.task.criterion.exact_hessian:
-        notes.append(_finite_difference_note(prepared.task))
+    if isinstance(prepared.task, AugmentedTask):
+        notes += criterion_notes(prepared.task.criterion)
+        if not prepared.task.criterion.exact_hessian:
+            notes.append(_finite_difference_note(prepared.task))
     return notes
 
 

@@ -157,6 +157,7 @@ class AugmentedTask(Task):
         self._exact_hessian = bool(criterion.exact_hessian)
         self._reads_arm = bool(criterion.reads_arm)
         self._state = None  # the last evaluation's ArmState, for a criterion that reads the arm
+        self._value = 0.0  # and its Ω there (terms_at gives Ω, ∇Ω and ∇²Ω in one call)
         self._zero_hessian = np.zeros((robot.n, robot.n))
 
     def reset(self, q0: np.ndarray) -> None:
@@ -206,7 +207,7 @@ class AugmentedTask(Task):
         self._previous = basis
         self._log[:-1] = h
         if self._reads_arm:
-            self._log[-1] = self.criterion.value_at(self._state)
+            self._log[-1] = self._value  # from the evaluation's own call
         else:
             self._log[-1] = self.criterion.value(q)
         return x_e, j_e
@@ -261,11 +262,14 @@ class AugmentedTask(Task):
         """
         n = self.dimension
         criterion, state = self.criterion, self._state
-        raw = criterion.gradient_at(state) if self._reads_arm else criterion.gradient(q)
+        if self._reads_arm:  # one call for Ω, ∇Ω and ∇²Ω: the sums and guards pass once
+            self._value, raw, raw_hessian = criterion.terms_at(state, self._exact_hessian)
+        else:
+            raw = criterion.gradient(q)
+            raw_hessian = criterion.hessian(q) if self._exact_hessian else None
         gradient = np.ascontiguousarray(raw, dtype=np.float64)
         if self._exact_hessian:
-            raw = criterion.hessian_at(state) if self._reads_arm else criterion.hessian(q)
-            hessian = np.ascontiguousarray(raw, dtype=np.float64)
+            hessian = np.ascontiguousarray(raw_hessian, dtype=np.float64)
         else:  # along the null space only, once the basis is known
             hessian = self._zero_hessian
         if gradient.shape != (n,) or hessian.shape != (n, n):

@@ -15,10 +15,13 @@ A new criterion subclasses :class:`RedundancyCriterion` and implements ``value``
 from nnac.exceptions import ConfigurationError
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 from nnac.tasks.criteria.base import RedundancyCriterion
+from nnac.tasks.criteria.clearance import Clearance
+from nnac.tasks.criteria.distance_barrier import DistanceBarrier
 from nnac.tasks.criteria.joint_displacement import JointDisplacement
 from nnac.tasks.criteria.joint_limits import JointLimits
 from nnac.tasks.criteria.limit_guard import LimitGuard
 from nnac.tasks.criteria.rest_posture import RestPosture
+from nnac.tasks.criteria.self_collision import SelfCollision
 from nnac.tasks.criteria.weighted_sum import WeightedSum
 
 
@@ -26,7 +29,8 @@ def from_dict(spec: dict) -> RedundancyCriterion:
     """Rebuild a shipped criterion from its ``to_dict()`` (as logs store it).
 
     Raises:
-        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt)
+        ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt),
+            one that needs the arm (``clearance``, ``self_collision``: their collision geometry),
             or a description that lacks its parameters.
     """
     kind = spec.get("kind")
@@ -50,11 +54,14 @@ def from_dict(spec: dict) -> RedundancyCriterion:
 
 __all__ = [
     "ArmCriterion",
+    "Clearance",
+    "DistanceBarrier",
     "JointDisplacement",
     "JointLimits",
     "LimitGuard",
     "RedundancyCriterion",
     "RestPosture",
+    "SelfCollision",
     "WeightedSum",
     "from_dict",
 ]

@@ -102,6 +102,13 @@ class RedundancyCriterion(ABC):
         """∇²Ω D at ``arm``, (n, r): :meth:`hessian_along` of ``arm.q``."""
         return self.hessian_along(arm.q, directions)
 
+    def terms_at(self, arm, hessian: bool = True):
+        """Ω, ∇Ω (n,) and ∇²Ω (n, n) (None unless ``hessian``) at ``arm`` in one call: the
+        ``*_at`` methods' figures; a criterion made of others (a sum, a guard) passes once, and
+        one that computes all three together (a distance barrier) computes them once."""
+        return (self.value_at(arm), self.gradient_at(arm),
+                self.hessian_at(arm) if hessian else None)  # fmt: skip
+
     def check(self, q: np.ndarray) -> None:
         """Check that this criterion fits an arm at q: its size, and a finite gradient of shape (n,).
 

@@ -167,6 +167,19 @@ class LimitGuard(RedundancyCriterion):
     def hessian_at(self, arm) -> np.ndarray:
         return self._guarded_hessian(np.array(self.base.hessian_at(arm), dtype=float), arm.q)
 
+    def terms_at(self, arm, hessian: bool = True):
+        value, gradient, base_hessian = self.base.terms_at(arm, hessian)
+        gradient = np.array(gradient, dtype=float)  # the base's arrays are not ours to change
+        base_hessian = np.array(base_hessian, dtype=float) if hessian else None
+        depths = self._depths(arm.q)
+        if depths is None:
+            return float(value), gradient, base_hessian
+        depth, toward = depths
+        gradient += 0.5 * self._scale * depth**2 * toward
+        if hessian:
+            base_hessian.reshape(-1)[:: self.n + 1] += self._scale * depth
+        return float(value + self.guard_values(arm.q)), gradient, base_hessian
+
     def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
         directions = np.asarray(directions, dtype=float)
         along = np.array(self.base.hessian_along_at(arm, directions), dtype=float)

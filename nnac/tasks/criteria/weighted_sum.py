@@ -49,10 +49,18 @@ class WeightedSum(RedundancyCriterion):
         return all(term.exact_hessian for term in self.terms)
 
     def _sum(self, parts) -> np.ndarray:
+        """Σ wᵢ partᵢ in an array of its own (never a term's), added in place: it runs three times
+        a control step."""
         total = None
         for weight, part in zip(self.term_weights, parts, strict=True):
-            part = weight * np.asarray(part, dtype=float)
-            total = part if total is None else total + part
+            if total is None:
+                total = np.array(part, dtype=float)
+                if weight != 1.0:
+                    total *= weight
+            elif weight == 1.0:
+                total += part
+            else:
+                total += weight * np.asarray(part, dtype=float)
         return total
 
     def value(self, q: np.ndarray) -> float:
@@ -78,6 +86,20 @@ class WeightedSum(RedundancyCriterion):
 
     def hessian_at(self, arm) -> np.ndarray:
         return self._sum(term.hessian_at(arm) for term in self.terms)
+
+    def terms_at(self, arm, hessian: bool = True):
+        value, gradient, total = 0.0, None, None
+        for weight, term in zip(self.term_weights, self.terms, strict=True):
+            v, g, h = term.terms_at(arm, hessian)
+            value += weight * float(v)
+            if gradient is None:
+                gradient = weight * np.asarray(g, dtype=float)  # arrays of the sum's own
+                total = weight * np.asarray(h, dtype=float) if hessian else None
+            else:
+                gradient += weight * np.asarray(g, dtype=float)
+                if hessian:
+                    total += weight * np.asarray(h, dtype=float)
+        return value, gradient, total
 
     def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
         return self._sum(term.hessian_along_at(arm, directions) for term in self.terms)

@@ -1,0 +1,273 @@
+"""Obstacle scenes the default strategy-2 run collides with, and the ``clearance`` criterion in them.
+
+For each arm (Panda, UR5, xArm7 on their preset circle, strategy 2 with its default criterion,
+rest_posture), the default run is simulated and the paths of points along the arm are read from
+its log: the joint origins and the midpoints between successive ones, the tool's own body left
+out (the last joint's: a position task can only turn it about the tool, and an obstacle in its way
+is in the path's way). A sphere is placed beside each point where the point is farthest along
+each world axis. A scene is kept where the default run's clearance falls within 5 mm of the
+sphere or into it while the start is at least 3 cm clear, the tool's body stays 5 cm away, and the
+self-motion can move the nearest link off the sphere: |Nᵀ∇d| ≥ 0.05 m/rad at the default run's
+closest approach (below that the path itself drives the link there, and no criterion of the
+redundant joints can keep it off); the deepest scenes first, a few per arm, 15 cm apart.
+
+Each scene is then run with ``rest_posture+clearance`` (or the clearance table given), and the
+clearance of every logged posture of both runs is computed again, independently of nnac's
+collision model: coal's ``pin.computeDistances`` on the URDF's own collision geometry (meshes as
+meshes, not their hulls; the base left out). Printed as a markdown table: the clearance of both
+runs, the RMS of the tool error over the last 5 s, the status, the largest λ·dt of the loop along
+each run (its gains are derived at the start), and the cost of a control step
+(``ClosedLoop.step`` along each run's states, the two runs' steps alternated; thread CPU time: p50,
+p99) with rest_posture alone and with the clearance.
+
+    python benchmarks/clearance_scenes.py [--arms panda ur5 xarm7] [--per-arm 3] [--radius 0.05]
+        [--clearance '{"safety": 0.15, "weight": 2}']
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from dataclasses import replace
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+import nnac
+from nnac.control.stability import loop_stiffness
+from nnac.model.collision import CollisionModel, clearances, posture_data
+from nnac.model.distance_derivatives import pair_derivatives
+from nnac.model.obstacles import Obstacle
+from nnac.model.pinocchio_model import build_geometry
+from nnac.tasks.augmented import NullSpace
+
+#: The default run's clearance a scene must reach [m] (the arm passes through the sphere, or within
+#: 5 mm of it), the start's clearance it must keep [m], and the tool body's distance [m].
+PASSES = 0.005
+START_CLEAR = 0.03
+TOOL_CLEAR = 0.05
+#: The least |Nᵀ∇d| [m/rad] at the default run's closest approach: below it the self-motion can
+#: hardly move the nearest link off the sphere (the path itself drives the link there).
+LEVERAGE = 0.05
+#: How far beside a point the sphere's surface is placed [m] (beyond the point's farthest place).
+OFFSETS = (0.06, 0.08, 0.10, 0.12, 0.15)
+#: Scenes of one arm are at least this far apart [m].
+APART = 0.15
+#: What the criterion run must show.
+REQUIRED_CLEARANCE = 0.02
+REQUIRED_RMS = 5e-3
+
+
+def scenario(arm: str, criterion: str, obstacles=()):
+    """The arm's preset scenario, strategy 2 with ``criterion``, among ``obstacles``."""
+    base = nnac.scenario_for(arm)
+    strategy = {**base.strategy, "kind": "augmented", "criterion": criterion}
+    return replace(base, strategy=strategy, obstacles=tuple(obstacles))
+
+
+def arm_points(robot, qs: np.ndarray) -> dict[str, np.ndarray]:
+    """World paths (N, 3) of the joint origins after the first and the midpoints between them,
+    the last joint's (the tool's body) left out."""
+    model = robot.task_kinematics.model
+    data = model.createData()
+    joints = range(2, model.njoints - 1)
+    paths = {f"joint {j}": np.empty((len(qs), 3)) for j in joints}
+    for j in joints:
+        if j + 1 < model.njoints - 1:
+            paths[f"joints {j}-{j + 1}"] = np.empty((len(qs), 3))
+    for k, q in enumerate(qs):
+        pin.forwardKinematics(model, data, q)
+        for j in joints:
+            paths[f"joint {j}"][k] = data.oMi[j].translation
+            if f"joints {j}-{j + 1}" in paths:
+                middle = 0.5 * (data.oMi[j].translation + data.oMi[j + 1].translation)
+                paths[f"joints {j}-{j + 1}"][k] = middle
+    return paths
+
+
+def tool_body_clearance(robot, obstacle, qs: np.ndarray) -> float:
+    """The least distance [m] between the last joint's shapes (the tool's body) and ``obstacle``."""
+    model = CollisionModel(robot, (obstacle,))
+    last = model.model.njoints - 1
+    pairs = np.array(
+        [p for p in model.obstacle_pairs if model.joints[model.pair_shapes[p][0]] == last]
+    )
+    collision, data = model.data(), model.model.createData()
+    return min(model.nearest(posture_data(robot, q, data), collision, pairs).distance for q in qs)
+
+
+def leverage(robot, obstacle, qs: np.ndarray) -> float:
+    """|Nᵀ∇d| [m/rad] at the default run's closest approach: how fast the self-motion can move the
+    nearest link away from ``obstacle`` (N the null space of the tool's J, d that link's distance)."""
+    model = CollisionModel(robot, (obstacle,))
+    collision, kinematics = model.data(), robot.task_kinematics
+    along = clearances(robot, (obstacle,), qs)
+    q = qs[int(np.argmin(along))]
+    arm = kinematics.arm_state(q, kinematics.model.createData())
+    pair = model.nearest(arm.data, collision, model.obstacle_pairs).pair
+    model.place(arm.data, collision)
+    _, gradient, _ = pair_derivatives(arm, model, collision, pair)
+    return float(np.linalg.norm(NullSpace(robot.jacobian(q)).basis.T @ gradient))
+
+
+def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
+    """Up to ``count`` spheres of ``radius`` the default run (postures ``qs``) passes through or
+    near, and how many candidates each filter left out (see the module docstring)."""
+    candidates = []
+    for name, path in arm_points(robot, qs).items():
+        for axis in range(3):
+            for sign in (1.0, -1.0):
+                k = int(np.argmax(sign * path[:, axis]))
+                unit = np.zeros(3)
+                unit[axis] = sign
+                for offset in OFFSETS:
+                    centre = path[k] + (offset + radius) * unit
+                    obstacle = Obstacle("sphere", tuple(float(c) for c in np.round(centre, 3)),
+                                        radius=radius, name="obstacle 1")  # fmt: skip
+                    along = clearances(robot, (obstacle,), qs)
+                    if along[0] >= START_CLEAR and along.min() <= PASSES:
+                        where = f"{'+-'[sign < 0]}{'xyz'[axis]} of {name}"
+                        candidates.append((along.min(), where, obstacle))
+    chosen: list[dict] = []
+    left_out = {"tool body": 0, "leverage": 0}
+    for depth, where, obstacle in sorted(candidates, key=lambda c: c[0]):
+        centre = np.array(obstacle.center)
+        if any(np.linalg.norm(centre - np.array(s["obstacle"].center)) < APART for s in chosen):
+            continue
+        if tool_body_clearance(robot, obstacle, qs) < TOOL_CLEAR:
+            left_out["tool body"] += 1
+            continue
+        lever = leverage(robot, obstacle, qs)
+        if lever < LEVERAGE:
+            left_out["leverage"] += 1
+            continue
+        chosen.append({"arm": arm, "where": where, "obstacle": obstacle, "default_min": depth,
+                       "leverage": lever})  # fmt: skip
+        if len(chosen) == count:
+            break
+    return chosen, left_out
+
+
+def urdf_clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
+    """The least distance [m] at each posture between the URDF's own collision geometry (meshes
+    as coal reads them, not their hulls; the base left out) and spheres, by ``pin.computeDistances``."""
+    geometry = build_geometry(robot.description, robot.package_dirs, robot.locked_joints,
+                              pin.GeometryType.COLLISION)  # fmt: skip
+    arm = geometry.ngeoms
+    for obstacle in obstacles:
+        placement = pin.SE3(np.eye(3), np.array(obstacle.center, dtype=float))
+        geometry.addGeometryObject(
+            pin.GeometryObject(obstacle.name, 0, 0, placement, coal.Sphere(obstacle.radius))
+        )
+    for a in range(arm):
+        if geometry.geometryObjects[a].parentJoint != 0:
+            for o in range(arm, geometry.ngeoms):
+                geometry.addCollisionPair(pin.CollisionPair(a, o))
+    model = robot.task_kinematics.model
+    data, geometry_data = model.createData(), geometry.createData()
+    out = np.empty(len(qs))
+    for k, q in enumerate(qs):
+        pin.computeDistances(model, data, geometry, geometry_data, q)
+        out[k] = min(result.min_distance for result in geometry_data.distanceResults)
+    return out
+
+
+def step_costs(runs, chunk: int = 500) -> list[tuple[float, float]]:
+    """p50 and p99 [µs] of ``ClosedLoop.step`` along each (prepared, log) of ``runs``, the runs'
+    steps alternated in chunks so that each sees the same machine; thread CPU time (another
+    process's load does not count)."""
+    loops = []
+    for prepared, _ in runs:
+        loop = prepared.loop()
+        loop.reset(prepared.q0)
+        loops.append(loop)
+    times = [[] for _ in runs]
+    steps = min(log.t.size for _, log in runs)
+    clock = time.thread_time
+    for start in range(0, steps, chunk):
+        for (_, log), loop, out in zip(runs, loops, times):
+            for k in range(start, min(start + chunk, steps)):
+                begin = clock()
+                loop.step(log.q[k], log.qd[k])
+                out.append(clock() - begin)
+    return [(float(np.percentile(t, 50) * 1e6), float(np.percentile(t, 99) * 1e6)) for t in times]
+
+
+def worst_loop_rate(prepared, log, every: int = 100) -> float:
+    """The largest λ·dt of the loop (:func:`nnac.control.stability.loop_stiffness`, the h rows'
+    and tool rows' K_v) at every ``every``-th logged posture: the gains were derived at the start."""
+    robot, task, gains = prepared.robot, prepared.task, prepared.controller.gains
+    kv, _ = gains.rows(robot.m, task.dimension - robot.m)
+    worst = 0.0
+    for q in log.q[::every]:
+        task.reset(q)
+        _, jacobian = task.measure(q)
+        rate = loop_stiffness(robot, jacobian, np.asarray(kv), q, prepared.scenario.period).product
+        worst = max(worst, rate)
+    return worst
+
+
+def run(arm: str, criterion: str, obstacles=()):
+    """The prepared run and its log (the log up to the stop where it diverged)."""
+    prepared = scenario(arm, criterion, obstacles).prepare()
+    try:
+        return prepared, prepared.run()
+    except nnac.exceptions.SimulationDivergedError as error:
+        return prepared, error.log
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--arms", nargs="+", default=["panda", "ur5", "xarm7"])
+    parser.add_argument("--per-arm", type=int, default=3)
+    parser.add_argument("--radius", type=float, default=0.05, help="sphere radius [m]")
+    parser.add_argument("--every", type=int, default=1, help="check every k-th logged posture")
+    parser.add_argument("--clearance", default="{}",
+                        help='the clearance term\'s table as JSON, e.g. \'{"safety": 0.15, "weight": 2}\'')  # fmt: skip
+    arguments = parser.parse_args()
+    table = json.loads(arguments.clearance)
+    criterion = (
+        ["rest_posture", {"name": "clearance", **table}] if table else "rest_posture+clearance"
+    )
+    print(f"criterion: {json.dumps(criterion)}\n")
+    print("| arm | sphere beside | centre [m], radius | default run: min clearance [mm] | "
+          "with clearance: min clearance [mm] | RMS last 5 s [mm] | status | "
+          "worst λ·dt | step p50 / p99 [µs] |")  # fmt: skip
+    print("|---|---|---|---|---|---|---|---|---|")
+    failures, notes = [], []
+    for arm in arguments.arms:
+        prepared, default = run(arm, "rest_posture")
+        qs = default.q[::20]
+        scenes, left_out = find_scenes(arm, prepared.robot, qs, arguments.radius, arguments.per_arm)
+        notes.append(f"{arm}: {len(scenes)} scene(s); left out {left_out['tool body']} with the "
+                     f"tool's body within {TOOL_CLEAR * 100:g} cm, {left_out['leverage']} with "
+                     f"|Nᵀ∇d| < {LEVERAGE:g} m/rad")  # fmt: skip
+        for scene in scenes:
+            obstacle = scene["obstacle"]
+            chosen, log = run(arm, criterion, (obstacle,))
+            base_min = urdf_clearances(chosen.robot, (obstacle,), default.q[:: arguments.every])
+            independent = urdf_clearances(chosen.robot, (obstacle,), log.q[:: arguments.every])
+            (base_cost, cost) = step_costs([(prepared, default), (chosen, log)])
+            rms = log.rms_error(5.0)
+            centre = ", ".join(f"{c:.3f}" for c in obstacle.center)
+            print(f"| {arm} | {scene['where']} | ({centre}), {obstacle.radius:g} | "
+                  f"{base_min.min() * 1e3:.1f} | {independent.min() * 1e3:.1f} | "
+                  f"{default.rms_error(5.0) * 1e3:.2f} → {rms * 1e3:.2f} | {log.status} | "
+                  f"{worst_loop_rate(prepared, default):.2g} → {worst_loop_rate(chosen, log):.2g} | "
+                  f"{base_cost[0]:.0f} / {base_cost[1]:.0f} → {cost[0]:.0f} / {cost[1]:.0f} |",
+                  flush=True)  # fmt: skip
+            if not (independent.min() >= REQUIRED_CLEARANCE and rms <= REQUIRED_RMS
+                    and log.status == "complete"):  # fmt: skip
+                failures.append(f"{arm} {scene['where']}")
+    print()
+    for note in notes:
+        print(f"- {note}")
+    if failures:
+        print(f"- short of ≥ {REQUIRED_CLEARANCE * 1e3:g} mm, ≤ {REQUIRED_RMS * 1e3:g} mm RMS, "
+              f"complete: {', '.join(failures)}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

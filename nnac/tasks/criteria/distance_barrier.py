@@ -1,0 +1,155 @@
+"""The barrier on distances that ``clearance`` and ``self_collision`` share (one class, their base).
+
+Ω = Σ_pairs φ(d), d a pair's signed distance [m] (:mod:`nnac.model.collision`), with z = max(0, s − d),
+s the safety distance [m], a = :data:`RAMP`·s and C = κ / L² [1/m²] (κ = :data:`STIFFNESS`, L the
+arm's reach [m], :func:`nnac.model.reach.reach`):
+
+    φ(d) = C z³ / (6a)                  for z ≤ a   (φ'' = C z / a rises from 0 at d = s),
+    φ(d) = C (a²/6 + (z² − a z) / 2)    for z > a   (φ'' = C, on to contact and past it).
+
+φ is zero from s on and twice continuously differentiable there (φ = φ' = φ'' = 0 at d = s), so
+J_h stays continuous as a pair enters the zone. Its curvature is bounded, φ'' ≤ C everywhere,
+inside an obstacle too: along its own direction the barrier's curvature in joint space, φ''(∇d·u)²
+for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
+radian; like the joint-limit guard's (:data:`nnac.tasks.criteria.limit_guard.STIFFNESS`) it is so
+bounded against the rest posture's weights (at most 1), which keeps the h rows within what the
+gains derived at the start hold (``benchmarks/clearance_scenes.py`` measures λ·dt along the runs:
+the barrier raises it by half at most there). The ramp a = s/2 puts that curvature to work early:
+at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7 times a cubic's of the same largest
+curvature (which spends its whole zone reaching it).
+
+∇Ω = Σ φ'(d) ∇d and ∇²Ω = Σ φ''(d) ∇d ∇dᵀ + φ'(d) ∇²d, with ∇d and ∇²d from the witness points
+and their features (:mod:`nnac.model.distance_derivatives`): exact where the nearest features of
+both shapes stay the same, d > 0 and ρ (the distance between the features' cores: for a sphere
+obstacle its centre's distance to the link's nearest point) is at least :data:`FLOOR_SHARE`·s;
+below that the curvature term across the normal divides by FLOOR_SHARE·s instead of ρ (a
+vertex of a link within a centimetre of a box obstacle's edge, two links' vertices; the
+difference is at most ‖J‖²(1/ρ − 1/(FLOOR_SHARE·s)), J the core's Jacobian). Only the pairs within
+s cost anything beyond the broad phase; Ω, ∇Ω and ∇²Ω of one state are computed together, once
+(:meth:`~nnac.tasks.criteria.RedundancyCriterion.terms_at`).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+
+import numpy as np
+import pinocchio as pin
+
+from nnac.exceptions import ConfigurationError
+from nnac.model.collision import CollisionModel
+from nnac.model.distance_derivatives import Contacts, add_contacts, gather
+from nnac.model.distance_kernel import barrier
+from nnac.model.reach import reach
+from nnac.tasks.criteria.arm_criterion import ArmCriterion
+
+#: κ [-]: the barrier's largest curvature is κ / L² [1/m²] (see the module docstring).
+STIFFNESS = 20.0
+#: The barrier's ramp a, as a share of s [-]: its curvature rises from 0 at d = s to its largest
+#: at d = s − a, and stays there.
+RAMP = 0.5
+#: The least ρ the distance Hessian's curvature term divides by, as a share of s [-].
+FLOOR_SHARE = 0.1
+#: The default safety distance s [m], and the largest accepted.
+SAFETY = 0.1
+LARGEST_SAFETY = 1.0
+
+
+def check_safety(value, where: str) -> float:
+    """A safety distance [m]: a number in (0, :data:`LARGEST_SAFETY`].
+
+    Raises:
+        ConfigurationError: naming ``where`` and the value.
+    """
+    number = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(
+        value, bool
+    )
+    if not number or not 0.0 < float(value) <= LARGEST_SAFETY:
+        raise ConfigurationError(
+            where, f"safety must be a distance in (0, {LARGEST_SAFETY:g}] m, got {value!r}"
+        )
+    return float(value)
+
+
+class DistanceBarrier(ArmCriterion):
+    """Ω = Σ φ(d) over some pairs of a collision model (see the module docstring).
+
+    Args:
+        robot: The arm.  collision: its :class:`~nnac.model.collision.CollisionModel`.
+        pairs: The pairs barred, indices into the model's pairs, (P,).
+        safety: s [m].  stiffness: κ [-], > 0.
+
+    Attributes:
+        notes: One-line remarks for the run's notes (an approximated arm, pairs left out).
+    """
+
+    def __init__(self, robot, collision: CollisionModel, pairs, safety: float, stiffness: float):
+        super().__init__(robot.task_kinematics)
+        self.collision = collision
+        self.pairs = np.asarray(pairs, dtype=np.int64)
+        self.safety = float(safety)
+        if not (np.isfinite(stiffness) and stiffness > 0):
+            raise ConfigurationError(type(self).__name__, f"stiffness must be > 0, got {stiffness}")
+        self.stiffness = float(stiffness)
+        self.length = float(reach(robot)[1])
+        self._barrier = (self.safety, RAMP * self.safety, self.stiffness / self.length**2)
+        self._floor = FLOOR_SHARE * self.safety  # the least ρ the Hessian divides by
+        self._collision_data = collision.data()
+        self._contacts = Contacts(len(self.pairs))
+        self._state = None
+        self._terms = (0.0, np.zeros(self.n), np.zeros((self.n, self.n)))
+        self.notes: tuple[str, ...] = ()
+
+    def barrier(self, distance: float) -> tuple[float, float, float]:
+        """φ(d) [-], φ'(d) [1/m] and φ''(d) [1/m²] for a distance d [m] (the module docstring)."""
+        return barrier(float(distance), *self._barrier)
+
+    def contacts(self, arm):
+        """The pairs' contacts within the safety distance at the arm's state."""
+        return self.collision.contacts(arm.data, self._collision_data, self.pairs, self.safety)
+
+    def _evaluate(self, arm):
+        """Ω, ∇Ω (n,) and ∇²Ω (n, n) at the state, computed once per state."""
+        if arm is self._state:
+            return self._terms
+        gradient, hessian = np.zeros(self.n), np.zeros((self.n, self.n))
+        collision, data, contacts = self.collision, self._collision_data, self._contacts
+        near = collision.near(arm.data, data, self.pairs, self.safety, arm.q)
+        value = 0.0
+        if near.size and gather(collision, data, near, self.safety, contacts):
+            value = add_contacts(arm, collision, data, contacts, gradient, hessian, self._floor,
+                                 self._barrier)  # fmt: skip
+        self._state, self._terms = arm, (value, gradient, hessian)
+        return self._terms
+
+    def terms_at(self, arm, hessian: bool = True):
+        value, gradient, curvature = self._evaluate(arm)
+        return value, gradient.copy(), (curvature.copy() if hessian else None)
+
+    def value_at(self, arm) -> float:
+        return float(self._evaluate(arm)[0])
+
+    def gradient_at(self, arm) -> np.ndarray:
+        return self._evaluate(arm)[1].copy()
+
+    def hessian_at(self, arm) -> np.ndarray:
+        return self._evaluate(arm)[2].copy()
+
+    def values(self, qs: np.ndarray) -> np.ndarray:
+        """Ω at each row of ``qs`` (N, n) [rad], (N,): the joint placements alone at each (no
+        Jacobian or derivative is needed for Ω)."""
+        model, data = self.kinematics.model, self.kinematics.model.createData()
+        out = np.zeros(len(qs))
+        for k, q in enumerate(np.asarray(qs, dtype=float)):
+            pin.forwardKinematics(model, data, q)
+            found = self.collision.contacts(data, self._collision_data, self.pairs, self.safety)
+            out[k] = sum(self.barrier(contact.distance)[0] for contact in found)
+        return out
+
+    def barrier_dict(self) -> dict:
+        """The barrier's figures for a subclass's :meth:`to_dict`."""
+        return {"safety": self.safety, "stiffness": self.stiffness, "length_m": self.length}
+
+    @abstractmethod
+    def to_dict(self) -> dict:
+        """A JSON-serialisable description: the subclass's kind, pairs and :meth:`barrier_dict`."""
