@@ -169,14 +169,13 @@ class LimitGuard(RedundancyCriterion):
 
     def terms_at(self, arm, hessian: bool = True):
         value, gradient, base_hessian = self.base.terms_at(arm, hessian)
-        gradient = np.array(gradient, dtype=float)  # the base's arrays are not ours to change
-        base_hessian = np.array(base_hessian, dtype=float) if hessian else None
         depths = self._depths(arm.q)
-        if depths is None:
+        if depths is None:  # the base's arrays as they are: nothing here changes them
             return float(value), gradient, base_hessian
         depth, toward = depths
-        gradient += 0.5 * self._scale * depth**2 * toward
+        gradient = gradient + 0.5 * self._scale * depth**2 * toward  # the base's are not ours
         if hessian:
+            base_hessian = np.array(base_hessian, dtype=float)
             base_hessian.reshape(-1)[:: self.n + 1] += self._scale * depth
         return float(value + self.guard_values(arm.q)), gradient, base_hessian
 

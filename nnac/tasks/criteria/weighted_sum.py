@@ -92,9 +92,17 @@ class WeightedSum(RedundancyCriterion):
         for weight, term in zip(self.term_weights, self.terms, strict=True):
             v, g, h = term.terms_at(arm, hessian)
             value += weight * float(v)
-            if gradient is None:
-                gradient = weight * np.asarray(g, dtype=float)  # arrays of the sum's own
-                total = weight * np.asarray(h, dtype=float) if hessian else None
+            if gradient is None:  # arrays of the sum's own, then added in place
+                gradient = np.array(g, dtype=float)
+                total = np.array(h, dtype=float) if hessian else None
+                if weight != 1.0:
+                    gradient *= weight
+                    if hessian:
+                        total *= weight
+            elif weight == 1.0:
+                gradient += g
+                if hessian:
+                    total += h
             else:
                 gradient += weight * np.asarray(g, dtype=float)
                 if hessian:
