@@ -18,13 +18,16 @@ from nnac.exceptions import ConfigurationError
 from nnac.setup.criterion_loading import WHERE
 from nnac.setup.tuning import inertia_weights
 from nnac.tasks.criteria import (
+    Clearance,
     JointDisplacement,
     JointLimits,
     Manipulability,
     RedundancyCriterion,
     RestPosture,
+    SelfCollision,
     WeightedSum,
 )
+from nnac.tasks.criteria.distance_barrier import SAFETY
 
 AUTO = "auto"
 #: The rest posture's weight beside −log w in the ``manipulability`` built-in
@@ -99,10 +102,22 @@ def _manipulability(context: CriterionContext, parameters: dict) -> RedundancyCr
     return WeightedSum([criterion, posture], [1.0, float(weight)])
 
 
+def _clearance(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    """Refuses a start inside an obstacle here, before the run."""
+    safety = parameters.get("safety", SAFETY)
+    return Clearance(context.robot, context.obstacles, safety, start=context.q0)
+
+
+def _self_collision(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
+    return SelfCollision(context.robot, parameters.get("safety", SAFETY), start=context.q0)
+
+
 #: Every built-in criterion by the name a scenario gives it.
 BUILT_INS: dict[str, BuiltIn] = {
     "joint_displacement": BuiltIn((), _joint_displacement),
     "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
     "joint_limits": BuiltIn((), _joint_limits),
     "manipulability": BuiltIn(("posture_weight", "rest", "weights"), _manipulability),
+    "clearance": BuiltIn(("safety",), _clearance),
+    "self_collision": BuiltIn(("safety",), _self_collision),
 }

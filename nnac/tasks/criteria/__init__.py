@@ -16,11 +16,14 @@ from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 from nnac.tasks.criteria.base import RedundancyCriterion
+from nnac.tasks.criteria.clearance import Clearance
+from nnac.tasks.criteria.distance_barrier import DistanceBarrier
 from nnac.tasks.criteria.joint_displacement import JointDisplacement
 from nnac.tasks.criteria.joint_limits import JointLimits
 from nnac.tasks.criteria.limit_guard import LimitGuard
 from nnac.tasks.criteria.manipulability import Manipulability
 from nnac.tasks.criteria.rest_posture import RestPosture
+from nnac.tasks.criteria.self_collision import SelfCollision
 from nnac.tasks.criteria.weighted_sum import WeightedSum
 
 #: The shipped criteria that read the arm, by kind, with how to build one.
@@ -32,8 +35,9 @@ def from_dict(spec: dict) -> RedundancyCriterion:
 
     Raises:
         ConfigurationError: for a kind that is not shipped (a user's own criterion is not rebuilt),
-            one that reads the arm (:data:`ARM_KINDS`: its description holds no arm), or a
-            description that lacks its parameters.
+            one that reads the arm (:data:`ARM_KINDS`, ``clearance``, ``self_collision``: its
+            description holds no arm, nor collision geometry), or a description that lacks its
+            parameters.
     """
     kind = spec.get("kind")
     try:
@@ -66,12 +70,15 @@ def from_dict(spec: dict) -> RedundancyCriterion:
 
 __all__ = [
     "ArmCriterion",
+    "Clearance",
+    "DistanceBarrier",
     "JointDisplacement",
     "JointLimits",
     "LimitGuard",
     "Manipulability",
     "RedundancyCriterion",
     "RestPosture",
+    "SelfCollision",
     "WeightedSum",
     "from_dict",
 ]

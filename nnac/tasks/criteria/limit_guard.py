@@ -168,6 +168,18 @@ class LimitGuard(RedundancyCriterion):
     def hessian_at(self, arm) -> np.ndarray:
         return self._guarded_hessian(np.array(self.base.hessian_at(arm), dtype=float), arm.q)
 
+    def terms_at(self, arm, hessian: bool = True):
+        value, gradient, base_hessian = self.base.terms_at(arm, hessian)
+        depths = self._depths(arm.q)
+        if depths is None:  # the base's arrays as they are: nothing here changes them
+            return float(value), gradient, base_hessian
+        depth, toward = depths
+        gradient = gradient + 0.5 * self._scale * depth**2 * toward  # the base's are not ours
+        if hessian:
+            base_hessian = np.array(base_hessian, dtype=float)
+            base_hessian.reshape(-1)[:: self.n + 1] += self._scale * depth
+        return float(value + self.guard_values(arm.q)), gradient, base_hessian
+
     def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
         directions = np.asarray(directions, dtype=float)
         along = np.array(self.base.hessian_along_at(arm, directions), dtype=float)
