@@ -155,7 +155,10 @@ def criteria(robot: Robot) -> dict[str, RedundancyCriterion]:
             0.3,
         ),
         # two safety distances: a pair of some arm acts at the postures tested under either
-        "self_collision": WeightedSum([SelfCollision(robot, 0.15), SelfCollision(robot, 0.4)]),
+        # with a rest posture, which holds the self-motions no pair acts on (alone J_e is singular)
+        "self_collision": WeightedSum(
+            [rest, SelfCollision(robot, 0.15), SelfCollision(robot, 0.4)], [1.0, 1.0, 1.0]
+        ),
         "arm_gradient_only": LimitGuard(
             WeightedSum([rest, ElbowHeight(robot)], [1.0, 2.0]),
             lower,
