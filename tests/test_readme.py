@@ -88,10 +88,11 @@ def test_the_robot_example_prints_what_its_comment_says(capsys):
 
 
 def test_the_criterion_example_brings_the_elbow_to_its_target():
-    (block,) = [b for b in python_blocks() if "class ElbowAt(RedundancyCriterion)" in b]
+    criteria = ROOT / "docs" / "criteria.md"
+    (block,) = [b for b in python_blocks([criteria]) if "class ElbowAt(RedundancyCriterion)" in b]
     assert block.count("duration=20.0") == 1
     namespace = {}
-    # 1 s, not 20: the README's criterion has a finite-difference Hessian, slow in Python
+    # 1 s, not 20: the page's criterion has no Hessian of its own, slow in Python
     exec(block.replace("duration=20.0", "duration=1.0"), namespace)
     log, criterion = namespace["log"], namespace["ElbowAt"](1.2)
     # the log's Ω is the README's criterion, and the self-motion lowered it
