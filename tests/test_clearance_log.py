@@ -84,3 +84,18 @@ def test_the_command_lines_obstacle_reaches_the_log(tmp_path, capsys):
     summary = json.loads((out / "log.json").read_text())["summary"]
     assert summary["min_clearance_m"] == pytest.approx(clearance.min(), abs=0)
     assert clearance.size == summary["steps"] + 1
+
+
+def test_the_example_scene_keeps_the_arm_clear_of_its_sphere():
+    """examples/obstacle_panda.toml: the sphere is one the default strategy-2 run passes through,
+    and the clearance criterion keeps the arm off it (the README's figures are of 20 s runs)."""
+    from pathlib import Path
+
+    from nnac.setup.scenario_file import load_scenario
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "obstacle_panda.toml"
+    scenario = replace(load_scenario(path), duration=3.0)
+    kept = scenario.run()
+    plain = replace(scenario, strategy={"kind": "augmented", "criterion": "rest_posture"}).run()
+    assert kept.status == "complete"
+    assert plain.clearance.min() < 0.0 < 0.02 <= kept.clearance.min()
