@@ -56,7 +56,9 @@ number of ``[[obstacles]]`` (:mod:`nnac.model.obstacles`)::
                                # strategy 2 (h = Nᵀ∇Ω driven to 0). The paper's scenario (no robot
                                # named, or planar3r) names "cartesian", as its section 4 runs
     criterion = "joint_displacement"   # or "rest_posture", "joint_limits", "manipulability"
-                               # (−log w + posture_weight × rest_posture); your own class:
+                               # (−log w + posture_weight × rest_posture), "clearance" (from the
+                               # [[obstacles]]), "self_collision", a sum "a+b" or a list
+                               # ["a", { name = "b", weight = 2.0 }]; your own class:
                                # "package.module:Class" or "path/to/file.py:Class" (a file is
                                # executed as Python; relative to this file's folder), or a table
                                # of parameters: { name = "file.py:Class", target = 1.2 }
