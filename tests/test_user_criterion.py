@@ -507,21 +507,24 @@ def test_the_example_file_runs_from_the_command_line(tmp_path, monkeypatch, caps
         assert (out / "log.npz").exists()
 
 
-def test_the_readmes_command_and_scenario_table_run_as_printed(tmp_path, monkeypatch, capsys):
-    readme = (ROOT / "README.md").read_text(encoding="utf-8")
-    (command,) = re.findall(r"^nnac run .*--criterion examples/.*$", readme, flags=re.M)
+def test_the_criteria_pages_command_and_scenario_table_run_as_printed(
+    tmp_path, monkeypatch, capsys
+):
+    page = (ROOT / "docs" / "criteria.md").read_text(encoding="utf-8")
+    command = re.findall(r"^nnac run .*--criterion examples/.*$", page, flags=re.M)[0]
     monkeypatch.chdir(ROOT)
     out = tmp_path / "cli"
     argv = [*command.split()[1:], "--duration", "0.3", "--no-figures", "--quiet", "--out", str(out)]
     assert main(argv) == 0, capsys.readouterr().err
     (table,) = [
-        b for b in re.findall(r"```toml\n(.*?)```", readme, flags=re.S) if "criterion = {" in b
+        b for b in re.findall(r"```toml\n(.*?)```", page, flags=re.S) if "criterion = {" in b
     ]
-    (tmp_path / "elbow_criterion.py").write_text(
-        (ROOT / "examples" / "elbow_criterion.py").read_text(encoding="utf-8"), encoding="utf-8"
+    (tmp_path / "soft_rest.py").write_text(
+        (ROOT / "examples" / "soft_rest.py").read_text(encoding="utf-8"), encoding="utf-8"
     )
     path = tmp_path / "scenario.toml"
     path.write_text(table + "[simulation]\nduration = 0.3\n", encoding="utf-8")
-    target = float(re.search(r"target = ([\d.]+)", table).group(1))
-    log = load_scenario(path).run()
-    np.testing.assert_allclose(log.omega, [_elbow(target)(q) for q in log.q], rtol=1e-12)
+    log = load_scenario(path).run()  # planar3r, the paper's gains: no guard on the criterion
+    start = log.q[0]
+    expected = [float(np.sum(1.0 - np.cos(q - start))) for q in log.q]  # the page's Ω, by hand
+    np.testing.assert_allclose(log.omega, expected, rtol=1e-12, atol=1e-15)
