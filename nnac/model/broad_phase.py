@@ -10,6 +10,18 @@ from numba import njit
 
 
 @njit(cache=True)
+def multiply4(left, right, out) -> None:
+    """out = left @ right for 4 × 4 homogeneous transforms, written into ``out`` (which must not
+    be either operand): the loops numba compiles without allocating."""
+    for a in range(4):
+        for b in range(4):
+            value = 0.0
+            for k in range(4):
+                value += left[a, k] * right[k, b]
+            out[a, b] = value
+
+
+@njit(cache=True)
 def joint_placements(
     q: np.ndarray,
     parents: np.ndarray,
@@ -54,19 +66,8 @@ def joint_placements(
         )
         for i in range(3):
             motion[i, 3] = linear[j, i] * angle
-        parent = out[parents[j]]
-        for a in range(4):
-            for b in range(4):
-                value = 0.0
-                for k in range(4):
-                    value += parent[a, k] * fixed[j, k, b]
-                local[a, b] = value
-        for a in range(4):
-            for b in range(4):
-                value = 0.0
-                for k in range(4):
-                    value += local[a, k] * motion[k, b]
-                out[j, a, b] = value
+        multiply4(out[parents[j]], fixed[j], local)
+        multiply4(local, motion, out[j])
 
 
 @njit(cache=True)

@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from nnac.model.broad_phase import multiply4
 from nnac.model.feature_kernel import cross3, side_feature
 
 #: Two flat directions are one where the second's part orthogonal to the first is below this [-].
@@ -251,13 +252,7 @@ def contact_terms(
         shapes = (first[pair], second[pair])
         for side in range(2):
             shape = shapes[side]
-            parent = joint_placements[joints[shape]]
-            for a in range(4):
-                for b in range(4):
-                    value = 0.0
-                    for k in range(4):
-                        value += parent[a, k] * shape_placements[shape, k, b]
-                    placed[side, a, b] = value
+            multiply4(joint_placements[joints[shape]], shape_placements[shape], placed[side])
         normal = normals[c]
         a, b = shapes
         _, kind_first = side_feature(

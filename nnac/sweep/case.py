@@ -15,6 +15,7 @@ import traceback
 from pathlib import Path
 
 from nnac.exceptions import NnacError, SimulationDivergedError
+from nnac.output.results import reason
 from nnac.setup.scenario_file import scenario_from_table
 
 #: The log summary's figures a results row keeps, under the same names as log.json's summary.
@@ -72,8 +73,6 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
 
 def _kept(log, folder: Path) -> str | None:
     """Save ``log`` into ``folder``: None, or why it could not be (a full disk, a file in the way)."""
-    from nnac.output.results import reason
-
     try:
         folder.mkdir(parents=True, exist_ok=True)
         log.save(folder / "log")

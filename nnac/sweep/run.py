@@ -24,7 +24,7 @@ from pathlib import Path
 
 from nnac.checks import SHOWN_CHARS, positive, shown
 from nnac.exceptions import ConfigurationError
-from nnac.output.results import ResultsFolder
+from nnac.output.results import Outputs, ResultsFolder, add_figure
 from nnac.sweep.case import run_case
 from nnac.sweep.report import load_figure_modules, write_figure, write_rows, write_summary
 from nnac.sweep.resume import earlier_rows
@@ -288,8 +288,6 @@ def _called_as_a_spawned_process_starts() -> bool:
 def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> list[str]:
     """results.csv and summary.md (an error that stops the sweep: they are its result), then
     figure.png; returns why the figure was not drawn, if it was not."""
-    from nnac.output.results import Outputs, add_figure
-
     write_rows(folder / "results.csv", spec.keys, rows)
     write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases))
     outputs = Outputs()

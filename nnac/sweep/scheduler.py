@@ -23,6 +23,8 @@ import socket
 import struct
 import time
 
+import msgpack  # Dask's own wire format (a dependency of distributed)
+
 from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 
@@ -169,8 +171,6 @@ def _handshake(connection: socket.socket, address: str, deadline: float) -> dict
 
 
 def _decoded(frame: bytes, refuse) -> dict:
-    import msgpack  # Dask's own wire format (a dependency of distributed)
-
     try:
         handshake = msgpack.unpackb(frame, raw=False, use_list=False)
     except Exception:  # msgpack's errors share no base class but Exception
