@@ -209,6 +209,41 @@ def worst_loop_rate(prepared, log, every: int = 100) -> float:
     return worst
 
 
+def null_space_pulls(prepared, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Nᵀ of each term's gradient at q [1/rad], each (n − m,): the sum's first term (the rest
+    posture) and the rest (the clearance), the limit guard left out."""
+    criterion = prepared.task.criterion
+    criterion = getattr(criterion, "base", criterion)  # inside the limit guard
+    kinematics = prepared.robot.task_kinematics
+    arm = kinematics.arm_state(q, kinematics.model.createData())
+    basis = NullSpace(prepared.robot.jacobian(q)).basis
+    pulls = []
+    for weight, term in zip(criterion.term_weights, criterion.terms):
+        gradient = term.gradient_at(arm) if term.reads_arm else term.gradient(q)
+        pulls.append(weight * basis.T @ gradient)
+    return pulls[0], np.sum(pulls[1:], axis=0)
+
+
+def shortfall(prepared, log, obstacle) -> str:
+    """Why a scene falls short, read at its closest approach: whether h had settled (|h| against
+    the rest posture's pull along the null space), how far the self-motion moves the nearest link
+    (|Nᵀ∇d|), the joints held at a limit and the share of clipped steps."""
+    k = int(np.argmin(log.clearance))
+    q = log.q[k]
+    rest, barrier = null_space_pulls(prepared, q)
+    lever = leverage(prepared.robot, obstacle, log.q[k : k + 1])
+    held = [name for name, low, high, value in zip(prepared.robot.joint_names,
+            prepared.robot.lower_limits, prepared.robot.upper_limits, q)
+            if min(value - low, high - value) < 1e-3]  # fmt: skip
+    h = np.linalg.norm(log.h[k]) if log.h is not None else float("nan")
+    return (
+        f"at t = {log.t[k]:.2f} s: |h| = {h:.3g} against the rest posture's pull "
+        f"|Nᵀ∇Ω_rest| = {np.linalg.norm(rest):.3g} (the barrier's {np.linalg.norm(barrier):.3g}), "
+        f"|Nᵀ∇d| = {lever:.3g} m/rad, at a limit: {', '.join(held) or 'none'}, "
+        f"clipped {100 * np.mean(np.any(log.saturated, axis=-1) if log.saturated.ndim > 1 else log.saturated):.1f} % of the steps"
+    )
+
+
 def run(arm: str, criterion: str, obstacles=()):
     """The prepared run and its log (the log up to the stop where it diverged)."""
     prepared = scenario(arm, criterion, obstacles).prepare()
@@ -260,13 +295,17 @@ def main() -> None:
                   flush=True)  # fmt: skip
             if not (independent.min() >= REQUIRED_CLEARANCE and rms <= REQUIRED_RMS
                     and log.status == "complete"):  # fmt: skip
-                failures.append(f"{arm} {scene['where']}")
+                failures.append(f"{arm} {scene['where']}: {shortfall(chosen, log, obstacle)}")
     print()
     for note in notes:
         print(f"- {note}")
     if failures:
-        print(f"- short of ≥ {REQUIRED_CLEARANCE * 1e3:g} mm, ≤ {REQUIRED_RMS * 1e3:g} mm RMS, "
-              f"complete: {', '.join(failures)}")  # fmt: skip
+        print(
+            f"- short of ≥ {REQUIRED_CLEARANCE * 1e3:g} mm, ≤ {REQUIRED_RMS * 1e3:g} mm RMS, "
+            "complete:"
+        )
+        for failure in failures:
+            print(f"  - {failure}")
 
 
 if __name__ == "__main__":
