@@ -287,7 +287,8 @@ def test_compare_runs_the_baselines_on_a_pose_task(tmp_path):
     assert "neural, strategy 2 (paper)" not in names  # a 6-joint arm has no redundancy left
     assert "OSC, exact model" in names and len(names) == 5
     header = (tmp_path / "table.md").read_text().splitlines()[0]
-    assert "RMS orientation error, last 5 s [°]" in header
+    # a 0.3 s run: its RMS is over all of it, and the header says so
+    assert "RMS orientation error, whole 0.3 s run [°]" in header and "last 5 s" not in header
     for row in rows:
         assert np.isfinite(row["rms_orientation_last_5s_deg"])
 

@@ -97,7 +97,7 @@ def test_the_run_says_which_strategy_and_why(tmp_path, capsys):
     out = capsys.readouterr().out
     assert code == 0
     assert "nnac: strategy 2 (augmented): auto: n = 3 joints for m = 2 task rows" in out
-    assert out.index("strategy 2") < out.index('"status"')  # before the run's summary
+    assert out.index("strategy 2") < out.index("nnac: run:")  # before the run's summary table
 
 
 # ------------------------------------------------------------------ the start chosen for the path

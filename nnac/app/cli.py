@@ -161,7 +161,9 @@ def _run_parser(commands) -> None:
     ctl.add_argument("--gains", choices=list(GAIN_MODES),
                      help="paper: the paper's; auto: derived from the URDF (the default for "
                      "every arm but planar3r); the options below override either")  # fmt: skip
-    ctl.add_argument("--kv", type=float, help="K_v [N·s/m] (paper: 20)")
+    ctl.add_argument(
+        "--kv", type=float, help="K_v [N·s/m; N·m·s/rad on orientation rows] (paper: 20)"
+    )
     ctl.add_argument("--lam", type=float, help="Λ [1/s] (paper: 10)")
     ctl.add_argument("--gamma", type=float, help="every adaptation gain Γ (paper: 5)")
     ctl.add_argument("--kappa", type=float, help="e-modification κ (paper: 0.01)")
@@ -186,7 +188,11 @@ def _run_parser(commands) -> None:
     out = run.add_argument_group("output")
     out.add_argument("--out", type=Path, help="results folder (default results/<robot>-<time>)")
     out.add_argument("--no-figures", action="store_true", help="write the log only")
-    out.add_argument("--quiet", action="store_true", help="no progress bar")
+    out.add_argument("--quiet", action="store_true",
+                     help="no progress bar, no word of what a long preparation is doing")  # fmt: skip
+    out.add_argument("--json", action="store_true",
+                     help="print the summary as JSON on stdout (with --strategy both an object "
+                     "keyed by strategy), the rest on stderr")  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:

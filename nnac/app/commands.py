@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
+import contextlib
 import signal
 import sys
 import time
 from pathlib import Path
 
 from nnac.app.arguments import scenario_from_args, with_obstacles
+from nnac.app.run_summary import json_document, printed_summary, summary_table
 from nnac.app.stop_signals import exit_status, received, signal_name
 from nnac.checks import one_line, shown
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
@@ -17,9 +18,10 @@ from nnac.model.obstacles import obstacles_from_texts
 from nnac.output.results import Outputs, ResultsFolder, add_figure, write_results
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
+from nnac.setup.row_wording import task_rows
 from nnac.setup.scenario import Scenario, default_scenario
 from nnac.setup.scenario_file import load_scenario
-from nnac.sim.log import SimulationLog
+from nnac.sim.log import SimulationLog, window_words
 
 #: The exit status of a run that ended but was not healthy (:mod:`nnac.sim.verdict`).
 DEGRADED_EXIT = 3
@@ -86,15 +88,17 @@ def _finish_viewer(viewer, log, args, outputs: Outputs) -> None:
                 raise  # SIGTERM or SIGHUP: nnac was stopped, not the viewer closed
 
 
-def _report(log: SimulationLog, label: str = "") -> None:
-    summary = log.summary()
+def _report(log: SimulationLog, folder: Path, args: argparse.Namespace, label: str = "") -> None:
+    """Say how the run ended (an interruption, a degraded run's reasons on stderr) and, unless
+    --json gathers the summaries for the end, print its table."""
     if log.status == "interrupted":
         print(f"nnac: interrupted ({signal_name()}) at t = {log.t[-1]:.3f} s; the log keeps what "
               "was simulated")  # fmt: skip
     for reason in log.metadata.get("verdict", []):
         print(f"nnac: degraded run: {reason}", file=sys.stderr)
-    figures = {k: summary[k] for k in summary if not k.startswith("theta_norm_growth")}
-    print((f"{label}: " if label else "") + json.dumps(figures, indent=2))
+    if not args.json:
+        title = f"strategy {1 if label == 'cartesian' else 2} ({label})" if label else "run"
+        print(summary_table(log, folder, title))
 
 
 def _prepare_all(scenario: Scenario, kinds: list[str]) -> dict:
@@ -147,7 +151,7 @@ def _run_one(prepared, args, folder: Path, figures: bool):
     finally:
         if viewer is not None:
             viewer.close()
-    _report(log)
+    _report(log, folder, args)
     return log, code, outputs
 
 
@@ -159,21 +163,38 @@ def command_run(args: argparse.Namespace) -> int:
         )
     if args.strategy == "both" and (args.viewer or args.export_html):
         raise ConfigurationError("--viewer", "shows one run: use --strategy cartesian or augmented")
+    if not args.json:
+        return _prepare_and_run(args)
+    stdout, summaries = sys.stdout, {}
+    with contextlib.redirect_stdout(sys.stderr):  # stdout holds the JSON alone
+        code = _prepare_and_run(args, summaries)
+    if summaries:
+        print(json_document(summaries), file=stdout)
+    return code
+
+
+def _prepare_and_run(args: argparse.Namespace, summaries: dict | None = None) -> int:
+    """Prepare, then run every strategy; each run's --json summary into ``summaries``."""
     scenario = scenario_from_args(args)
     kinds = _strategies(args, scenario)
     prepared = _prepare_all(scenario, kinds)
     with ResultsFolder(_results_folder(args, scenario)) as folder:  # one run at a time in it
-        return _run_all(prepared, args, folder)
+        code, logs = _run_all(prepared, args, folder)
+    if summaries is not None:
+        for key, log in logs.items():
+            summaries[key] = printed_summary(log, folder if key == "run" else folder / key)
+    return code
 
 
-def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
-    """Simulate, save and report every prepared strategy; returns the exit status."""
+def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> tuple[int, dict]:
+    """Simulate, save and report every prepared strategy; returns the exit status and the logs
+    (by strategy; ``"run"`` for one strategy)."""
     from nnac.output import plots
 
     first = next(iter(prepared.values()))
     robot, scenario = first.robot, first.scenario
-    print(f"nnac: {robot.name} ({robot.n} joints, task {robot.axes!r} of {robot.tool_frame!r}), "
-          f"{scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
+    print(f"nnac: {robot.name} ({robot.n} joints, task rows: {task_rows(robot)} of "
+          f"{robot.tool_frame!r}), {scenario.duration:g} s at dt = {scenario.period * 1e3:g} ms")  # fmt: skip
     noted: set[str] = set()
     for kind, run in prepared.items():
         for note in run.notes:
@@ -192,7 +213,7 @@ def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
             logs[kind], status = _simulate(run, args.quiet)
             code = max(code, status)
             outputs.add(write_results(logs[kind], robot, folder / kind, figures))
-            _report(logs[kind], kind)
+            _report(logs[kind], folder / kind, args, kind)
             if logs[kind].status == "interrupted":
                 break
         if (
@@ -206,7 +227,7 @@ def _run_all(prepared: dict, args: argparse.Namespace, folder: Path) -> int:
     names = ", ".join(_shown_path(p, folder) for p in outputs.written)
     print(f"nnac: results in {folder}/ ({names})")
     _say_missing(outputs, logs.values())
-    return _exit_status(logs.values(), code, bool(outputs.missing))
+    return _exit_status(logs.values(), code, bool(outputs.missing)), logs
 
 
 def _say_missing(outputs: Outputs, logs) -> None:
@@ -317,7 +338,7 @@ def command_compare(args: argparse.Namespace) -> int:
     print((folder / "table.md").read_text(), end="")
     if args.learned_model:
         summary = learned_model_figure(scenario, folder / "learned_model.png")
-        print("learned model, relative errors over the last 5 s: " + ", ".join(
+        print(f"learned model, relative errors over the {window_words(scenario.duration)}: " + ", ".join(
             f"{k} {v:.3g}" for k, v in summary.items()))  # fmt: skip
     print(f"nnac: results in {folder}/ (table.md, table.csv, figure.png"
           + (", learned_model.png)" if args.learned_model else ")"))  # fmt: skip

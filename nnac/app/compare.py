@@ -117,6 +117,8 @@ def metrics(log: SimulationLog, wall: float, criterion) -> dict[str, float]:
     }
 
 
+#: The table's column headers by key; "last 5 s" reads "whole 3 s run" in the table of a 3 s run
+#: (the keys, which table.csv keeps, are the same whatever the run's length).
 COLUMNS = {
     "rms_error_last_5s_mm": "RMS error, last 5 s [mm]",
     "rms_orientation_last_5s_deg": "RMS orientation error, last 5 s [°]",
@@ -157,7 +159,9 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
         log, _, _, wall = run_entry(entry, scenario, disturbance)
         logs[entry.name] = log
         rows.append({"name": entry.name, **metrics(log, wall, criterion)})
-    columns = {key: title for key, title in COLUMNS.items() if key in rows[0]}
+    window = next(iter(logs.values())).rms_window_words()  # a run under 5 s: its whole length
+    columns = {key: title.replace("last 5 s", window) for key, title in COLUMNS.items()
+               if key in rows[0]}  # fmt: skip
     header = "| controller | " + " | ".join(columns.values()) + " |"
     lines = [header, "|---" * (len(columns) + 1) + "|"]
     for row in rows:

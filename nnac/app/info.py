@@ -11,6 +11,7 @@ from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
 from nnac.setup.overrides import apply_overrides
 from nnac.setup.presets import scenario_for
+from nnac.setup.row_wording import task_rows
 
 
 def command_info(args: argparse.Namespace) -> int:
@@ -48,8 +49,7 @@ def command_info(args: argparse.Namespace) -> int:
     prepared = scenario.prepare()
     robot, start, path = prepared.robot, prepared.start, prepared.path
     print(f"{robot.name}: {robot.urdf_path}")
-    turn = {"none": "", "full": ", orientation (3 rows)", "axis": ", approach axis (2 rows)"}
-    rows = f"position {robot.axes!r}{turn[robot.orientation]}"
+    rows = task_rows(robot)
     print(f"  tool frame {robot.tool_frame!r}, task rows: {rows} (m = {robot.m}), n = {robot.n}")
     if robot.auto_locked:
         print(f"  locked off the chain: {robot.auto_locked}")

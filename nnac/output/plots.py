@@ -150,7 +150,8 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
     ax.semilogy(log.t, np.maximum(error, 1e-9), lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("‖x − x_d‖ [m]")
-    ax.set_title(title or f"Tracking error (RMS over the last 5 s: {log.rms_error() * 1e3:.2f} mm)")
+    window = log.rms_window_words()  # "last 5 s", or the whole of a shorter run
+    ax.set_title(title or f"Tracking error (RMS over the {window}: {log.rms_error() * 1e3:.2f} mm)")
     ax.grid(alpha=0.3, which="both")
     if log.e_orientation is not None:  # a pose task: the orientation error on a second axis
         turn = ax.twinx()
@@ -158,7 +159,7 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
         turn.semilogy(log.t, np.maximum(angle, 1e-7), lw=0.8, color="tab:orange")
         turn.set_ylabel("orientation error [°]", color="tab:orange")
         ax.set_title(title or (
-            f"Tracking error (RMS over the last 5 s: {log.rms_error() * 1e3:.2f} mm, "
+            f"Tracking error (RMS over the {window}: {log.rms_error() * 1e3:.2f} mm, "
             f"{np.degrees(log.rms_orientation_error()):.3f}°)"
         ))  # fmt: skip
     return save_figure(figure, path)

@@ -45,6 +45,7 @@ from nnac.setup.preparation_warnings import (
     warn_about_limits,
     warn_about_the_self_motion,
 )
+from nnac.setup.row_wording import KV_UNITS, per_row
 from nnac.setup.tuning import Tuning, tune
 from nnac.sim.log import SimulationLog
 from nnac.sim.observer import Observer
@@ -353,7 +354,7 @@ def _notes(prepared: PreparedRun) -> list[str]:
         rows = gains.row_factors(prepared.task.dimension)
         text = (
             f"gains auto: ω = {report['bandwidth_rad_s']:.3g} rad/s, ζ = {report['damping_ratio']:g} → "
-            f"K_v = {_rounded(gains.kv)} N·s/m, Λ = {_rounded(gains.lam)} 1/s, Γ_H = "
+            f"K_v = {per_row(gains.kv, robot.position_rows, robot.m, KV_UNITS)}, Λ = {_rounded(gains.lam)} 1/s, Γ_H = "
             f"{_span(gains.gamma_h_output * rows)}, Γ_C = {_span(gains.gamma_c_output * rows)}, "
             f"Γ_M = {_span(gains.gamma_m_output * rows)} (per row), Γ_hidden = "
             f"{gains.gamma_h_hidden:.3g}, K_θ = {gains.k_theta:.3g}, κ = "

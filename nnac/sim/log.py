@@ -141,6 +141,16 @@ class SimulationLog:
         """Boolean mask of the rows within the last ``seconds`` of the run."""
         return self.t >= self.t[-1] - seconds - 1e-12
 
+    def rms_window_s(self, last: float = 5.0) -> float:
+        """The time the RMS figures over the last ``last`` seconds cover [s]: ``last``, or the
+        whole run where it is shorter."""
+        return min(float(last), self.duration)
+
+    def rms_window_words(self, last: float = 5.0) -> str:
+        """The RMS window in words, for labels: "last 5 s", or "whole 3 s run" where the run is
+        shorter than ``last``."""
+        return window_words(self.duration, last)
+
     def rms_error(self, last: float = 5.0) -> float:
         """RMS of the tool-position error ‖x − x_d‖ over the last ``last`` seconds [m]."""
         error = self.e[self.window(last)]
@@ -156,13 +166,17 @@ class SimulationLog:
 
     def summary(self, last: float = 5.0) -> dict:
         """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion, the mean
-        manipulability and the wall time where :func:`~nnac.sim.simulation.simulate` gave them)."""
+        manipulability and the wall time where :func:`~nnac.sim.simulation.simulate` gave them).
+
+        ``rms_error_last_5s_m`` keeps its name (scripts and sweeps read it) on a run shorter than
+        ``last``, whose RMS is then over the whole run: ``rms_window_s`` says the time it covers."""
         norm = np.linalg.norm(self.e, axis=1)
         summary = {
             "status": self.status,
             "duration_s": self.duration,
             "steps": int(self.t.size - 1),
             f"rms_error_last_{last:g}s_m": self.rms_error(last),
+            "rms_window_s": self.rms_window_s(last),  # the key's "last 5 s", or a shorter run
             "peak_error_m": float(norm.max()),
             "final_error_m": float(norm[-1]),
             "peak_torque_Nm": float(np.abs(self.tau).max()),
@@ -367,6 +381,14 @@ def unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.nda
             out[name] = block[:, offset : offset + size].copy()
             offset += size
     return out
+
+
+def window_words(duration: float, last: float = 5.0) -> str:
+    """What "the last ``last`` seconds" of a run of ``duration`` [s] covers, in words: "last 5 s",
+    or "whole 3 s run" (a run no longer than ``last``; its RMS is taken over every row)."""
+    if duration > last:
+        return f"last {last:g} s"
+    return f"whole {duration:.3g} s run"
 
 
 def json_default(value):

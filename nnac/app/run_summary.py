@@ -1,0 +1,110 @@
+"""What ``nnac run`` prints of a finished run: a short aligned table a person reads, or with
+``--json`` the summary as one JSON document a script parses.
+
+The table's figures are the log's :meth:`~nnac.sim.log.SimulationLog.summary` (the one ``log.json``
+keeps), in the units a person reads them in (mm, degrees), each with its window: a run shorter
+than 5 s says that its RMS is over the whole run (``rms_window_s``), not "the last 5 s".
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from nnac.sim.log import SimulationLog, json_default, window_words
+
+#: The summary keys ``nnac run`` has never printed: the weights' growth is a test's figure, not a
+#: user's (log.json keeps it).
+HIDDEN = ("theta_norm_growth",)
+
+
+def printed_summary(log: SimulationLog, folder: Path | None = None) -> dict:
+    """The run's summary as ``nnac run --json`` prints it: :meth:`SimulationLog.summary` without
+    :data:`HIDDEN`, and ``results``, the folder its files are in, where given."""
+    summary = {k: v for k, v in log.summary().items() if not k.startswith(HIDDEN)}
+    if folder is not None:
+        summary["results"] = str(folder)
+    return summary
+
+
+def json_document(summaries: dict[str, dict]) -> str:
+    """The ``--json`` document: one run's summary itself, or with ``--strategy both`` an object
+    keyed by strategy (``{"cartesian": {...}, "augmented": {...}}``); a NaN or an infinity is
+    ``null`` (JSON has neither)."""
+    document = next(iter(summaries.values())) if list(summaries) == ["run"] else summaries
+    return json.dumps(_finite(document), indent=2, default=json_default, allow_nan=False)
+
+
+def _finite(value):
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
+def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "run") -> str:
+    """The run's figures as an aligned table of ``label  value`` lines, under a ``nnac: <title>:``
+    line: status, RMS error (and a pose task's orientation) with its window, peak error, clipped
+    steps, Ω where the run has a criterion, the mean manipulability, the min clearance where there
+    are obstacles, the wall time and the results folder."""
+    summary = log.summary()
+    rows = [("status", _status(summary))]
+    window = window_words(log.duration)
+    rms = summary["rms_error_last_5s_m"]
+    rows.append(("RMS error", f"{_mm(rms)} mm over the {window}"))
+    angle = summary.get("rms_orientation_error_last_5s_rad")
+    if angle is not None:
+        rows.append(("RMS orientation error", f"{np.degrees(angle):.3g}° over the {window}"))
+    rows.append(("peak error", f"{_mm(summary['peak_error_m'])} mm"))
+    steps = max(summary["steps"], 1)
+    clipped = summary["saturated_steps"]
+    rows.append(
+        ("clipped steps", f"{clipped} of {summary['steps']} ({100 * clipped / steps:.3g} %)")
+    )
+    if log.omega is not None:
+        rows.append(("criterion Ω", _omega(log, summary)))
+    if "mean_manipulability" in summary:
+        rows.append(
+            ("mean manipulability", f"{summary['mean_manipulability']:.3g} (Yoshikawa's w)")
+        )
+    if "min_clearance_m" in summary:
+        rows.append(("min clearance", f"{_mm(summary['min_clearance_m'])} mm"))
+    if "wall_time_s" in summary:
+        wall = summary["wall_time_s"]
+        per = f" ({wall / log.duration:.3g} s per simulated s)" if log.duration > 0 else ""
+        rows.append(("wall time", f"{wall:.3g} s{per}"))
+    if folder is not None:
+        rows.append(("results", f"{folder}/"))
+    width = max(len(label) for label, _ in rows) + 2
+    return "\n".join([f"nnac: {title}:"] + [f"  {label:<{width}}{value}" for label, value in rows])
+
+
+def _status(summary: dict) -> str:
+    reasons = summary.get("verdict") or []
+    return summary["status"] + (f" ({len(reasons)} reason(s) on stderr)" if reasons else "")
+
+
+def _mm(metres: float) -> str:
+    return f"{metres * 1e3:.3g}"
+
+
+def _omega(log: SimulationLog, summary: dict) -> str:
+    """The criterion's name, mean and course; strategy 1's Ω is evaluated along the run for
+    comparison, which its controller does not act on."""
+    description = log.criterion_description or {}
+    name = description.get("kind") or description.get("name") or "criterion"
+    mean = summary.get("omega_mean", float(np.mean(log.omega)))
+    final = summary.get("omega_final", float(log.omega[-1]))
+    controlled = log.metadata.get("task", {}).get("criterion") is not None  # strategy 2's own
+    return f"{name}: mean {mean:.4g}, from {float(log.omega[0]):.4g} to {final:.4g}" + (
+        "" if controlled else " (evaluated: strategy 1 does not act on it)"
+    )
+
+
+__all__ = ["HIDDEN", "json_document", "printed_summary", "summary_table"]
