@@ -18,7 +18,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from nnac.app import commands
+from nnac.app import commands, plain_text
 from nnac.app.info import command_info
 from nnac.app.stop_signals import exit_status, signal_name, stopping_on_signals
 from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
@@ -296,6 +296,7 @@ def check_paths(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nnac`` command; returns the exit status."""
     argv = joined_number_lists(sys.argv[1:] if argv is None else list(argv))
+    restore_streams = plain_text.install()  # ASCII where the terminal cannot write τ, Ω, ·
     previous, warnings.showwarning = warnings.showwarning, _show_warning  # one line, like errors
     try:
         args = _parser().parse_args(argv)  # an option's own check (--criterion) may raise
@@ -313,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         return exit_status()
     finally:
         warnings.showwarning = previous
+        restore_streams()
 
 
 def _dispatch(commands, args: argparse.Namespace) -> int:

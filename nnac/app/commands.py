@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+from nnac import stages
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.run_summary import json_document, printed_summary, summary_table
 from nnac.app.stop_signals import exit_status, received, signal_name
@@ -175,9 +176,10 @@ def command_run(args: argparse.Namespace) -> int:
 
 def _prepare_and_run(args: argparse.Namespace, summaries: dict | None = None) -> int:
     """Prepare, then run every strategy; each run's --json summary into ``summaries``."""
-    scenario = scenario_from_args(args)
-    kinds = _strategies(args, scenario)
-    prepared = _prepare_all(scenario, kinds)
+    with stages.announcing(enabled=not args.quiet):  # a long preparation says what it does
+        scenario = scenario_from_args(args)
+        kinds = _strategies(args, scenario)
+        prepared = _prepare_all(scenario, kinds)
     with ResultsFolder(_results_folder(args, scenario)) as folder:  # one run at a time in it
         code, logs = _run_all(prepared, args, folder)
     if summaries is not None:

@@ -68,7 +68,7 @@ def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "
         ("clipped steps", f"{clipped} of {summary['steps']} ({100 * clipped / steps:.3g} %)")
     )
     if log.omega is not None:
-        rows.append(("criterion Ω", _omega(log, summary)))
+        rows.append(("criterion", _omega(log, summary)))  # ASCII labels: aligned transliterated
     if "mean_manipulability" in summary:
         rows.append(
             ("mean manipulability", f"{summary['mean_manipulability']:.3g} (Yoshikawa's w)")
@@ -102,7 +102,7 @@ def _omega(log: SimulationLog, summary: dict) -> str:
     mean = summary.get("omega_mean", float(np.mean(log.omega)))
     final = summary.get("omega_final", float(log.omega[-1]))
     controlled = log.metadata.get("task", {}).get("criterion") is not None  # strategy 2's own
-    return f"{name}: mean {mean:.4g}, from {float(log.omega[0]):.4g} to {final:.4g}" + (
+    return f"{name}, Ω mean {mean:.4g}, from {float(log.omega[0]):.4g} to {final:.4g}" + (
         "" if controlled else " (evaluated: strategy 1 does not act on it)"
     )
 

@@ -27,6 +27,7 @@ import numpy as np
 from nnac.exceptions import ConfigurationError, EffortLimitError
 from nnac.model.reach import reach as reach_of
 from nnac.model.self_motion import at_rest, null_basis, null_space_gravity_share, settle
+from nnac.stages import staged
 
 #: Share of each joint's range kept free at both ends of the search box [-].
 LIMIT_MARGIN = 0.1
@@ -156,6 +157,7 @@ def describe_posture(robot, q: np.ndarray) -> StartPosture:
     )
 
 
+@staged("start posture search")
 def choose_start_posture(robot) -> StartPosture:
     """The start posture for ``robot`` (deterministic): see the module docstring.
 

@@ -27,6 +27,7 @@ from nnac.checks import checked_path, shown
 from nnac.exceptions import FrameNotFoundError, UrdfError
 from nnac.model import urdf_checks
 from nnac.model.urdf_joint import MOVABLE_JOINT_TYPES, UrdfJoint
+from nnac.stages import staged
 
 #: Joint types that make the model something other than a fixed-base serial arm.
 REFUSED_JOINT_TYPES = ("floating", "planar")
@@ -263,6 +264,7 @@ def _rewrite_continuous(root: ET.Element) -> None:
         limit.set("velocity", limit.get("velocity", "0"))
 
 
+@staged("reading the URDF")
 def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription:
     """Read and check a URDF file (or string) for use as a fixed-base serial arm.
 

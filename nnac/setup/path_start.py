@@ -33,6 +33,7 @@ from nnac.setup.placement import (
     check_path,
     follow,
 )
+from nnac.stages import staged
 from nnac.tasks.cartesian import check_reachable
 from nnac.trajectories import Trajectory
 
@@ -82,6 +83,7 @@ def path_score(check: PathCheck, reach: float) -> float:
     return check.sigma_min / reach - max(0.0, check.gravity_share - GRAVITY_SHARE)
 
 
+@staged("search for a start posture that carries the path")
 def choose_start_for_path(
     robot, build: Callable[[np.ndarray], Trajectory], duration: float
 ) -> PathStart:

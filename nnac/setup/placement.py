@@ -22,6 +22,7 @@ import pinocchio as pin
 
 from nnac.exceptions import TrajectoryError
 from nnac.model.reach import reach
+from nnac.stages import staged
 from nnac.trajectories import (
     Circle,
     ConstantOrientation,
@@ -129,6 +130,7 @@ def follow(robot, q0: np.ndarray, positions: np.ndarray, iterations: int = 8) ->
     return path, misses, turns
 
 
+@staged("path check")
 def check_path(robot, q0: np.ndarray, trajectory: Trajectory, duration: float) -> PathCheck:
     """Follow ``trajectory`` over ``duration`` [s] (one period of a circle is enough) from q0."""
 
@@ -196,6 +198,7 @@ def circle_planes(m: int) -> list[tuple[int, int]]:
     return sorted(pairs, key=lambda pair: (m - 1 not in pair, pair))
 
 
+@staged("path placement")
 def place_line(robot, q0: np.ndarray, duration: float = LINE_DURATION) -> tuple:
     """The default path of a one-axis task: a minimum-jerk move of :func:`default_radius` along the
     axis, toward whichever side the arm follows better; returns it and its check.
@@ -229,6 +232,7 @@ def _better(check: PathCheck, than: PathCheck) -> bool:
     return check.sigma_min > than.sigma_min
 
 
+@staged("path placement")
 def place_circle(
     robot, q0: np.ndarray, radius: float | None = None, period: float = PERIOD
 ) -> tuple[Circle, PathCheck]:

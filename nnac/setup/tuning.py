@@ -48,6 +48,7 @@ from nnac.control.networks import NetworkWeights
 from nnac.control.stability import loop_stiffness
 from nnac.exceptions import SingularConfigurationError
 from nnac.model.task_models import task_space_inertia
+from nnac.stages import staged
 
 #: Task bandwidth ω [rad/s] and damping ratio ζ of the tool rows.
 BANDWIDTH = 28.0
@@ -218,6 +219,7 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
     return Tuning(gains, h_scale, report)
 
 
+@staged("gain tuning")
 def tune(
     robot,
     q0: np.ndarray,

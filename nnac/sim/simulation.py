@@ -71,7 +71,8 @@ def simulate(
         snapshot_every: Record the controller's learnt state every this many seconds [s]
             (for an :class:`~nnac.control.controllers.Adaptive` controller).
         limit_effort: Clip τ to the URDF's effort limits (counted in the log).
-        progress: A progress bar on stderr once the run takes more than 2 s of wall time.
+        progress: The run's progress on stderr: a bar on a terminal, a whole line at each tenth
+            of the run in a file or a pipe (no carriage return there).
         metadata: Extra entries for the log's metadata.
         log_budget: The most memory the log may take [bytes]; a longer run is refused before
             anything is allocated.
@@ -114,7 +115,7 @@ def simulate(
     snap_every = 0 if snapshot_every is None else max(1, round(snapshot_every / period))
     start = wallclock.perf_counter()
     rows, status, failure = _run(loop, plant, sensor, record, observer, q0, qd0, steps,
-                                 snap_every, _Progress(duration, progress))  # fmt: skip
+                                 snap_every, _Progress(duration, steps, progress))  # fmt: skip
     info = _metadata(task, controller, plant, sensor, q0, duration, period, loop)
     info.update(wall_time_s=wallclock.perf_counter() - start, **(metadata or {}))
     log = record.log(np.arange(steps + 1) * period, rows, status, info)
@@ -172,6 +173,8 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
             shown = observer is None or not observer.due(k)
             if not (shown or observer.notify(k * period, q, record.task_values(k))):
                 return done, "interrupted", None
+            if k == bar.next_step:
+                bar.update(k)
             if k == steps:
                 break
             q, qd = plant.step(q, qd, tau, k * period)
@@ -182,8 +185,6 @@ def _run(loop, plant, sensor, record, observer, q, qd, steps, snap_every, bar):
                         else f"a joint speed exceeded {RUNAWAY_SPEED:g} rad/s")  # fmt: skip
                 return done, "diverged", SimulationDivergedError((k + 1) * period,
                                                                  loop.diagnose(what))  # fmt: skip
-            if k % 1000 == 0:
-                bar.update(k * period)
     except KeyboardInterrupt:
         return done, "interrupted", None
     except ControlLoopError as error:  # the task or controller failed or refused: keep what ran
@@ -232,27 +233,51 @@ def _metadata(task, controller, plant, sensor, q0, duration, period, loop) -> di
 
 
 class _Progress:
-    """A one-line progress bar on stderr, shown only once a run has taken ``after`` s of wall time."""
+    """The run's progress on stderr: on a terminal, a bar rewritten in place (``\\r``) about every
+    hundredth of the run; off one (a file, a pipe: a log), a whole line at each tenth and no
+    carriage return. Disabled, it writes nothing.
 
-    def __init__(self, total_time: float, enabled: bool, after: float = 2.0):
-        self.total, self.enabled, self.after = total_time, enabled, after
+    The loop calls :meth:`update` when its step reaches :attr:`next_step` (one comparison a step).
+    """
+
+    def __init__(self, total_time: float, steps: int, enabled: bool, stream=None):
+        self.total, self.steps, self.enabled = total_time, max(int(steps), 1), enabled
+        self.stream = sys.stderr if stream is None else stream
+        isatty = getattr(self.stream, "isatty", None)
+        self.terminal = bool(isatty()) if callable(isatty) else False
         self.start = wallclock.perf_counter()
-        self.shown = False
+        self.shown, self.tenth = False, 0
+        self.next_step = self._following(0) if enabled else -1  # -1: never reached
 
-    def update(self, sim_time: float) -> None:
+    def _following(self, k: int) -> int:
+        if self.terminal:
+            return min(k + max(1, self.steps // 100), self.steps)
+        step = k
+        while step <= k and self.tenth < 10:  # a run of fewer than 10 steps: skip shared tenths
+            self.tenth += 1
+            step = -(-self.tenth * self.steps // 10)  # the first step at or past the tenth
+        return step
+
+    def update(self, k: int) -> None:
+        """Show the run at step ``k`` of :attr:`steps` and set the next step to show."""
         if not self.enabled:
             return
+        sim_time = k * self.total / self.steps
         elapsed = wallclock.perf_counter() - self.start
-        if elapsed < self.after:
-            return
-        fraction = min(sim_time / self.total, 1.0)
-        bar = "#" * int(30 * fraction)
-        sys.stderr.write(
-            f"\r  [{bar:<30}] {sim_time:7.2f}/{self.total:.2f} s sim, {elapsed:5.1f} s wall"
-        )
-        sys.stderr.flush()
+        fraction = min(k / self.steps, 1.0)
+        if self.terminal:
+            bar = "#" * int(30 * fraction)
+            self.stream.write(f"\r  [{bar:<30}] {sim_time:7.2f}/{self.total:.2f} s sim, "
+                              f"{elapsed:5.1f} s wall")  # fmt: skip
+        else:
+            self.stream.write(f"nnac: {100 * fraction:3.0f} %, {sim_time:.2f}/{self.total:.2f} s "
+                              f"sim, {elapsed:.1f} s wall\n")  # fmt: skip
+        self.stream.flush()
         self.shown = True
+        self.next_step = self._following(k) if k < self.steps else -1
 
     def close(self) -> None:
-        if self.shown:
-            sys.stderr.write("\n")
+        """End the bar's line (on a terminal: the next output starts on a line of its own)."""
+        if self.shown and self.terminal:
+            self.stream.write("\n")
+            self.stream.flush()
