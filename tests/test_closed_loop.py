@@ -281,11 +281,11 @@ def test_a_criterion_undefined_mid_run_is_named(planar3r):
 def test_progress_bar_reports_on_stderr(capsys):
     from nnac.sim.simulation import _Progress
 
-    bar = _Progress(20.0, enabled=True, after=0.0)
-    bar.update(5.0)
+    bar = _Progress(20.0, 20000, enabled=True)  # stderr here is no terminal: whole lines
+    bar.update(5000)
     bar.close()
     err = capsys.readouterr().err
     assert "5.00/20.00 s sim" in err and err.endswith("\n")
-    quiet = _Progress(20.0, enabled=False, after=0.0)
-    quiet.update(5.0)
+    quiet = _Progress(20.0, 20000, enabled=False)
+    quiet.update(5000)
     assert capsys.readouterr().err == ""
