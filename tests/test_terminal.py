@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nnac import stages
+from nnac import _stages as stages
 from nnac.app.cli import main
 from nnac.app.plain_text import PlainStream, plain
 from nnac.sim.log import SimulationLog

@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from nnac import stages
+from nnac import _stages as stages
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.run_summary import json_document, printed_summary, summary_table
 from nnac.app.stop_signals import exit_status, received, signal_name

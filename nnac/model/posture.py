@@ -24,10 +24,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.exceptions import ConfigurationError, EffortLimitError
 from nnac.model.reach import reach as reach_of
 from nnac.model.self_motion import at_rest, null_basis, null_space_gravity_share, settle
-from nnac.stages import staged
 
 #: Share of each joint's range kept free at both ends of the search box [-].
 LIMIT_MARGIN = 0.1

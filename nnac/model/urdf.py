@@ -23,11 +23,11 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.checks import checked_path, shown
 from nnac.exceptions import FrameNotFoundError, UrdfError
 from nnac.model import urdf_checks
 from nnac.model.urdf_joint import MOVABLE_JOINT_TYPES, UrdfJoint
-from nnac.stages import staged
 
 #: Joint types that make the model something other than a fixed-base serial arm.
 REFUSED_JOINT_TYPES = ("floating", "planar")

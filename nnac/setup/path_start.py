@@ -23,6 +23,7 @@ from weakref import WeakKeyDictionary
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.exceptions import TrajectoryError
 from nnac.model.posture import GRAVITY_SHARE, tie_break
 from nnac.setup.placement import (
@@ -33,7 +34,6 @@ from nnac.setup.placement import (
     check_path,
     follow,
 )
-from nnac.stages import staged
 from nnac.tasks.cartesian import check_reachable
 from nnac.trajectories import Trajectory
 

@@ -20,9 +20,9 @@ from itertools import permutations
 import numpy as np
 import pinocchio as pin
 
+from nnac._stages import staged
 from nnac.exceptions import TrajectoryError
 from nnac.model.reach import reach
-from nnac.stages import staged
 from nnac.trajectories import (
     Circle,
     ConstantOrientation,

@@ -43,12 +43,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.networks import NetworkWeights
 from nnac.control.stability import loop_stiffness
 from nnac.exceptions import SingularConfigurationError
 from nnac.model.task_models import task_space_inertia
-from nnac.stages import staged
 
 #: Task bandwidth ω [rad/s] and damping ratio ζ of the tool rows.
 BANDWIDTH = 28.0
