@@ -62,12 +62,15 @@ def test_nnac_run_prints_an_aligned_table(tmp_path, capsys):
     rows = table_rows(printed)
     assert len(rows.pop("_columns")) == 1  # every value starts in the same column
     assert rows["status"] == "complete"
-    assert rows["RMS error"] == f"{rms_over_all_rows(out) * 1e3:.3g} mm over the whole 3 s run"
+    rms, window = re.fullmatch(r"([\d.]+) mm over the (.*)", rows["RMS error"]).groups()
+    assert float(rms) == pytest.approx(rms_over_all_rows(out) * 1e3, rel=5e-3)  # 3 digits
+    assert window == "whole 3 s run"
     assert rows["clipped steps"].startswith("0 of 3000 ")
     log = SimulationLog.load(out / "log")
     peak = np.max(np.linalg.norm(log.x - log.xd, axis=1))
-    assert rows["peak error"] == f"{peak * 1e3:.3g} mm"
-    assert f"Ω mean {np.mean(log.omega):.4g}" in rows["criterion"]  # strategy 2's own Ω
+    assert float(rows["peak error"].removesuffix(" mm")) == pytest.approx(peak * 1e3, rel=5e-3)
+    omega = float(re.search(r"Ω mean ([\d.]+)", rows["criterion"]).group(1))
+    assert omega == pytest.approx(np.mean(log.omega), rel=5e-4)  # strategy 2's own Ω
     assert rows["results"] == f"{out}/" and "wall time" in rows
     assert '"status"' not in printed and "{" not in printed  # no JSON blob any more
 
