@@ -234,3 +234,18 @@ def test_derived_gains_carry_each_rows_unit(tmp_path, capsys):
         f"K_v = {listed(kv[:3])} N·s/m on position rows, {listed(kv[3:])} N·m·s/rad on "
         "orientation rows" in printed
     ), printed
+
+
+def test_a_short_runs_figure_says_its_rms_window(tmp_path, monkeypatch):
+    from nnac.output import plots
+
+    out = tmp_path / "run"
+    assert main(["run", "--duration", "3", "--no-figures", "--quiet", "--out", str(out)]) == 0
+    log = SimulationLog.load(out / "log")
+    drawn = {}
+    monkeypatch.setattr(plots, "save_figure", lambda figure, path: drawn.setdefault("f", figure))
+    plots.plot_tracking_error(log, tmp_path / "e.png")
+    title = drawn["f"].axes[0].get_title()
+    assert (
+        title.startswith("Tracking error (RMS over the whole 3 s run: ") and "last 5" not in title
+    )

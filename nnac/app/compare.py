@@ -26,7 +26,7 @@ from nnac.control.controllers.slotine_li import SlotineLi
 from nnac.output.plots import save_figure
 from nnac.setup.preparation import attach_clearance
 from nnac.setup.scenario import Scenario
-from nnac.sim.log import SimulationLog
+from nnac.sim.log import SimulationLog, window_words
 from nnac.sim.plant import Plant
 from nnac.sim.sensors import Sensor, VelocityNoise
 from nnac.sim.simulation import simulate
@@ -159,7 +159,7 @@ def compare(scenario: Scenario, folder: Path, disturbance: bool = False) -> list
         log, _, _, wall = run_entry(entry, scenario, disturbance)
         logs[entry.name] = log
         rows.append({"name": entry.name, **metrics(log, wall, criterion)})
-    window = next(iter(logs.values())).rms_window_words()  # a run under 5 s: its whole length
+    window = window_words(next(iter(logs.values())).duration)  # a run under 5 s: its whole length
     columns = {key: title.replace("last 5 s", window) for key, title in COLUMNS.items()
                if key in rows[0]}  # fmt: skip
     header = "| controller | " + " | ".join(columns.values()) + " |"

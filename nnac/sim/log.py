@@ -146,11 +146,6 @@ class SimulationLog:
         whole run where it is shorter."""
         return min(float(last), self.duration)
 
-    def rms_window_words(self, last: float = 5.0) -> str:
-        """The RMS window in words, for labels: "last 5 s", or "whole 3 s run" where the run is
-        shorter than ``last``."""
-        return window_words(self.duration, last)
-
     def rms_error(self, last: float = 5.0) -> float:
         """RMS of the tool-position error ‖x − x_d‖ over the last ``last`` seconds [m]."""
         error = self.e[self.window(last)]
