@@ -82,7 +82,7 @@ def test_a_signal_mid_run_keeps_the_log_and_says_which(name, tmp_path):
     child = subprocess.Popen([*NNAC, "run", "--duration", "400", "--out", str(out)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)  # fmt: skip
     try:
-        # into the simulation: its progress bar shows once the loop has run for 2 s of wall time
+        # into the simulation: off a terminal its progress is a line at each tenth of the run
         stderr = _read_until(child.stderr, "s sim", 120, "the simulation did not start")
         child.send_signal(getattr(signal, name))
         stdout, rest = child.communicate(timeout=120)

@@ -60,7 +60,7 @@ def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "
     rows.append(("RMS error", f"{_mm(rms)} mm over the {window}"))
     angle = summary.get("rms_orientation_error_last_5s_rad")
     if angle is not None:
-        rows.append(("RMS orientation error", f"{np.degrees(angle):.3g}° over the {window}"))
+        rows.append(("RMS orientation error", f"{_figure(np.degrees(angle))}° over the {window}"))
     rows.append(("peak error", f"{_mm(summary['peak_error_m'])} mm"))
     steps = max(summary["steps"], 1)
     clipped = summary["saturated_steps"]
@@ -91,7 +91,12 @@ def _status(summary: dict) -> str:
 
 
 def _mm(metres: float) -> str:
-    return f"{metres * 1e3:.3g}"
+    return _figure(metres * 1e3)
+
+
+def _figure(value: float) -> str:
+    """Three significant digits, trailing zeros kept (4.80, as the docs print it), no bare point."""
+    return f"{value:#.3g}".rstrip(".") if math.isfinite(value) else str(value)
 
 
 def _omega(log: SimulationLog, summary: dict) -> str:

@@ -18,7 +18,7 @@ from nnac.checks import checked_path
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.model.robot import Robot
 from nnac.output.path_plane import PathView, path_view, task_positions
-from nnac.sim.log import SimulationLog
+from nnac.sim.log import SimulationLog, window_words
 from nnac.tasks.criteria import from_dict
 
 _VIEW_NOTES = {
@@ -150,7 +150,7 @@ def plot_tracking_error(log: SimulationLog, path: str | Path, title: str | None 
     ax.semilogy(log.t, np.maximum(error, 1e-9), lw=0.8)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("‖x − x_d‖ [m]")
-    window = log.rms_window_words()  # "last 5 s", or the whole of a shorter run
+    window = window_words(log.duration)  # "last 5 s", or the whole of a shorter run
     ax.set_title(title or f"Tracking error (RMS over the {window}: {log.rms_error() * 1e3:.2f} mm)")
     ax.grid(alpha=0.3, which="both")
     if log.e_orientation is not None:  # a pose task: the orientation error on a second axis
