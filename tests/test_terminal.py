@@ -86,7 +86,7 @@ def test_json_prints_one_document_that_parses(tmp_path, capsys):
     for kind, summary in document.items():
         saved = json.loads((out / kind / "log.json").read_text())["summary"]
         assert summary.pop("results") == str(out / kind)
-        assert summary == {k: v for k, v in saved.items() if not k.startswith("theta_norm_growth")}
+        assert summary == saved
     assert "nnac: results in" in captured.err  # the chatter moved to stderr
     assert main(["run", "--duration", "0.2", "--no-figures", "--quiet", "--json",
                  "--out", str(tmp_path / "one")]) == 0  # fmt: skip

@@ -16,15 +16,11 @@ import numpy as np
 
 from nnac.sim.log import SimulationLog, json_default, window_words
 
-#: The summary keys ``nnac run`` has never printed: the weights' growth is a test's figure, not a
-#: user's (log.json keeps it).
-HIDDEN = ("theta_norm_growth",)
-
 
 def printed_summary(log: SimulationLog, folder: Path | None = None) -> dict:
-    """The run's summary as ``nnac run --json`` prints it: :meth:`SimulationLog.summary` without
-    :data:`HIDDEN`, and ``results``, the folder its files are in, where given."""
-    summary = {k: v for k, v in log.summary().items() if not k.startswith(HIDDEN)}
+    """The run's summary as ``nnac run --json`` prints it: :meth:`SimulationLog.summary`, the one
+    ``log.json`` keeps, and ``results``, the folder its files are in, where given."""
+    summary = log.summary()
     if folder is not None:
         summary["results"] = str(folder)
     return summary
@@ -112,4 +108,4 @@ def _omega(log: SimulationLog, summary: dict) -> str:
     )
 
 
-__all__ = ["HIDDEN", "json_document", "printed_summary", "summary_table"]
+__all__ = ["json_document", "printed_summary", "summary_table"]
