@@ -18,7 +18,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from nnac.app import commands
+from nnac.app import commands, plain_text
 from nnac.app.info import command_info
 from nnac.app.stop_signals import exit_status, signal_name, stopping_on_signals
 from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
@@ -161,7 +161,9 @@ def _run_parser(commands) -> None:
     ctl.add_argument("--gains", choices=list(GAIN_MODES),
                      help="paper: the paper's; auto: derived from the URDF (the default for "
                      "every arm but planar3r); the options below override either")  # fmt: skip
-    ctl.add_argument("--kv", type=float, help="K_v [N·s/m] (paper: 20)")
+    ctl.add_argument(
+        "--kv", type=float, help="K_v [N·s/m; N·m·s/rad on orientation rows] (paper: 20)"
+    )
     ctl.add_argument("--lam", type=float, help="Λ [1/s] (paper: 10)")
     ctl.add_argument("--gamma", type=float, help="every adaptation gain Γ (paper: 5)")
     ctl.add_argument("--kappa", type=float, help="e-modification κ (paper: 0.01)")
@@ -186,7 +188,11 @@ def _run_parser(commands) -> None:
     out = run.add_argument_group("output")
     out.add_argument("--out", type=Path, help="results folder (default results/<robot>-<time>)")
     out.add_argument("--no-figures", action="store_true", help="write the log only")
-    out.add_argument("--quiet", action="store_true", help="no progress bar")
+    out.add_argument("--quiet", action="store_true",
+                     help="no progress bar, no word of what a long preparation is doing")  # fmt: skip
+    out.add_argument("--json", action="store_true",
+                     help="print the summary as JSON on stdout (with --strategy both an object "
+                     "keyed by strategy), the rest on stderr")  # fmt: skip
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -290,6 +296,7 @@ def check_paths(args: argparse.Namespace) -> None:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``nnac`` command; returns the exit status."""
     argv = joined_number_lists(sys.argv[1:] if argv is None else list(argv))
+    restore_streams = plain_text.install()  # ASCII where the terminal cannot write τ, Ω, ·
     previous, warnings.showwarning = warnings.showwarning, _show_warning  # one line, like errors
     try:
         args = _parser().parse_args(argv)  # an option's own check (--criterion) may raise
@@ -307,6 +314,7 @@ def main(argv: list[str] | None = None) -> int:
         return exit_status()
     finally:
         warnings.showwarning = previous
+        restore_streams()
 
 
 def _dispatch(commands, args: argparse.Namespace) -> int:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.exceptions import ConfigurationError, EffortLimitError
 from nnac.model.reach import reach as reach_of
 from nnac.model.self_motion import at_rest, null_basis, null_space_gravity_share, settle
@@ -156,6 +157,7 @@ def describe_posture(robot, q: np.ndarray) -> StartPosture:
     )
 
 
+@staged("start posture search")
 def choose_start_posture(robot) -> StartPosture:
     """The start posture for ``robot`` (deterministic): see the module docstring.
 

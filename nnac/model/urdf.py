@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.checks import checked_path, shown
 from nnac.exceptions import FrameNotFoundError, UrdfError
 from nnac.model import urdf_checks
@@ -263,6 +264,7 @@ def _rewrite_continuous(root: ET.Element) -> None:
         limit.set("velocity", limit.get("velocity", "0"))
 
 
+@staged("reading the URDF")
 def read_urdf(source: str | Path, *, is_string: bool = False) -> UrdfDescription:
     """Read and check a URDF file (or string) for use as a fixed-base serial arm.
 

@@ -23,6 +23,7 @@ from weakref import WeakKeyDictionary
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.exceptions import TrajectoryError
 from nnac.model.posture import GRAVITY_SHARE, tie_break
 from nnac.setup.placement import (
@@ -82,6 +83,7 @@ def path_score(check: PathCheck, reach: float) -> float:
     return check.sigma_min / reach - max(0.0, check.gravity_share - GRAVITY_SHARE)
 
 
+@staged("search for a start posture that carries the path")
 def choose_start_for_path(
     robot, build: Callable[[np.ndarray], Trajectory], duration: float
 ) -> PathStart:

@@ -43,6 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnac._stages import staged
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.networks import NetworkWeights
 from nnac.control.stability import loop_stiffness
@@ -218,6 +219,7 @@ def _gains(arm: _Arm, omega, omega_rows, omega_h, zeta, shape, h_scale) -> Tunin
     return Tuning(gains, h_scale, report)
 
 
+@staged("gain tuning")
 def tune(
     robot,
     q0: np.ndarray,
