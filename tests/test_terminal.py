@@ -249,3 +249,14 @@ def test_a_short_runs_figure_says_its_rms_window(tmp_path, monkeypatch):
     assert (
         title.startswith("Tracking error (RMS over the whole 3 s run: ") and "last 5" not in title
     )
+
+
+def test_the_table_names_a_guarded_sum_by_its_terms(tmp_path, capsys):
+    """Strategy 2's criterion row names what the user asked for (the terms of a sum with their
+    weights, and that the limit guard wraps them), not the guard's own kind."""
+    code = main(["run", "--robot", "panda", "--strategy", "augmented", "--criterion",
+                 "rest_posture+joint_displacement", "--duration", "0.2", "--no-figures",
+                 "--quiet", "--out", str(tmp_path / "run")])  # fmt: skip
+    assert code in (0, 3)  # a 0.2 s run may end degraded; its table is printed all the same
+    row = table_rows(capsys.readouterr().out)["criterion"]
+    assert row.startswith("rest_posture + joint_displacement, guarded near the joint limits, Ω")

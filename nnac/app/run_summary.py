@@ -95,11 +95,25 @@ def _figure(value: float) -> str:
     return f"{value:#.3g}".rstrip(".") if math.isfinite(value) else str(value)
 
 
+def criterion_name(description: dict) -> str:
+    """A criterion's name as a person reads it, from its logged description: a sum as
+    ``a + 2·b``, the limit guard named after what it guards."""
+    kind = description.get("kind") or description.get("name") or "criterion"
+    if kind == "limit_guard" and isinstance(description.get("base"), dict):
+        return f"{criterion_name(description['base'])}, guarded near the joint limits"
+    if kind == "weighted_sum" and isinstance(description.get("terms"), list):
+        weights = description.get("weights") or [1.0] * len(description["terms"])
+        return " + ".join(
+            (f"{weight:g}·" if weight != 1 else "") + criterion_name(term)
+            for term, weight in zip(description["terms"], weights)
+        )
+    return str(kind)
+
+
 def _omega(log: SimulationLog, summary: dict) -> str:
     """The criterion's name, mean and course; strategy 1's Ω is evaluated along the run for
     comparison, which its controller does not act on."""
-    description = log.criterion_description or {}
-    name = description.get("kind") or description.get("name") or "criterion"
+    name = criterion_name(log.criterion_description or {})
     mean = summary.get("omega_mean", float(np.mean(log.omega)))
     final = summary.get("omega_final", float(log.omega[-1]))
     controlled = log.metadata.get("task", {}).get("criterion") is not None  # strategy 2's own
@@ -108,4 +122,4 @@ def _omega(log: SimulationLog, summary: dict) -> str:
     )
 
 
-__all__ = ["json_document", "printed_summary", "summary_table"]
+__all__ = ["criterion_name", "json_document", "printed_summary", "summary_table"]
