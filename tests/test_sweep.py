@@ -120,6 +120,8 @@ def test_the_local_cluster_gives_what_the_cases_give_run_one_by_one(tmp_path):
     assert rows[0]["rms_error_last_5s_m"] != rows[1]["rms_error_last_5s_m"]
     summary = (tmp_path / "out" / "summary.md").read_text()
     assert "# Sweep: 8 of 8 cases finished" in summary and "## disturbance.payload_kg" in summary
+    duration = SHORT["simulation"]["duration"]  # under 5 s: the RMS is over the whole run
+    assert f"| median RMS, whole {duration:.3g} s run [mm] |" in summary
     assert (tmp_path / "out" / "figure.png").stat().st_size > 10_000
 
 

@@ -9,7 +9,7 @@ import pytest
 
 from nnac.exceptions import ConfigurationError
 from nnac.output import plots
-from nnac.sweep.report import LABEL_CHARS, MAX_LABELS, tick_labels, write_figure
+from nnac.sweep.report import LABEL_CHARS, MAX_LABELS, rms_window, tick_labels, write_figure
 
 
 def test_values_that_are_short_are_their_own_labels():
@@ -116,3 +116,11 @@ def test_a_sweep_with_no_finite_error_still_draws_its_figure(tmp_path):
     rows = [{"controller.seed": seed, "rms_error_last_5s_m": ""} for seed in range(3)]
     write_figure(tmp_path / "figure.png", ("controller.seed",), rows)
     assert Path(tmp_path / "figure.png").stat().st_size > 5_000
+
+
+def test_the_rms_window_is_named_from_the_cases_durations():
+    """The sweep's tables and figure say over which window the RMS was taken: the last 5 s, the
+    whole of runs no longer than that, or both where the cases differ."""
+    assert rms_window([20.0, 20.0]) == "last 5 s"
+    assert rms_window([3.0]) == "whole 3 s run"
+    assert rms_window([3.0, 20.0]) == "last 5 s, or the whole run where shorter"

@@ -17,6 +17,7 @@ import numpy as np
 
 from nnac.atomic import AtomicFile
 from nnac.exceptions import ConfigurationError
+from nnac.sim.log import window_words
 from nnac.sweep.case import FIGURES
 
 #: The results table's columns besides the swept keys.
@@ -67,15 +68,26 @@ def _number(value) -> float:
         return math.nan
 
 
-def write_summary(path: Path, keys: tuple[str, ...], rows: list[dict], total: int) -> None:
-    """``summary.md``: the cases by status, and per swept value the RMS error's median and max."""
+def rms_window(durations) -> str:
+    """The words for the window the cases' RMS errors are over, from their durations [s]: "last
+    5 s" (:func:`nnac.sim.log.window_words`), "whole 3 s run", or both where they differ."""
+    words = {window_words(float(duration)) for duration in durations}
+    if len(words) == 1:
+        return words.pop()
+    return "last 5 s, or the whole run where shorter"
+
+
+def write_summary(path: Path, keys: tuple[str, ...], rows: list[dict], total: int,
+                  window: str = "last 5 s") -> None:  # fmt: skip
+    """``summary.md``: the cases by status, and per swept value the RMS error's median and max
+    (over ``window``, :func:`rms_window`'s words)."""
     statuses = Counter(row.get("status") or "not run" for row in rows)
     lines = [f"# Sweep: {len(rows)} of {total} cases finished", "",
              "| status | cases |", "|---|---|"]  # fmt: skip
     lines += [f"| {status} | {count} |" for status, count in sorted(statuses.items())]
     for key in keys:
         lines += ["", f"## {key}", "",
-                  "| value | cases | complete | median RMS, last 5 s [mm] | max RMS [mm] |",
+                  f"| value | cases | complete | median RMS, {window} [mm] | max RMS [mm] |",
                   "|---|---|---|---|---|"]  # fmt: skip
         for value in sorted({str(row.get(key)) for row in rows}, key=_order):
             group = [row for row in rows if str(row.get(key)) == value]
@@ -113,8 +125,10 @@ def load_figure_modules():
     return Figure, save_figure
 
 
-def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> Path:
-    """``figure.png``: the RMS error of every case against each swept key's values, one row of axes
+def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict],
+                 window: str = "last 5 s") -> Path:  # fmt: skip
+    """``figure.png``: the RMS error (over ``window``, :func:`rms_window`'s words) of every case
+    against each swept key's values, one row of axes
     per key (wider for more values, up to :data:`MAX_WIDTH`), each value labelled as
     :func:`tick_labels` shortens it, at most :data:`MAX_LABELS` labels per key.
 
@@ -144,7 +158,7 @@ def write_figure(path: Path, keys: tuple[str, ...], rows: list[dict]) -> Path:
         ax.set_xlim(-0.6, len(values) - 0.4)
         _error_axis(ax)
         ax.set_xlabel(key)
-        ax.set_ylabel("RMS error, last 5 s [mm]")
+        ax.set_ylabel(f"RMS error, {window} [mm]")
         ax.grid(alpha=0.3, which="both")
     figure.suptitle("Each case (dots) and the median (bar) per swept value")
     return save_figure(figure, path)

@@ -25,8 +25,15 @@ from pathlib import Path
 from nnac.checks import SHOWN_CHARS, positive, shown
 from nnac.exceptions import ConfigurationError
 from nnac.output.results import Outputs, ResultsFolder, add_figure
+from nnac.setup.scenario_file import scenario_from_table
 from nnac.sweep.case import run_case
-from nnac.sweep.report import load_figure_modules, write_figure, write_rows, write_summary
+from nnac.sweep.report import (
+    load_figure_modules,
+    rms_window,
+    write_figure,
+    write_rows,
+    write_summary,
+)
 from nnac.sweep.resume import earlier_rows
 from nnac.sweep.scheduler import CONNECT_TIMEOUT, probe, scheduler_address
 from nnac.sweep.spec import SweepSpec
@@ -289,11 +296,12 @@ def _write(spec: SweepSpec, rows: list[dict], folder: Path) -> list[str]:
     """results.csv and summary.md (an error that stops the sweep: they are its result), then
     figure.png; returns why the figure was not drawn, if it was not."""
     write_rows(folder / "results.csv", spec.keys, rows)
-    write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases))
+    window = rms_window(scenario_from_table(case.table).duration for case in spec.cases)
+    write_summary(folder / "summary.md", spec.keys, rows, len(spec.cases), window)
     outputs = Outputs()
     if rows:
         add_figure(outputs, folder / "figure.png",
-                   lambda path: write_figure(path, spec.keys, rows))  # fmt: skip
+                   lambda path: write_figure(path, spec.keys, rows, window))  # fmt: skip
     return outputs.missing
 
 
