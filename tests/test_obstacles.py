@@ -301,10 +301,16 @@ def test_a_sweep_takes_obstacles_for_every_case_and_runs(tmp_path):
 
 
 def scene_commands(page: Path) -> list[dict]:
-    """Every Meshcat command an exported page replays, decoded."""
+    """Every Meshcat command a page replays, decoded: an exported page's packed scene, or a live
+    server's ``static_html`` (one base64 fetch per command)."""
     import umsgpack
 
-    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", page.read_text())
+    from nnac.viewer.page import page_commands
+
+    text = page.read_text()
+    blobs = re.findall(r"data:application/octet-binary;base64,([A-Za-z0-9+/=]+)", text)
+    if not blobs:
+        return page_commands(text)
     return [umsgpack.unpackb(base64.b64decode(blob)) for blob in blobs]
 
 
@@ -345,21 +351,27 @@ def test_an_exported_run_holds_its_obstacles_and_a_replay_of_its_folder_too(tmp_
         assert shapes.keys() == {"obstacle_1", "obstacle_2", "obstacle_3/cylinder",
                                  "obstacle_3/end_a", "obstacle_3/end_b"}  # fmt: skip
         assert shapes["obstacle_1"]["type"] == "SphereGeometry"
-        assert shapes["obstacle_1"]["radius"] == 0.05
+        single = 1e-7  # a page's floats are single precision
+        assert shapes["obstacle_1"]["radius"] == pytest.approx(0.05, rel=single)
         assert shapes["obstacle_2"]["type"] == "BoxGeometry"
-        assert [shapes["obstacle_2"][k] for k in ("width", "height", "depth")] == [0.1, 0.2, 0.3]
+        assert [shapes["obstacle_2"][k] for k in ("width", "height", "depth")] == pytest.approx(
+            [0.1, 0.2, 0.3], rel=single
+        )
         assert shapes["obstacle_3/cylinder"]["type"] == "CylinderGeometry"
-        assert shapes["obstacle_3/cylinder"]["height"] == 0.2
+        assert shapes["obstacle_3/cylinder"]["height"] == pytest.approx(0.2, rel=single)
         for name, thing in objects.items():
             if name.startswith(root):
                 material = thing["materials"][0]
-                assert material["color"] == COLOUR and material["opacity"] == OPACITY
+                assert material["color"] == COLOUR
+                assert material["opacity"] == pytest.approx(OPACITY, rel=single)
                 assert material["transparent"] is True
-        np.testing.assert_allclose(moves[root + "obstacle_1"][:3, 3], [0.4, 0.0, 0.5])
+        np.testing.assert_allclose(moves[root + "obstacle_1"][:3, 3], [0.4, 0.0, 0.5], rtol=single)
         capsule = moves[root + "obstacle_3"]
-        np.testing.assert_allclose(capsule[:3, 3], [0.2, 0.0, 0.3])
-        np.testing.assert_allclose(capsule[:3, 1], [1.0, 0.0, 0.0], atol=1e-12)  # y onto its axis
-        np.testing.assert_allclose(moves[root + "obstacle_3/end_a"][:3, 3], [0.0, 0.1, 0.0])
+        np.testing.assert_allclose(capsule[:3, 3], [0.2, 0.0, 0.3], rtol=single)
+        np.testing.assert_allclose(capsule[:3, 1], [1.0, 0.0, 0.0], atol=single)  # y onto its axis
+        np.testing.assert_allclose(
+            moves[root + "obstacle_3/end_a"][:3, 3], [0.0, 0.1, 0.0], atol=single
+        )
 
 
 def test_the_live_viewer_of_a_run_shows_its_obstacles(tmp_path, capsys, monkeypatch):

@@ -230,7 +230,7 @@ def test_a_pose_task_shows_the_tool_and_desired_frames(tmp_path):
     with Viewer(robot) as viewer:
         assert viewer.pose
         for k in (0, 400, log.t.size - 1):  # the desired pose from the log is the trajectory's
-            pose = viewer._logged_pose(log, k)
+            pose = viewer.logged_pose(log, k)
             np.testing.assert_allclose(pose[:3, 3], desired.position[k, :3], atol=1e-12)
             np.testing.assert_allclose(pose[:3, :3], pin.exp3(desired.position[k, 3:]), atol=1e-9)
         viewer.show_desired_path(prepared.trajectory, prepared.q0, 1.0)

@@ -12,7 +12,12 @@ from pathlib import Path
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.stop_signals import exit_status, received, signal_name
 from nnac.checks import one_line, shown
-from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
+from nnac.exceptions import (
+    ConfigurationError,
+    SimulationDivergedError,
+    ViewerError,
+    ViewerStoppedError,
+)
 from nnac.model.obstacles import obstacles_from_texts
 from nnac.output.results import Outputs, ResultsFolder, add_figure, write_results
 from nnac.setup.overrides import apply_overrides
@@ -64,6 +69,17 @@ def _open_viewer(robot, args, outputs: Outputs):
         return None
     print(f"nnac: viewer at {viewer.url}")
     return viewer
+
+
+def _export_page(robot, log, args, outputs: Outputs, missing=(OSError,)) -> None:
+    """Write the --export-html page with no server (into ``outputs``: the page, or why not, for
+    the errors ``missing`` names; others, such as a replayed log that is not the robot's, raise)."""
+    from nnac.viewer.page import export_page
+
+    try:
+        outputs.written.append(export_page(robot, log, args.export_html))
+    except missing as error:  # a folder in the way, a full disk
+        outputs.miss("--export-html", args.export_html, error)
 
 
 def _finish_viewer(viewer, log, args, outputs: Outputs) -> None:
@@ -129,7 +145,7 @@ def _strategies(args: argparse.Namespace, scenario: Scenario) -> list[str]:
 def _run_one(prepared, args, folder: Path, figures: bool):
     outputs = Outputs()
     viewer = None
-    if args.viewer or args.export_html:
+    if args.viewer:  # a page (--export-html) needs no server
         viewer = _open_viewer(prepared.robot, args, outputs)
     try:
         observer = None
@@ -144,6 +160,8 @@ def _run_one(prepared, args, folder: Path, figures: bool):
         outputs.missing += missing
         if viewer is not None:
             _finish_viewer(viewer, log, args, outputs)
+        elif args.export_html:
+            _export_page(prepared.robot, log, args, outputs, missing=(ViewerError, OSError))
     finally:
         if viewer is not None:
             viewer.close()
@@ -255,10 +273,13 @@ def command_replay(args: argparse.Namespace) -> int:
     # the user's robot takes its own tool and axes; the viewer checks that the joints match
     robot = Robot.load(args.robot) if args.robot else Robot.load(*_logged_robot(meta))
     outputs = Outputs()
-    with Viewer(robot, port=args.port, host=args.host) as viewer:
-        print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
-        viewer.play(log, args.speed)
-        _finish_viewer(viewer, log, args, outputs)
+    if args.export_html and not args.keep_open:  # the page alone: no server, no real-time replay
+        _export_page(robot, log, args, outputs)
+    else:
+        with Viewer(robot, port=args.port, host=args.host) as viewer:
+            print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
+            viewer.play(log, args.speed)
+            _finish_viewer(viewer, log, args, outputs)
     for path in outputs.written:
         print(f"nnac: wrote {path}")
     if outputs.missing:

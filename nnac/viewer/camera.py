@@ -1,5 +1,13 @@
 """Where the Meshcat viewer looks, and against what: the camera aimed at the arm's start posture, on
-a light background."""
+a light background.
+
+Meshcat's orbit controls always look at the world's origin (three.js's ``lookAt`` of their target,
+which stays at (0, 0, 0)), whatever the camera node's transform. Moving the camera alone therefore
+left the arm's base at the picture's centre and a tall arm half out of it (a screenshot of the
+Panda showed little but its base). So the scene is moved instead: everything nnac draws, the grid
+and the axes are shifted by −(the arm's middle), which puts that middle at the origin the camera
+looks at, and the camera sits at an offset from it.
+"""
 
 from __future__ import annotations
 
@@ -16,9 +24,10 @@ def joint_points(robot, q: np.ndarray) -> np.ndarray:
     return np.array(points)
 
 
-def aim_camera(meshcat, robot) -> None:
-    """Set the background and look at ``robot``'s start posture: from −y for a planar x–z task,
-    obliquely otherwise (``meshcat``: a :class:`meshcat.Visualizer`)."""
+def aim_camera(meshcat, robot, root: str = "nnac") -> None:
+    """Set the background and look at the middle of ``robot``'s start posture: from −y for a planar
+    x–z task, obliquely otherwise (``meshcat``: a :class:`meshcat.Visualizer`; ``root``: the node
+    the arm and its drawings hang under, shifted with the grid and the axes)."""
     meshcat["/Background"].set_property("top_color", [1.0, 1.0, 1.0])
     meshcat["/Background"].set_property("bottom_color", [0.85, 0.88, 0.92])
     points = joint_points(robot, robot.start_posture)
@@ -28,9 +37,11 @@ def aim_camera(meshcat, robot) -> None:
         offset = np.array([0.0, -1.9, 0.15]) * size
     else:
         offset = np.array([1.1, -1.3, 0.6]) * size
-    transform = np.eye(4)
-    transform[:3, 3] = target  # the orbit controls turn about the camera node's origin
-    meshcat["/Cameras/default"].set_transform(transform)
+    shift = np.eye(4)
+    shift[:3, 3] = -target
+    for node in (root, "/Grid", "/Axes"):
+        meshcat[node].set_transform(shift)
+    meshcat["/Cameras/default"].set_transform(np.eye(4))
     # the camera's own position lives in three.js's y-up frame: (x, z, −y)
     meshcat["/Cameras/default/rotated/<object>"].set_property(
         "position", [float(offset[0]), float(offset[2]), float(-offset[1])]

@@ -62,7 +62,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-async def _capture(ws_url: str, url: str, min_meshes: int, timeout: float, settle: float) -> bytes:
+#: Resolves once the page has drawn two more frames (what a script just changed is on screen).
+TWO_FRAMES = (
+    "new Promise(done => requestAnimationFrame(() => requestAnimationFrame(() => done(1))))"
+)
+
+
+async def _capture(ws_url: str, url: str, min_meshes: int, timeout: float, settle: float,
+                   then: str | None) -> bytes:  # fmt: skip
     from tornado.websocket import websocket_connect
 
     connection = await websocket_connect(ws_url, max_message_size=256 * 1024 * 1024)
@@ -95,13 +102,18 @@ async def _capture(ws_url: str, url: str, min_meshes: int, timeout: float, settl
                 f"{url}: {count} meshes after {timeout:g} s, expected {min_meshes}"
             )
         await asyncio.sleep(0.2)
+    if then is not None:
+        result = await call("Runtime.evaluate", expression=then, awaitPromise=True)
+        if "exceptionDetails" in result:
+            raise ScreenshotError(f"{url}: {then!r} failed: {result['exceptionDetails']}")
+        await call("Runtime.evaluate", expression=TWO_FRAMES, awaitPromise=True)
     shot = await call("Page.captureScreenshot", format="png")
     connection.close()
     return base64.b64decode(shot["data"])
 
 
 def screenshot(url: str, path: Path, min_meshes: int = 1, timeout: float = 90.0, settle: float = 1.5,
-               size: tuple[int, int] = (800, 600)) -> Path:  # fmt: skip
+               size: tuple[int, int] = (800, 600), then: str | None = None) -> Path:  # fmt: skip
     """Load ``url`` in headless Chromium, wait for at least ``min_meshes`` meshes, save a PNG.
 
     Args:
@@ -110,6 +122,8 @@ def screenshot(url: str, path: Path, min_meshes: int = 1, timeout: float = 90.0,
         min_meshes: Wait until the scene holds this many meshes and lines, and has settled.
         timeout: Give up after this long [s].  settle: how long the count must hold still [s].
         size: Window size in pixels.
+        then: JavaScript to run once the scene has settled, before the capture (its promise
+            awaited), e.g. :func:`at_time` to show an exported page's animation at one instant.
 
     Raises:
         ScreenshotError: no Chromium, or the scene did not appear in time.
@@ -139,7 +153,7 @@ def screenshot(url: str, path: Path, min_meshes: int = 1, timeout: float = 90.0,
                 raise ScreenshotError("Chromium's DevTools endpoint did not come up")
             time.sleep(0.2)
         png = asyncio.run(
-            _capture(pages[0]["webSocketDebuggerUrl"], url, min_meshes, timeout, settle)
+            _capture(pages[0]["webSocketDebuggerUrl"], url, min_meshes, timeout, settle, then)
         )
     finally:
         process.terminate()
@@ -150,6 +164,12 @@ def screenshot(url: str, path: Path, min_meshes: int = 1, timeout: float = 90.0,
         shutil.rmtree(profile, ignore_errors=True)
     path.write_bytes(png)
     return path
+
+
+def at_time(seconds: float) -> str:
+    """JavaScript that stops a Meshcat page's animation at ``seconds`` [s] of simulated time (for
+    :func:`screenshot`'s ``then``)."""
+    return f"viewer.animator.pause(); viewer.animator.seek({float(seconds)!r}); 1"
 
 
 def read_png(path: Path) -> np.ndarray:
