@@ -42,6 +42,7 @@ from nnac.tasks.criteria import (
     RedundancyCriterion,
     RestPosture,
 )
+from nnac.viewer.notebook import show
 
 __version__ = "0.1.0"
 
@@ -82,5 +83,6 @@ __all__ = [
     "ViewerStoppedError",
     "WeightsMismatchError",
     "scenario_for",
+    "show",
     "simulate",
 ]

@@ -11,7 +11,7 @@ from pathlib import Path
 
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.stop_signals import exit_status, received, signal_name
-from nnac.checks import one_line, shown
+from nnac.checks import one_line
 from nnac.exceptions import (
     ConfigurationError,
     SimulationDivergedError,
@@ -25,6 +25,7 @@ from nnac.setup.presets import scenario_for
 from nnac.setup.scenario import Scenario, default_scenario
 from nnac.setup.scenario_file import load_scenario
 from nnac.sim.log import SimulationLog
+from nnac.viewer.logged_robot import logged_robot
 
 #: The exit status of a run that ended but was not healthy (:mod:`nnac.sim.verdict`).
 DEGRADED_EXIT = 3
@@ -271,7 +272,7 @@ def command_replay(args: argparse.Namespace) -> int:
     log = SimulationLog.load(args.log)
     meta = log.metadata
     # the user's robot takes its own tool and axes; the viewer checks that the joints match
-    robot = Robot.load(args.robot) if args.robot else Robot.load(*_logged_robot(meta))
+    robot = Robot.load(args.robot) if args.robot else Robot.load(*logged_robot(meta))
     outputs = Outputs()
     if args.export_html and not args.keep_open:  # the page alone: no server, no real-time replay
         _export_page(robot, log, args, outputs)
@@ -286,35 +287,6 @@ def command_replay(args: argparse.Namespace) -> int:
         print(f"nnac: error: {one_line('; '.join(outputs.missing))}", file=sys.stderr)
         return OUTPUT_EXIT
     return 0
-
-
-def _logged_robot(meta: dict) -> tuple:
-    """(name, tool, axes, locked joints) of the robot a log's metadata names, each checked.
-
-    Raises:
-        ConfigurationError: a log that does not say its robot, or says it in the wrong types.
-    """
-    scenario = meta.get("scenario", {})
-    scenario = scenario if isinstance(scenario, dict) else {}
-    name = scenario.get("robot") or meta.get("urdf")
-    tool, axes, locked = meta.get("tool_frame"), meta.get("axes"), scenario.get("locked_joints")
-    if not name:
-        raise ConfigurationError("--robot", "the log does not say its robot; name it with --robot")
-    texts = {"robot": name, "tool_frame": tool, "axes": axes}
-    for key, value in texts.items():
-        if value is not None and not isinstance(value, str):
-            raise ConfigurationError(
-                "--robot",
-                f"the log's {key} is {shown(value)}, not a name: name the robot with --robot",
-            )
-    if locked is not None and not (
-        isinstance(locked, dict)
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in locked.values())
-    ):
-        raise ConfigurationError(
-            "--robot", f"the log's locked joints {shown(locked)} are not joint = value"
-        )
-    return name, tool, axes, locked
 
 
 def command_compare(args: argparse.Namespace) -> int:

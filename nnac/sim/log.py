@@ -19,6 +19,10 @@ from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
 from nnac.exceptions import NnacError
 from nnac.sim.log_checks import log_problem
 
+#: How a notebook shows a log: [a function of the log that returns HTML], or empty (the plain
+#: repr). The viewer, a layer above, fills it (:mod:`nnac.viewer.notebook`): a log cannot import it.
+HTML_VIEWS: list = []
+
 
 @dataclass
 class SimulationLog:
@@ -71,6 +75,10 @@ class SimulationLog:
     def __post_init__(self):
         if self.omega is None and "criterion" in self.task_values:
             self.omega = self.task_values["criterion"]
+
+    def _repr_html_(self) -> str | None:
+        """The run in a notebook: the animated arm, its figures and summary (:func:`nnac.show`)."""
+        return HTML_VIEWS[0](self) if HTML_VIEWS else None
 
     def attach_criterion(self, criterion) -> None:
         """Evaluate ``criterion`` (a :class:`~nnac.tasks.criteria.RedundancyCriterion`) along the run as Ω.
