@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from nnac.checks import shown
 from nnac.exceptions import ConfigurationError, NnacError
 from nnac.model.robot import Robot
 from nnac.sim import log as log_module
@@ -80,7 +81,9 @@ def show(
             "run", f"must be a run's log (SimulationLog), got {type(run).__name__}"
         )
     if isinstance(height, bool) or not isinstance(height, int) or not 100 <= height <= 4000:
-        raise ConfigurationError("height", f"must be a whole number of pixels, 100–4000: {height!r}")
+        raise ConfigurationError(
+            "height", f"must be a whole number of pixels, 100–4000, got {shown(height)}"
+        )
     robot = robot_of_log(run) if robot is None else robot
     page = run_page(robot, run)
     parts = [_scene(page, height)]
