@@ -157,3 +157,23 @@ def test_the_page_shows_the_arm_moving_and_in_the_middle(name, tmp_path):
         assert abs((rows.min() + rows.max()) / 2 - height / 2) < 0.12 * height
         assert abs((cols.min() + cols.max()) / 2 - width / 2) < 0.12 * width
         assert rows.min() > 0 and rows.max() < height - 1, "the arm runs off the picture"
+
+
+def test_replay_and_run_export_a_page_without_starting_a_server(tmp_path, monkeypatch, capsys):
+    from nnac.app.cli import main
+    from nnac.viewer import meshcat_process
+
+    def no_server(*args, **kwargs):
+        raise AssertionError("a Meshcat server was started for a page")
+
+    monkeypatch.setattr(meshcat_process.MeshcatServer, "__init__", no_server)
+    out = tmp_path / "out"
+    code = main(["run", "--duration", "0.5", "--no-figures", "--quiet", "--out", str(out),
+                 "--export-html", str(tmp_path / "run.html")])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    # a replay that played the run first would need the server
+    code = main(["replay", str(out / "log.npz"), "--export-html", str(tmp_path / "replay.html")])
+    assert code == 0, capsys.readouterr().err
+    for name in ("run.html", "replay.html"):
+        commands = page_commands((tmp_path / name).read_text(encoding="utf-8"))
+        assert commands[-1]["type"] == "set_animation"
