@@ -141,7 +141,7 @@ class RecordedWindow:
 
         script = Path(os.path.dirname(meshcat.__file__), "viewer", "dist", "main.min.js")
         stream = b"".join(struct.pack("<I", len(c)) + c for c in self.commands())
-        packed = base64.b64encode(gzip.compress(stream, compresslevel=9, mtime=0)).decode("ascii")
+        packed = base64.b64encode(gzip.compress(stream, compresslevel=6, mtime=0)).decode("ascii")
         return _PAGE.format(title=html.escape(title), commands=packed,
                             viewer_script=script.read_text(encoding="utf-8"))  # fmt: skip
 
@@ -175,6 +175,15 @@ def recorded_scene(robot: Robot) -> tuple[ArmScene, RecordedWindow]:
     return ArmScene(robot, meshcat.Visualizer(window=window), compact=True), window
 
 
+def _key(at, placement: pin.SE3) -> None:
+    """One animation key of a node at ``placement`` (meshcat's ``set_transform`` of a frame, with
+    Pinocchio's quaternion, x y z w as three.js orders it, at a tenth of the cost)."""
+    at.set_property("position", "vector3", placement.translation.tolist())
+    at.set_property(
+        "quaternion", "quaternion", pin.Quaternion(placement.rotation).coeffs().tolist()
+    )
+
+
 def animate(scene: ArmScene, log: SimulationLog) -> None:
     """Draw ``log`` into ``scene`` as a page shows it: the desired path, the obstacles, the whole
     tool trace, the arm at the first row, and an animation of the joints (and a pose task's frames)
@@ -196,11 +205,11 @@ def animate(scene: ArmScene, log: SimulationLog) -> None:
         pin.forwardKinematics(robot.model, data, log.q[k])
         with animation.at_frame(scene.meshcat, frame) as at:
             for joint in scene.joints:
-                at[f"{ROOT}/robot/joint{joint}"].set_transform(data.oMi[joint].homogeneous)
+                _key(at[f"{ROOT}/robot/joint{joint}"], data.oMi[joint])
             if scene.pose:
                 tool = pin.updateFramePlacement(robot.model, data, robot.tool_frame_id)
-                at[f"{ROOT}/frames/tool"].set_transform(tool.homogeneous)
-                at[f"{ROOT}/frames/desired"].set_transform(scene.logged_pose(log, k))
+                _key(at[f"{ROOT}/frames/tool"], tool)
+                _key(at[f"{ROOT}/frames/desired"], pin.SE3(scene.logged_pose(log, k)))
     scene.meshcat.set_animation(animation, play=True, repetitions=1000)
 
 
