@@ -124,3 +124,16 @@ def test_the_live_viewers_cell_is_an_iframe_of_its_server():
     with Viewer(load_robot("planar3r")) as viewer:
         cell = viewer.jupyter_cell(height=300)._repr_html_()
         assert f'src="{viewer.url}"' in cell and "height: 300px" in cell
+
+
+def test_the_readmes_notebook_example_runs_as_printed():
+    from test_readme import python_blocks
+
+    (block,) = [b for b in python_blocks() if "nnac.show(log)" in b]
+    *lines, last = block.strip().splitlines()
+    namespace: dict = {}
+    exec("\n".join(lines), namespace)
+    view = eval(last.split("#")[0], namespace)  # the cell's last expression, as a notebook shows it
+    (srcdoc,) = SRCDOC.findall(view._repr_html_())
+    assert page_commands(html.unescape(srcdoc))[-1]["type"] == "set_animation"
+    assert namespace["log"].h is not None  # strategy 2, as the README says

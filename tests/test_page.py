@@ -177,3 +177,56 @@ def test_replay_and_run_export_a_page_without_starting_a_server(tmp_path, monkey
     for name in ("run.html", "replay.html"):
         commands = page_commands((tmp_path / name).read_text(encoding="utf-8"))
         assert commands[-1]["type"] == "set_animation"
+
+
+def doc_block(language: str, needle: str) -> str:
+    """The ```language block of docs/viewer.md that holds ``needle``."""
+    text = (Path(__file__).resolve().parent.parent / "docs" / "viewer.md").read_text(
+        encoding="utf-8"
+    )
+    (block,) = [b for b in re.findall(rf"```{language}\n(.*?)```", text, flags=re.S) if needle in b]
+    return block
+
+
+def bare_page(robot, log, path: Path) -> Path:
+    """The page of ``log`` with the arm left out (what a screenshot with no arm shows)."""
+    from nnac.viewer.page import animate, recorded_scene
+
+    scene, window = recorded_scene(robot)
+    animate(scene, log)
+    scene.meshcat["nnac/robot"].delete()
+    path.write_text(window.page("bare"), encoding="utf-8")
+    return path
+
+
+@needs_chromium
+def test_the_docs_screenshot_recipes_work_as_printed(tmp_path, monkeypatch):
+    import shlex
+    import subprocess
+    import sys
+
+    robot = load_robot("planar3r")
+    log = swinging_log(robot, duration=3.0)
+    log.metadata["scenario"] = {"robot": "planar3r"}  # what a replay loads the arm from
+    log.save(tmp_path / "results" / "log")
+    shell = doc_block("bash", "chromium --headless").replace("results/…/log.npz", "results/log.npz")
+    ours = shlex.join(
+        [sys.executable, "-c", "import sys; from nnac.app.cli import main; sys.exit(main())"]
+    )
+    commands = [line.replace("nnac ", ours + " ", 1) if line.startswith("nnac ") else line
+                for line in shell.replace("\\\n", " ").splitlines() if line.strip()]  # fmt: skip
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parent.parent)}
+    for command in commands:
+        subprocess.run(command, shell=True, cwd=tmp_path, env=env, check=True, timeout=300,
+                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    bare_page(robot, log, tmp_path / "bare.html")
+    bare_command = commands[-1].replace("run.png", "bare.png").replace("run.html", "bare.html")
+    subprocess.run(bare_command, shell=True, cwd=tmp_path, check=True, timeout=300,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
+    shot, bare = read_png(tmp_path / "run.png"), read_png(tmp_path / "bare.png")
+    assert changed(shot, bare).sum() > 500, "the shell recipe's picture has no arm"
+    monkeypatch.chdir(tmp_path)  # the Python recipe, in the same folder
+    exec(doc_block("python", "at_time(2.5)"), {})
+    # min_meshes=1: a page applies its whole scene at once, once inflated
+    bare = read_png(screenshot((tmp_path / "bare.html").as_uri(), tmp_path / "bare2.png"))
+    assert changed(read_png(tmp_path / "run.png"), bare).sum() > 500
