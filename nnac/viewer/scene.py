@@ -71,7 +71,7 @@ class ArmScene:
             from its file (a page's choice: a COLLADA file's own colours are lost).
 
     Raises:
-        ViewerError: if the URDF's visuals cannot be loaded.
+        ViewerError: if the URDF's visuals cannot be loaded (or, live, sent), in one line.
     """
 
     def __init__(self, robot: Robot, meshcat, compact: bool = False):
@@ -79,7 +79,12 @@ class ArmScene:
 
         self.robot = robot
         self.meshcat = meshcat
-        self._load(MeshcatVisualizer, compact)
+        try:
+            self._load(MeshcatVisualizer, compact)
+        except ViewerError:
+            raise
+        except Exception as error:  # a URDF's visuals refused; Pinocchio, coal, meshcat, zmq
+            raise ViewerError(f"cannot load {robot.name} into Meshcat: {error}") from None
         self._data = robot.model.createData()
         self._trace: list[np.ndarray] = []
         self._bars: set[str] = set()
