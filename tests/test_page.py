@@ -230,3 +230,15 @@ def test_the_docs_screenshot_recipes_work_as_printed(tmp_path, monkeypatch):
     # min_meshes=1: a page applies its whole scene at once, once inflated
     bare = read_png(screenshot((tmp_path / "bare.html").as_uri(), tmp_path / "bare2.png"))
     assert changed(read_png(tmp_path / "run.png"), bare).sum() > 500
+
+
+def test_a_live_run_still_exports_its_page(tmp_path, capsys):
+    from nnac.app.cli import main
+
+    page = tmp_path / "run.html"
+    code = main(["run", "--viewer", "--speed", "inf", "--duration", "0.3", "--no-figures",
+                 "--quiet", "--out", str(tmp_path / "out"), "--export-html", str(page)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    commands = page_commands(page.read_text(encoding="utf-8"))
+    keys = commands[-1]["animations"][0]["clip"]["tracks"][0]["keys"]
+    assert len(keys) == len(range(0, 301, 33))  # rows 0, 33, …, 297 of the 0.3 s at 1 kHz

@@ -32,9 +32,6 @@ from nnac.model.robot import Robot
 from nnac.sim.log import SimulationLog
 from nnac.viewer.scene import ROOT, ArmScene
 
-#: The attribute the page sets on ``<body>`` (``data-nnac-scene="ready"``) once its scene is drawn.
-READY = "document.body.dataset.nnacScene === 'ready'"
-
 _PAGE = """<!DOCTYPE html>
 <html>
 <head><meta charset="utf-8"><title>{title}</title>
