@@ -22,6 +22,10 @@ from pathlib import Path
 
 from environment import environment_line
 
+from nnac.model.reach import reach
+from nnac.model.robot import Robot
+from nnac.viewer.compact_mesh import CELL_SHARE, bvh_arrays, compact_mesh
+
 ROOT = Path(__file__).resolve().parent.parent
 #: This checkout's command line, whatever `nnac` the PATH holds.
 THIS = [sys.executable, "-c", "import sys; from nnac.app.cli import main; sys.exit(main())"]
@@ -32,6 +36,19 @@ def timed(command: list[str], env: dict) -> float:
     start = time.perf_counter()
     subprocess.run(command, env=env, check=True, stdout=subprocess.DEVNULL)
     return time.perf_counter() - start
+
+
+def mesh_vertices(name: str) -> tuple[int, int]:
+    """The vertices of the arm's URDF meshes, and of the page's compacted meshes."""
+    robot = Robot.load(name)
+    cell = CELL_SHARE * reach(robot)[1]
+    before = after = 0
+    for item in robot.visual_geometry().geometryObjects:
+        if hasattr(item.geometry, "num_tris") and item.geometry.num_tris:
+            vertices, faces = bvh_arrays(item.geometry)
+            before += len(vertices)
+            after += len(compact_mesh(vertices, faces, cell)[0])
+    return before, after
 
 
 def main() -> None:
@@ -54,6 +71,9 @@ def main() -> None:
             size = page.stat().st_size
             print(f"{robot}, 20 s run: this checkout {statistics.median(new):.2f} s wall "
                   f"(median of {args.repeats}), page {size / 1e6:.2f} MB", flush=True)  # fmt: skip
+            before, after = mesh_vertices(robot)
+            if before:
+                print(f"  meshes: {before} vertices, {after} in the page", flush=True)
             if not args.old:
                 continue
             for speed in ([], ["--speed", "inf"]):

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-#: The grid's cell as a share of the arm's reach: 1/200, 5 mm on the Panda's 1 m (0.5 % of the
+#: The grid's cell as a share of the arm's reach: 1/200, 5.4 mm on the Panda's 1.09 m (0.5 % of the
 #: picture's width when the arm fills it).
 CELL_SHARE = 1.0 / 200.0
 
