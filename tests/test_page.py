@@ -242,3 +242,25 @@ def test_a_live_run_still_exports_its_page(tmp_path, capsys):
     commands = page_commands(page.read_text(encoding="utf-8"))
     keys = commands[-1]["animations"][0]["clip"]["tracks"][0]["keys"]
     assert len(keys) == len(range(0, 301, 33))  # rows 0, 33, …, 297 of the 0.3 s at 1 kHz
+
+
+def test_a_strategy_2_page_animates_its_bars():
+    robot = load_robot("panda")
+    log = swinging_log(robot, duration=2.0)
+    h = np.sin(log.t)[:, None] * [0.01, 0.02, 0.0, 0.03]  # made-up h (N, 4) and Ω (N,)
+    log.task_values = {"h": h, "criterion": 0.5 + 0.4 * np.cos(log.t)}
+    log.omega = log.task_values["criterion"]
+    commands = page_commands(run_page(robot, log))
+    clips = {a["path"]: a["clip"] for a in commands[-1]["animations"]}
+    for name, expected in (("h", 20.0 * np.linalg.norm(h, axis=1)), ("omega", log.omega)):
+        tracks = {t["name"]: t["keys"] for t in clips[f"/meshcat/nnac/indicators/{name}"]["tracks"]}
+        for key in tracks[".scale"][::7]:
+            row = int(
+                np.argmin(
+                    np.abs(log.t - key["time"] / clips[f"/meshcat/nnac/indicators/{name}"]["fps"])
+                )
+            )
+            height = min(max(expected[row], 1e-3), 2.0)  # a bar stays within 1 mm – 2 m
+            assert key["value"][2] == pytest.approx(height, rel=1e-6)
+        assert all(k["value"][2] == pytest.approx(2 * p["value"][2], rel=1e-6)
+                   for k, p in zip(tracks[".scale"], tracks[".position"]))  # fmt: skip

@@ -1,7 +1,7 @@
 """Meshes made small enough to embed in a page: vertex clustering on a grid.
 
 A visual mesh of a real arm is far finer than a page needs (the Panda's eleven COLLADA files hold
-69 000 vertices and 15 MB of text). :func:`compact_mesh` snaps every vertex to a cubic grid of side
+69 731 vertices in 10.5 MB of text). :func:`compact_mesh` snaps every vertex to a cubic grid of side
 ``cell``, merges the vertices that fall in one cell into their mean, and drops the triangles that
 collapse; what is left is the same surface to within about one cell, as float32 vertices and
 uint32 faces (the arrays meshcat packs as typed arrays). The arm's reach sets the cell

@@ -4,8 +4,9 @@
 RecordedWindow())``) and keeps the scene tree the server would keep, so the arm is drawn by the same
 :class:`~nnac.viewer.scene.ArmScene` code as the live viewer, with no process, socket or port.
 :func:`run_page` draws the arm with compacted meshes, the desired path, the whole tool trace and the
-obstacles, and animates the joints (and a pose task's frames) at :data:`~nnac.viewer.scene.FRAME_RATE`
-frames per simulated second, rather than at every control step or by replaying in real time.
+obstacles, and animates the joints, the bars and a pose task's frames at about
+:data:`~nnac.viewer.scene.FRAME_RATE` frames per simulated second, rather than at every control step
+or by replaying in real time.
 
 The page holds meshcat's viewer script (about 0.85 MB, the fixed part) and the scene's commands,
 msgpack-encoded with single-precision floats, gzipped and base64-encoded: the browser inflates
@@ -24,13 +25,14 @@ import re
 import struct
 from pathlib import Path
 
+import numpy as np
 import pinocchio as pin
 
 from nnac.atomic import AtomicFile
 from nnac.checks import checked_path
 from nnac.model.robot import Robot
 from nnac.sim.log import SimulationLog
-from nnac.viewer.scene import ROOT, ArmScene
+from nnac.viewer.scene import ROOT, ArmScene, bar_heights, bar_transform, orientation_bar
 
 _PAGE = """<!DOCTYPE html>
 <html>
@@ -183,8 +185,9 @@ def _key(at, placement: pin.SE3) -> None:
 
 def animate(scene: ArmScene, log: SimulationLog) -> None:
     """Draw ``log`` into ``scene`` as a page shows it: the desired path, the obstacles, the whole
-    tool trace, the arm at the first row, and an animation of the joints (and a pose task's frames)
-    at :data:`FRAME_RATE` frames per simulated second that loops.
+    tool trace, the arm at the first row, and an animation that loops, at about
+    :data:`~nnac.viewer.scene.FRAME_RATE` frames per simulated second, of the joints, the Ω and h
+    bars (strategy 2), and a pose task's frames and orientation error bar.
 
     Raises:
         ViewerError: a log of another robot, or with unusable obstacles.
@@ -193,8 +196,11 @@ def animate(scene: ArmScene, log: SimulationLog) -> None:
 
     rows = scene.start_replay(log)
     robot = scene.robot
+    h, criterion = log.h, log.task_values.get("criterion")
     scene.draw_line("trace/0", [robot.tool_position(q) for q in log.q[rows]], 0x1F77B4)
-    scene.show(log.q[0])  # the still picture until the animation runs
+    # the still picture until the animation runs; it draws the bars the animation moves
+    scene.show(log.q[0], None if h is None else h[0],
+               None if criterion is None else criterion[0], scene.logged_pose(log, 0))  # fmt: skip
     seconds_per_frame = float(log.t[rows[1]] - log.t[rows[0]]) if rows.size > 1 else 1.0
     animation = meshcat.animation.Animation(default_framerate=1.0 / seconds_per_frame)
     data = robot.model.createData()
@@ -203,10 +209,18 @@ def animate(scene: ArmScene, log: SimulationLog) -> None:
         with animation.at_frame(scene.meshcat, frame) as at:
             for joint in scene.joints:
                 _key(at[f"{ROOT}/robot/joint{joint}"], data.oMi[joint])
+            heights = bar_heights(None if h is None else h[k],
+                                  None if criterion is None else criterion[k])  # fmt: skip
             if scene.pose:
                 tool = pin.updateFramePlacement(robot.model, data, robot.tool_frame_id)
+                desired = scene.logged_pose(log, k)
                 _key(at[f"{ROOT}/frames/tool"], tool)
-                _key(at[f"{ROOT}/frames/desired"], pin.SE3(scene.logged_pose(log, k)))
+                _key(at[f"{ROOT}/frames/desired"], pin.SE3(desired))
+                heights["orientation"] = orientation_bar(tool.rotation, desired)
+            for name, height in heights.items():
+                bar, node = bar_transform(name, height), at[f"{ROOT}/indicators/{name}"]
+                node.set_property("position", "vector3", bar[:3, 3].tolist())
+                node.set_property("scale", "vector3", np.diag(bar)[:3].tolist())
     scene.meshcat.set_animation(animation, play=True, repetitions=1000)
 
 

@@ -47,6 +47,36 @@ ROOT = "nnac"
 _ROOT = ROOT
 
 
+#: The bars beside the base: colour (0xRRGGBB) and x offset [m] of each (a unit box scaled in z).
+BARS = {"omega": (0xAAAAAA, -0.25), "h": (0xFF7F0E, -0.35), "orientation": (0xD62728, -0.45)}
+
+
+def bar_heights(h: np.ndarray | None, omega: float | None) -> dict[str, float]:
+    """The heights [m] of the Ω bar (Ω itself) and the h bar (20·|h|), for those given."""
+    heights = {}
+    if omega is not None:
+        heights["omega"] = float(omega)
+    if h is not None:
+        heights["h"] = float(np.linalg.norm(h)) * 20.0
+    return heights
+
+
+def orientation_bar(rotation: np.ndarray, desired: np.ndarray) -> float:
+    """The orientation error bar's height [m]: 5 cm per degree between the tool's ``rotation``
+    (3, 3) and the desired pose ``desired`` (4, 4)."""
+    angle = np.degrees(np.linalg.norm(pin.log3(rotation @ desired[:3, :3].T)))
+    return ERROR_BAR_PER_DEGREE * float(angle)
+
+
+def bar_transform(name: str, height: float) -> np.ndarray:
+    """The (4, 4) transform of bar ``name`` at ``height`` [m] (kept within 1 mm – 2 m): the unit
+    box scaled to that height, standing on the floor at its offset."""
+    height = max(min(height, 2.0), 1e-3)
+    transform = np.diag([1.0, 1.0, height, 1.0])
+    transform[:3, 3] = [BARS[name][1], 0.0, height / 2]
+    return transform
+
+
 def _scaled(transform: np.ndarray, scale: np.ndarray) -> np.ndarray:
     out = transform.copy()
     out[:3, :3] = out[:3, :3] * np.asarray(scale)[None, :]
@@ -221,18 +251,15 @@ class ArmScene:
             chunk = (count - 2) // TRACE_CHUNK  # chunks overlap by one point, so the line is whole
             start = chunk * TRACE_CHUNK
             self.draw_line(f"trace/{chunk}", np.array(self._trace[start:]), 0x1F77B4)
-        if omega is not None:
-            self._bar("omega", float(omega), 0xAAAAAA, offset=-0.25)
-        if h is not None:
-            self._bar("h", float(np.linalg.norm(h)) * 20.0, 0xFF7F0E, offset=-0.35)
+        for name, height in bar_heights(h, omega).items():
+            self._bar(name, height)
 
     def _show_frames(self, tool: pin.SE3, desired: np.ndarray | None) -> None:
         self.meshcat[f"{_ROOT}/frames/tool"].set_transform(tool.homogeneous)
         if desired is None:
             return
         self.meshcat[f"{_ROOT}/frames/desired"].set_transform(desired)
-        angle = np.degrees(np.linalg.norm(pin.log3(tool.rotation @ desired[:3, :3].T)))
-        self._bar("orientation", ERROR_BAR_PER_DEGREE * angle, 0xD62728, offset=-0.45)
+        self._bar("orientation", orientation_bar(tool.rotation, desired))
 
     def desired_pose(self, t: float) -> np.ndarray | None:
         """The desired tool pose at t [s] of the trajectory :meth:`show_desired_path` drew, as a
@@ -242,17 +269,15 @@ class ArmScene:
         target = self._pose_path.at(t).position
         return pin.SE3(pin.exp3(target[3:]), target[:3]).homogeneous
 
-    def _bar(self, name: str, height: float, colour: int, offset: float) -> None:
+    def _bar(self, name: str, height: float) -> None:
         import meshcat.geometry as mg
 
         node = self.meshcat[f"{_ROOT}/indicators/{name}"]
         if name not in self._bars:
+            colour = BARS[name][0]
             node.set_object(mg.Box([0.05, 0.05, 1.0]), mg.MeshPhongMaterial(color=colour))
             self._bars.add(name)
-        height = max(min(height, 2.0), 1e-3)
-        transform = np.diag([1.0, 1.0, height, 1.0])
-        transform[:3, 3] = [offset, 0.0, height / 2]
-        node.set_transform(transform)
+        node.set_transform(bar_transform(name, height))
 
     def check_log(self, log: SimulationLog) -> None:
         """Refuse a log of another robot (other joints).
