@@ -137,3 +137,14 @@ def test_the_readmes_notebook_example_runs_as_printed():
     (srcdoc,) = SRCDOC.findall(view._repr_html_())
     assert page_commands(html.unescape(srcdoc))[-1]["type"] == "set_animation"
     assert namespace["log"].h is not None  # strategy 2, as the README says
+
+
+def test_a_pose_run_from_disk_is_drawn_with_its_frames(tmp_path):
+    from nnac.setup.presets import scenario_for
+
+    log = replace(scenario_for("ur5"), task_kind="pose", duration=0.1).run()
+    log.save(tmp_path / "log")
+    view = SimulationLog.load(tmp_path / "log.npz")._repr_html_()
+    (srcdoc,) = SRCDOC.findall(view)
+    moved = {a["path"] for a in page_commands(html.unescape(srcdoc))[-1]["animations"]}
+    assert {"/meshcat/nnac/frames/tool", "/meshcat/nnac/frames/desired"} <= moved

@@ -2,7 +2,8 @@
 draws it on.
 
 A log's metadata keeps the scenario's robot (a catalog name or a URDF path), its tool frame, task
-axes and locked joints (:func:`logged_robot`); :func:`robot_of_log` loads that robot.
+axes, locked joints and whether the task is a pose (:func:`logged_robot`); :func:`robot_of_log` loads
+that robot.
 """
 
 from __future__ import annotations
@@ -14,7 +15,8 @@ from nnac.sim.log import SimulationLog
 
 
 def logged_robot(meta: dict, option: str = "--robot") -> tuple:
-    """(name, tool, axes, locked joints) of the robot a log's metadata names, each checked.
+    """(name, tool, axes, locked joints, orientation) of the robot a log's metadata names, each
+    checked: ``Robot.load``'s arguments (a pose task's log says ``orientation = "full"``).
 
     Args:
         meta: The log's metadata (``SimulationLog.metadata``).
@@ -28,6 +30,7 @@ def logged_robot(meta: dict, option: str = "--robot") -> tuple:
     scenario = scenario if isinstance(scenario, dict) else {}
     name = scenario.get("robot") or meta.get("urdf")
     tool, axes, locked = meta.get("tool_frame"), meta.get("axes"), scenario.get("locked_joints")
+    orientation = meta.get("orientation", "none")
     if not name:
         raise ConfigurationError(option, f"the log does not say its robot; name it with {option}")
     texts = {"robot": name, "tool_frame": tool, "axes": axes}
@@ -44,7 +47,11 @@ def logged_robot(meta: dict, option: str = "--robot") -> tuple:
         raise ConfigurationError(
             option, f"the log's locked joints {shown(locked)} are not joint = value"
         )
-    return name, tool, axes, locked
+    if orientation not in ("none", "full"):
+        raise ConfigurationError(
+            option, f"the log's orientation is {shown(orientation)}, not 'none' or 'full'"
+        )
+    return name, tool, axes, locked, orientation
 
 
 def robot_of_log(log: SimulationLog, option: str = "robot=") -> Robot:
