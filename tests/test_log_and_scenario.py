@@ -407,7 +407,7 @@ def test_log_rows_are_written_alike_compiled_or_not():
     """LogRecorder.record writes a row of arrays in one compiled call, and vectors of other types
     (a list, a strided view) through numpy: the rows are the same; a vector of the wrong
     size is refused, not written past."""
-    from nnac.sim.log import NOTHING, LogRecorder
+    from nnac.sim.log_recorder import NOTHING, LogRecorder
 
     rng = np.random.default_rng(3)
     fields = {"e": 2, "norm": None}

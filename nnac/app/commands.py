@@ -13,8 +13,13 @@ from nnac import _stages as stages
 from nnac.app.arguments import scenario_from_args, with_obstacles
 from nnac.app.run_summary import json_document, printed_summary, summary_table
 from nnac.app.stop_signals import exit_status, received, signal_name
-from nnac.checks import one_line, shown
-from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
+from nnac.checks import one_line
+from nnac.exceptions import (
+    ConfigurationError,
+    SimulationDivergedError,
+    ViewerError,
+    ViewerStoppedError,
+)
 from nnac.model.obstacles import obstacles_from_texts
 from nnac.output.results import Outputs, ResultsFolder, add_figure, write_results
 from nnac.setup.overrides import apply_overrides
@@ -23,6 +28,7 @@ from nnac.setup.row_wording import task_rows
 from nnac.setup.scenario import Scenario, default_scenario
 from nnac.setup.scenario_file import load_scenario
 from nnac.sim.log import SimulationLog, window_words
+from nnac.viewer.logged_robot import logged_robot
 
 #: The exit status of a run that ended but was not healthy (:mod:`nnac.sim.verdict`).
 DEGRADED_EXIT = 3
@@ -67,6 +73,17 @@ def _open_viewer(robot, args, outputs: Outputs):
         return None
     print(f"nnac: viewer at {viewer.url}")
     return viewer
+
+
+def _export_page(robot, log, args, outputs: Outputs, missing=(OSError,)) -> None:
+    """Write the --export-html page with no server (into ``outputs``: the page, or why not, for
+    the errors ``missing`` names; others, such as a replayed log that is not the robot's, raise)."""
+    from nnac.viewer.page import export_page
+
+    try:
+        outputs.written.append(export_page(robot, log, args.export_html))
+    except missing as error:  # a folder in the way, a full disk
+        outputs.miss("--export-html", args.export_html, error)
 
 
 def _finish_viewer(viewer, log, args, outputs: Outputs) -> None:
@@ -134,7 +151,7 @@ def _strategies(args: argparse.Namespace, scenario: Scenario) -> list[str]:
 def _run_one(prepared, args, folder: Path, figures: bool):
     outputs = Outputs()
     viewer = None
-    if args.viewer or args.export_html:
+    if args.viewer:  # a page (--export-html) needs no server
         viewer = _open_viewer(prepared.robot, args, outputs)
     try:
         observer = None
@@ -149,6 +166,8 @@ def _run_one(prepared, args, folder: Path, figures: bool):
         outputs.missing += missing
         if viewer is not None:
             _finish_viewer(viewer, log, args, outputs)
+        elif args.export_html:
+            _export_page(prepared.robot, log, args, outputs, missing=(ViewerError, OSError))
     finally:
         if viewer is not None:
             viewer.close()
@@ -276,47 +295,21 @@ def command_replay(args: argparse.Namespace) -> int:
     log = SimulationLog.load(args.log)
     meta = log.metadata
     # the user's robot takes its own tool and axes; the viewer checks that the joints match
-    robot = Robot.load(args.robot) if args.robot else Robot.load(*_logged_robot(meta))
+    robot = Robot.load(args.robot) if args.robot else Robot.load(*logged_robot(meta))
     outputs = Outputs()
-    with Viewer(robot, port=args.port, host=args.host) as viewer:
-        print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
-        viewer.play(log, args.speed)
-        _finish_viewer(viewer, log, args, outputs)
+    if args.export_html and not args.keep_open:  # the page alone: no server, no real-time replay
+        _export_page(robot, log, args, outputs)
+    else:
+        with Viewer(robot, port=args.port, host=args.host) as viewer:
+            print(f"nnac: replaying {args.log} ({log.t[-1]:.2f} s) at {viewer.url}")
+            viewer.play(log, args.speed)
+            _finish_viewer(viewer, log, args, outputs)
     for path in outputs.written:
         print(f"nnac: wrote {path}")
     if outputs.missing:
         print(f"nnac: error: {one_line('; '.join(outputs.missing))}", file=sys.stderr)
         return OUTPUT_EXIT
     return 0
-
-
-def _logged_robot(meta: dict) -> tuple:
-    """(name, tool, axes, locked joints) of the robot a log's metadata names, each checked.
-
-    Raises:
-        ConfigurationError: a log that does not say its robot, or says it in the wrong types.
-    """
-    scenario = meta.get("scenario", {})
-    scenario = scenario if isinstance(scenario, dict) else {}
-    name = scenario.get("robot") or meta.get("urdf")
-    tool, axes, locked = meta.get("tool_frame"), meta.get("axes"), scenario.get("locked_joints")
-    if not name:
-        raise ConfigurationError("--robot", "the log does not say its robot; name it with --robot")
-    texts = {"robot": name, "tool_frame": tool, "axes": axes}
-    for key, value in texts.items():
-        if value is not None and not isinstance(value, str):
-            raise ConfigurationError(
-                "--robot",
-                f"the log's {key} is {shown(value)}, not a name: name the robot with --robot",
-            )
-    if locked is not None and not (
-        isinstance(locked, dict)
-        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in locked.values())
-    ):
-        raise ConfigurationError(
-            "--robot", f"the log's locked joints {shown(locked)} are not joint = value"
-        )
-    return name, tool, axes, locked
 
 
 def command_compare(args: argparse.Namespace) -> int:

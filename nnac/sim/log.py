@@ -1,7 +1,7 @@
 """The record of a run: one row per control instant, its metrics, and its files (written atomically).
 
-:class:`LogRecorder` fills preallocated rows while a loop runs; :class:`SimulationLog` is what it
-hands back, with the metrics (RMS error, Ω), :meth:`SimulationLog.save` / :meth:`SimulationLog.load`
+:class:`~nnac.sim.log_recorder.LogRecorder` fills preallocated rows while a loop runs;
+:class:`SimulationLog` is what it hands back, with the metrics (RMS error, Ω), :meth:`SimulationLog.save` / :meth:`SimulationLog.load`
 and :func:`write_results` (the log, its summary and the figures in one folder).
 """
 
@@ -13,11 +13,14 @@ from pathlib import Path
 
 import numpy as np
 
-from nnac._fast import log_row
 from nnac.atomic import AtomicFile
 from nnac.checks import SHOWN_CHARS, checked_path, one_line, shown
 from nnac.exceptions import NnacError
 from nnac.sim.log_checks import log_problem
+
+#: How a notebook shows a log: [a function of the log that returns HTML], or empty (the plain
+#: repr). The viewer, a layer above, fills it (:mod:`nnac.viewer.notebook`): a log cannot import it.
+HTML_VIEWS: list = []
 
 
 @dataclass
@@ -71,6 +74,10 @@ class SimulationLog:
     def __post_init__(self):
         if self.omega is None and "criterion" in self.task_values:
             self.omega = self.task_values["criterion"]
+
+    def _repr_html_(self) -> str | None:
+        """The run in a notebook: the animated arm, its figures and summary (:func:`nnac.show`)."""
+        return HTML_VIEWS[0](self) if HTML_VIEWS else None
 
     def attach_criterion(self, criterion) -> None:
         """Evaluate ``criterion`` (a :class:`~nnac.tasks.criteria.RedundancyCriterion`) along the run as Ω.
@@ -290,92 +297,6 @@ class SimulationLog:
 def _stem(path: str | Path) -> Path:
     base = checked_path(path, "log path")
     return base.with_suffix("") if base.suffix in (".npz", ".json") else base
-
-
-#: The per-step vector of a task or controller that logs nothing.
-NOTHING = np.zeros(0)
-
-
-class LogRecorder:
-    """Preallocated rows for a run of ``steps`` control periods (``steps + 1`` rows).
-
-    Args:
-        steps: Control periods in the run.
-        n: Joints.  tool: tool rows of the task (the log's x).
-        diagnostic_fields, task_fields: What the controller's and the task's per-step vectors hold
-            (name → size, None for a scalar).
-    """
-
-    def __init__(self, steps: int, n: int, tool: int, diagnostic_fields: dict, task_fields: dict):
-        rows = steps + 1
-        self.diagnostic_fields, self.task_fields = diagnostic_fields, task_fields
-        self.q, self.qd = np.empty((rows, n)), np.empty((rows, n))
-        self.x, self.xd = np.empty((rows, tool)), np.empty((rows, tool))
-        self.tau = np.empty((rows, n))
-        self.diagnostics = np.empty((rows, field_width(diagnostic_fields)))
-        self.task = np.empty((rows, field_width(task_fields)))
-        self.saturated = np.zeros(rows, dtype=bool)
-        self.stopped = np.zeros(rows, dtype=bool)
-        self.snapshot_t: list[float] = []
-        self.snapshot_state: list[np.ndarray] = []
-        self._write_row = log_row()
-
-    def record(self, k: int, q, qd, x, xd, tau, saturated: bool, task=NOTHING, diagnostics=NOTHING):
-        """Write row k: the joint state, the task's x and x_d (their tool rows), τ, whether τ was
-        clipped, the task's and the controller's per-step vectors (empty when they log none).
-
-        One compiled call when every vector is a contiguous float64 array, numpy otherwise.
-        """
-        self.saturated[k] = saturated
-        try:
-            if self._write_row(k, q, qd, x, xd, tau, task, diagnostics, self.q, self.qd, self.x,
-                               self.xd, self.tau, self.task, self.diagnostics):  # fmt: skip
-                return
-        except TypeError:  # a vector of another type or layout: numpy converts it
-            pass
-        tool = self.x.shape[1]
-        self.q[k], self.qd[k], self.tau[k] = q, qd, tau
-        self.x[k], self.xd[k] = x[:tool], xd[:tool]
-        self.task[k], self.diagnostics[k] = task, diagnostics
-
-    def task_values(self, k: int) -> dict[str, np.ndarray | float]:
-        """The task's quantities of row k by name (a scalar for a size-None field)."""
-        return {name: v[0] for name, v in unpack(self.task[k : k + 1], self.task_fields).items()}
-
-    def log(self, times: np.ndarray, rows: int, status: str, metadata: dict) -> SimulationLog:
-        """The first ``rows`` rows (only complete ones, at least 1) as a :class:`SimulationLog`."""
-        rows = max(rows, 1)
-        log = SimulationLog(
-            t=times[:rows], q=self.q[:rows], qd=self.qd[:rows], x=self.x[:rows], xd=self.xd[:rows],
-            tau=self.tau[:rows], saturated=self.saturated[:rows], stopped=self.stopped[:rows],
-            diagnostics=unpack(self.diagnostics[:rows], self.diagnostic_fields),
-            task_values=unpack(self.task[:rows], self.task_fields), metadata=metadata, status=status,
-        )  # fmt: skip
-        kept = [i for i, t in enumerate(self.snapshot_t) if t <= log.t[-1] + 1e-12]
-        if kept:
-            log.snapshots = {
-                "t": np.array(self.snapshot_t)[kept],
-                "state": np.array(self.snapshot_state)[kept],
-            }
-        return log
-
-
-def field_width(fields: dict[str, int | None]) -> int:
-    """The length of a flat vector packed as ``fields`` says."""
-    return sum(1 if size is None else size for size in fields.values())
-
-
-def unpack(block: np.ndarray, fields: dict[str, int | None]) -> dict[str, np.ndarray]:
-    """Split a (N, width) block into named arrays: (N, size), or (N,) for a scalar (size None)."""
-    out, offset = {}, 0
-    for name, size in fields.items():
-        if size is None:
-            out[name] = block[:, offset].copy()
-            offset += 1
-        else:
-            out[name] = block[:, offset : offset + size].copy()
-            offset += size
-    return out
 
 
 def window_words(duration: float, last: float = 5.0) -> str:

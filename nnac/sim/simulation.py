@@ -26,7 +26,8 @@ from nnac.exceptions import (
 from nnac.model.ground_truth import GroundTruth
 from nnac.model.manipulability import manipulability
 from nnac.model.reach import reach
-from nnac.sim.log import NOTHING, LogRecorder, SimulationLog, field_width
+from nnac.sim.log import SimulationLog
+from nnac.sim.log_recorder import NOTHING, LogRecorder, field_width
 from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
 from nnac.sim.sensors import Sensor
