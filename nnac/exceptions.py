@@ -369,6 +369,15 @@ class ViewerStoppedError(NnacError):
         )
 
 
+class PlantMismatchError(NnacError):
+    """MuJoCo's arm is not nnac's: ``joint``'s row of ``what`` is off by ``error`` (relative) at ``q``."""
+
+    def __init__(self, joint: str, what: str, error: float, tolerance: float, q):
+        self.joint, self.what, self.error, self.tolerance, self.q = joint, what, error, tolerance, q
+        super().__init__(f"MuJoCo's {what} disagree with Pinocchio's at joint {joint!r}: {error:.2g} of "
+                         f"its scale > {tolerance:g} (q = {np.round(q, 3).tolist()})")  # fmt: skip
+
+
 class NnacWarning(UserWarning):
     """A run that will go ahead, but probably not as the user hopes (gains near the loop's limit).
 

@@ -35,6 +35,17 @@ def with_obstacles(scenario: Scenario, texts) -> Scenario:
     return replace(scenario, obstacles=tuple(scenario.obstacles) + added)
 
 
+def plant_table(args: argparse.Namespace) -> dict:
+    """The ``[plant]`` entries that ``--plant``, ``--armature`` … give (empty: none given)."""
+    plant = _given((("engine", args.plant), ("armature", args.armature),
+                    ("joint_damping", args.joint_damping), ("joint_friction", args.joint_friction),
+                    ("mass_scale", args.mass_scale)))  # fmt: skip
+    plant = {k: v[0] if isinstance(v, list) and len(v) == 1 else v for k, v in plant.items()}
+    if args.contacts:
+        plant["contacts"] = True
+    return plant
+
+
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """The scenario that ``nnac run`` options describe (file first, then the options on top)."""
     if args.robot and args.urdf:
@@ -81,6 +92,6 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
                        ("limit_guard", args.limit_guard), ("kv", args.h_kv),
                        ("lam", args.h_lam)))  # fmt: skip
     table = {"robot": robot, "trajectory": trajectory, "strategy": strategy,
-             "simulation": simulation, "controller": controller}  # fmt: skip
+             "simulation": simulation, "controller": controller, "plant": plant_table(args)}  # fmt: skip
     scenario = with_obstacles(scenario, args.obstacle)
     return validated(apply_overrides(scenario, {k: v for k, v in table.items() if v}))

@@ -151,12 +151,15 @@ def _run_parser(commands) -> None:
     sim = run.add_argument_group("simulation")
     sim.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     sim.add_argument("--period", type=float, help="control period [s] (default 0.001)")
-    sim.add_argument("--integrator", choices=["auto", "rk4", "euler", "implicit"])
+    sim.add_argument("--integrator", choices=["auto", "rk4", "euler", "implicit", "implicitfast"],
+                     help="auto: rk4 (implicit where the URDF friction is stiff); on MuJoCo "
+                     "implicitfast (also implicit, euler, rk4)")  # fmt: skip
     sim.add_argument("--substeps", type=int)
     sim.add_argument("--no-joint-stops", action="store_true",
                      help="let the plant's joints pass the URDF's position limits")  # fmt: skip
     sim.add_argument("--max-log-gb", type=float,
                      help="the most memory the run's log may take [GiB] (default 4)")  # fmt: skip
+    _plant_options(run.add_argument_group("plant"))
     ctl = run.add_argument_group("controller")
     ctl.add_argument("--gains", choices=list(GAIN_MODES),
                      help="paper: the paper's; auto: derived from the URDF (the default for "
@@ -211,6 +214,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--duration", type=float, help="simulated time [s] (default 20)")
     compare.add_argument("--task", choices=list(TASKS), help="position (default), pose or pose5")
     _obstacle_option(compare)
+    _plant_options(compare.add_argument_group("plant"))
     compare.add_argument("--disturbance", action="store_true",
                          help="a 1 kg payload on the tool at t = 10 s and noise on the measured q̇")  # fmt: skip
     compare.add_argument("--learned-model", action="store_true",
@@ -249,6 +253,20 @@ def _obstacle_option(group) -> None:
                        "(a box's full edge lengths; a capsule's radius, segment length and axis, z "
                        "by default); repeatable; added after a scenario file's [[obstacles]]; the "
                        "viewer draws them and the clearance criterion keeps clear of them")  # fmt: skip
+
+
+def _plant_options(group) -> None:
+    group.add_argument("--plant", choices=["pinocchio", "mujoco"],
+                       help="the engine that simulates the arm (default pinocchio)")  # fmt: skip
+    for name, unit in (("armature", "kg·m²"), ("joint-damping", "N·m·s/rad"),
+                       ("joint-friction", "N·m")):  # fmt: skip
+        group.add_argument(f"--{name}", type=_numbers, metavar="X[,X...]",
+                           help=f"MuJoCo plant only: {name.replace('-', ' ')} [{unit}], one for "
+                           "all joints or one per joint; the controller keeps the URDF's")  # fmt: skip
+    group.add_argument("--mass-scale", type=float,
+                       help="MuJoCo plant only: every link's mass and inertia times this")  # fmt: skip
+    group.add_argument("--contacts", action="store_true",
+                       help="MuJoCo plant only: a ground plane and the collision geometry")  # fmt: skip
 
 
 def _viewer_options(group) -> None:

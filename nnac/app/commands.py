@@ -9,7 +9,7 @@ import sys
 import time
 from pathlib import Path
 
-from nnac.app.arguments import scenario_from_args, with_obstacles
+from nnac.app.arguments import plant_table, scenario_from_args, with_obstacles
 from nnac.app.stop_signals import exit_status, received, signal_name
 from nnac.checks import one_line, shown
 from nnac.exceptions import ConfigurationError, SimulationDivergedError, ViewerStoppedError
@@ -311,6 +311,8 @@ def command_compare(args: argparse.Namespace) -> int:
         scenario = apply_overrides(scenario, {"simulation": {"duration": args.duration}})
     if args.task is not None:
         scenario = apply_overrides(scenario, {"robot": {"task": args.task}})
+    if plant_table(args):
+        scenario = apply_overrides(scenario, {"plant": plant_table(args)})
     scenario = with_obstacles(scenario, args.obstacle)
     folder = args.out or Path("results") / f"compare-{time.strftime('%Y%m%d-%H%M%S')}"
     compare(scenario, folder, disturbance=args.disturbance)

@@ -27,7 +27,7 @@ from nnac.output.plots import save_figure
 from nnac.setup.preparation import attach_clearance
 from nnac.setup.scenario import Scenario
 from nnac.sim.log import SimulationLog
-from nnac.sim.plant import Plant
+from nnac.sim.plants import make_plant
 from nnac.sim.sensors import Sensor, VelocityNoise
 from nnac.sim.simulation import simulate
 
@@ -78,9 +78,10 @@ def run_entry(
     prepared = scenario.prepare()  # the same posture, path, task and plant for every controller
     robot = prepared.robot
     controller: Controller = prepared.controller if entry.make is None else entry.make(robot)
-    plant = Plant(
+    plant = make_plant(
         robot,
         scenario.period,
+        scenario.plant,
         integrator=prepared.integrator,
         substeps=scenario.substeps,
         payload_mass=PAYLOAD_MASS if disturbance else 0.0,

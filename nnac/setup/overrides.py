@@ -17,11 +17,12 @@ from nnac.model.obstacles import obstacles_from_tables
 from nnac.setup.criterion_choice import check_spec
 from nnac.setup.scenario import GAIN_MODES, Scenario
 from nnac.setup.scenario_schema import check_types
+from nnac.sim.plant_options import PlantOptions
 
 #: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve.
 _GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)} - {"input_bias"}  # the scenario's own key
-_TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance"}
+_TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance", "plant"}
 #: The array of tables beside them: ``[[obstacles]]`` (it replaces the scenario's obstacles).
 _ARRAYS = {"obstacles"}
 
@@ -121,6 +122,10 @@ def _apply_overrides(scenario: Scenario, table: dict[str, dict]) -> Scenario:
     check_keys(simulation, {"duration", "period", "integrator", "substeps", "joint_stops",
                              "max_log_gb"}, "[simulation]")  # fmt: skip
     changes.update(simulation)
+    if "plant" in table:
+        check_keys(table["plant"], {f.name for f in fields(PlantOptions)}, "[plant]")
+        given = {k: tuple(v) if isinstance(v, list) else v for k, v in table["plant"].items()}
+        changes["plant"] = replace(scenario.plant, **given).check()
     disturbance = table.get("disturbance", {})
     check_keys(disturbance, {"payload_kg", "payload_time", "velocity_noise"}, "[disturbance]")
     changes.update(disturbance)

@@ -49,6 +49,7 @@ from nnac.setup.tuning import Tuning, tune
 from nnac.sim.log import SimulationLog
 from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
+from nnac.sim.plants import SimulatedPlant, make_plant, resolve_engine_integrator
 from nnac.sim.sensors import Sensor, VelocityNoise
 from nnac.sim.simulation import check_log_memory, run_steps, simulate
 from nnac.tasks.augmented import AugmentedTask
@@ -86,13 +87,13 @@ class PreparedRun:
     tuning: Tuning | None = None
     notes: list[str] = field(default_factory=list)
 
-    def plant(self) -> Plant:
-        """The simulated arm for this run."""
+    def plant(self) -> SimulatedPlant:
+        """The simulated arm for this run, on the scenario's engine (:func:`nnac.sim.plants.make_plant`)."""
         scenario = self.scenario
-        return Plant(self.robot, scenario.period, integrator=self.integrator,
-                     substeps=scenario.substeps, joint_stops=scenario.joint_stops,
-                     payload_mass=scenario.payload_kg,
-                     payload_time=scenario.payload_time)  # fmt: skip
+        return make_plant(self.robot, scenario.period, scenario.plant, integrator=self.integrator,
+                          substeps=scenario.substeps, joint_stops=scenario.joint_stops,
+                          payload_mass=scenario.payload_kg,
+                          payload_time=scenario.payload_time)  # fmt: skip
 
     def sensor(self) -> Sensor:
         """What the controller measures: the true state, or q̇ with the scenario's noise."""
@@ -287,9 +288,8 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     placed = scenario.trajectory.get("plane") == "auto"
     path = check_path(robot, q0, trajectory, scenario.duration)
     _check_path(robot, path, placed)
-    integrator = resolve_integrator(
-        robot, q0, scenario.period, scenario.substeps, scenario.integrator
-    )
+    asked = resolve_engine_integrator(scenario.plant, scenario.integrator)  # MuJoCo's auto
+    integrator = resolve_integrator(robot, q0, scenario.period, scenario.substeps, asked)
     cartesian = CartesianTask(robot, trajectory)
     task, tuning = _task_and_tuning(scenario, robot, q0, cartesian, kind)
     gains = scenario.gains if tuning is None else replace(tuning.gains, **scenario.gain_overrides)

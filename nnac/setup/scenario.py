@@ -39,12 +39,13 @@ number of ``[[obstacles]]`` (:mod:`nnac.model.obstacles`)::
     [simulation]
     duration = 20.0            # [s]
     period = 0.001             # control period [s]
-    integrator = "auto"        # "rk4", "euler", "implicit"; auto: rk4 unless the URDF's
-                               # friction is too stiff for it, then implicit
+    integrator = "auto"        # "rk4", "euler", "implicit" (MuJoCo: "implicitfast" too); auto: rk4
+                               # unless the URDF's friction is too stiff, then implicit (MuJoCo: implicitfast)
     substeps = 1
     joint_stops = true         # the plant stops the joints at the URDF's position limits
     max_log_gb = 4.0           # a run whose log would need more memory is refused
 
+    [plant]                    # engine = "pinocchio" or "mujoco", and nnac.sim.plant_options' keys
     [disturbance]              # what the plant does that the controller is not told about
     payload_kg = 0.0           # a point mass on the tool frame [kg] …
     payload_time = 0.0         # … attached at this time [s]
@@ -112,6 +113,7 @@ from nnac.setup.path_start import PathStart, cached_start_for_path, choose_start
 from nnac.setup.placement import LIMIT_CLEARANCE, check_path
 from nnac.setup.preparation import prepare
 from nnac.setup.scenario_path import build_trajectory, path_given
+from nnac.sim.plant_options import PlantOptions
 from nnac.tasks.cartesian import Task
 from nnac.tasks.criteria import RedundancyCriterion
 from nnac.trajectories import Trajectory
@@ -151,6 +153,7 @@ class Scenario:
         integrator, substeps: How the plant is integrated (``"auto"``: see the module docstring).
         joint_stops: The plant holds the joints inside the URDF's position limits (inelastic
             stops, counted in the log); False lets them pass.
+        plant: The engine and the plant's mismatch (:class:`~nnac.sim.plant_options.PlantOptions`).
         max_log_gb: The most memory the run's log may take [GiB]; a longer run is refused.
         payload_kg, payload_time: A point mass [kg] on the tool frame from ``payload_time`` [s]
             on, in the plant only (the controller is not told).
@@ -167,10 +170,8 @@ class Scenario:
         input_bias: ``True``, ``False`` or ``"auto"`` (the default): whether a constant 1 ends
             each network input; auto turns it on exactly where the gains are derived
             (:meth:`network_shape`).
-        adaptation: False sets every Γ to 0 (weights frozen, networks at zero output).
-        backend: ``"compiled"`` or ``"numpy"``.
-        obstacles: Fixed obstacles in the world (:class:`~nnac.model.obstacles.Obstacle`), for the
-            criteria that keep the arm clear of them (``clearance``) and the viewer.
+        adaptation: False sets every Γ to 0 (weights frozen).  backend: ``"compiled"``/``"numpy"``.
+        obstacles: Fixed obstacles (:class:`~nnac.model.obstacles.Obstacle`): ``clearance``, viewer.
     """
 
     robot_name: str = "planar3r"
@@ -200,6 +201,7 @@ class Scenario:
     adaptation: bool = True
     backend: str = "compiled"
     obstacles: tuple[Obstacle, ...] = ()
+    plant: PlantOptions = field(default_factory=PlantOptions)
 
     # ------------------------------------------------------------------ the pieces
 
@@ -291,9 +293,8 @@ class Scenario:
     def strategy_choice(self, robot: Robot) -> tuple[str, str]:
         """The strategy this scenario runs on ``robot`` and why, in one phrase.
 
-        ``"auto"`` is strategy 2 (``"augmented"``) where the arm has redundancy for its task
-        (n > m): strategy 1 leaves the self-motion to gravity and inertia, and the paper's own
-        remedy is strategy 2; strategy 1 (``"cartesian"``) where it has none (n = m).
+        ``"auto"`` is strategy 2 (``"augmented"``) where the arm is redundant for its task (n > m:
+        strategy 1 leaves the self-motion to gravity, the paper's remedy is 2), else strategy 1.
 
         Raises:
             ConfigurationError: for an unknown kind or key of ``[strategy]``.
@@ -329,9 +330,8 @@ class Scenario:
 
     def network_shape(self) -> NetworkShape:
         """The networks' shape with the input bias decided: ``"auto"`` gives the paper's networks
-        (no bias) with the paper's gains, and a constant 1 in each input with derived gains,
-        where the start posture is the arm's and may put joints at zero, where the paper's
-        networks output nothing.
+        (no bias) with the paper's gains, a constant 1 in each input with derived gains (the
+        arm's own start may put joints at zero, where the paper's networks output nothing).
 
         Raises:
             ConfigurationError: an ``input_bias`` that is not true, false or "auto".
@@ -354,9 +354,8 @@ class Scenario:
         """Prepare and simulate this scenario; returns the :class:`nnac.sim.log.SimulationLog`.
 
         Args:
-            progress: A progress bar on stderr for a long run.
-            limit_effort: Clip τ to the URDF's effort limits.
-            observer: A :class:`nnac.sim.observer.Observer` (a live viewer), or None.
+            progress: A progress bar on stderr for a long run.  limit_effort: Clip τ to the URDF's
+                effort limits.  observer: A :class:`nnac.sim.observer.Observer` (a live viewer).
 
         Raises:
             SimulationDivergedError, ViewerStoppedError: with the log up to the stop.
@@ -391,6 +390,7 @@ class Scenario:
             "adaptation": self.adaptation,
             "backend": self.backend,
             **({"obstacles": [o.to_dict() for o in self.obstacles]} if self.obstacles else {}),
+            **({"plant": self.plant.to_dict()} if self.plant != PlantOptions() else {}),
         }
 
 

@@ -30,6 +30,8 @@ SCHEMA: dict[str, dict[str, str]] = {
                    "orientation_duration": "number", "orientation_delay": "number"},
     "strategy": {"kind": "text", "criterion": "text|named|terms", "rest": "list",
                  "weights": "numbers|auto", "limit_guard": "number|auto", "kv": "numbers", "lam": "numbers"},
+    "plant": {"engine": "text", "armature": "numbers", "joint_damping": "numbers",
+              "joint_friction": "numbers", "mass_scale": "number", "contacts": "bool"},
     "disturbance": {"payload_kg": "number", "payload_time": "number", "velocity_noise": "number"},
     "simulation": {"duration": "number", "period": "number", "integrator": "text",
                    "substeps": "count", "joint_stops": "bool", "max_log_gb": "number"},

@@ -62,6 +62,8 @@ class Plant:
         ConfigurationError: an unknown integrator, a bad period, substep count or payload.
     """
 
+    engine = "pinocchio"
+
     def __init__(
         self,
         robot: GroundTruth | Robot,

@@ -29,6 +29,7 @@ from nnac.model.reach import reach
 from nnac.sim.log import NOTHING, LogRecorder, SimulationLog, field_width
 from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
+from nnac.sim.plants import SimulatedPlant
 from nnac.sim.sensors import Sensor
 from nnac.sim.verdict import degradations
 from nnac.tasks.cartesian import Logged, Task
@@ -47,7 +48,7 @@ def simulate(
     *,
     duration: float = 20.0,
     period: float = 1e-3,
-    plant: Plant | None = None,
+    plant: SimulatedPlant | None = None,
     sensor: Sensor | None = None,
     observer: Observer | None = None,
     snapshot_every: float | None = None,
@@ -63,7 +64,8 @@ def simulate(
         controller: Any :class:`~nnac.control.controllers.Controller`; it is reset for this run.
         q0: Initial joint positions [rad], (n,).  qd0: initial velocities [rad/s] (zero).
         duration: Simulated time [s], > 0.  period: control period dt [s], > 0.
-        plant: The simulated arm (RK4 at ``period`` by default, on the dynamics rebuilt from the
+        plant: The simulated arm (:class:`~nnac.sim.plants.SimulatedPlant`: Pinocchio's or
+            MuJoCo's; by default Pinocchio's RK4 at ``period``, on the dynamics rebuilt from the
             task's URDF); its period must be ``period``. Its nominal dynamics also give the
             loop-stiffness check at the reset its M(q0): the task and controller have none.
         sensor: What the controller measures (the true state by default).
@@ -219,6 +221,7 @@ def _metadata(task, controller, plant, sensor, q0, duration, period, loop) -> di
         "q0": q0.tolist(),
         "duration_s": duration,
         "period_s": period,
+        "plant": getattr(plant, "engine", "pinocchio"),
         "integrator": plant.integrator,
         "substeps": plant.substeps,
         "joint_stops": plant.joint_stops,

@@ -1,0 +1,84 @@
+"""The plant a run simulates, whichever engine: what :func:`nnac.sim.simulation.simulate` needs of
+it (:class:`SimulatedPlant`) and the one place that builds it from the scenario's options."""
+
+from __future__ import annotations
+
+import math
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+
+from nnac.exceptions import ConfigurationError
+from nnac.model.ground_truth import GroundTruth
+from nnac.model.robot import Robot
+from nnac.sim.plant import Plant
+from nnac.sim.plant_options import PlantOptions
+
+try:
+    from nnac.sim.mujoco_plant import MujocoPlant
+except ImportError:  # mujoco is an optional dependency: pip install "nnac[mujoco]"
+    MujocoPlant = None
+
+#: The integrator ``"auto"`` picks on MuJoCo (mjctrl's operational-space example uses it).
+MUJOCO_DEFAULT_INTEGRATOR = "implicitfast"
+
+
+@runtime_checkable
+class SimulatedPlant(Protocol):
+    """What the simulated loop reads of a plant (:class:`~nnac.sim.plant.Plant`,
+    :class:`~nnac.sim.mujoco_plant.MujocoPlant`).
+
+    Attributes:
+        engine: ``"pinocchio"`` or ``"mujoco"``.  period: the control period [s].
+        integrator, substeps, joint_stops: how it integrates, for the log.
+        dynamics: The nominal ground truth (the loop's stiffness check at a reset).
+        stopped: Whether a joint limit acted during the last :meth:`step`.
+    """
+
+    engine: str
+    period: float
+    integrator: str
+    substeps: int
+    joint_stops: bool
+    dynamics: GroundTruth
+    stopped: bool
+
+    def step(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray, time: float = 0.0):
+        """(q [rad], q̇ [rad/s]), each (n,), after one period with τ [N·m] held from ``time`` [s]."""
+
+    def check_integrator(self, q: np.ndarray) -> None:
+        """Refuse an integrator the arm is too stiff for near q [rad] (ConfigurationError)."""
+
+
+def make_plant(robot: Robot, period: float, options: PlantOptions | None = None, *,
+               integrator: str = "auto", substeps: int = 1, joint_stops: bool = True,
+               payload_mass: float = 0.0, payload_time: float = math.inf) -> SimulatedPlant:  # fmt: skip
+    """The plant of ``options.engine`` (Pinocchio by default) for ``robot``.
+
+    Args:
+        integrator: The engine's integrator; ``"auto"`` is resolved by
+            :func:`resolve_engine_integrator` (the Pinocchio plant is given it resolved).
+        Others: see :class:`~nnac.sim.plant.Plant` and :class:`~nnac.sim.mujoco_plant.MujocoPlant`.
+
+    Raises:
+        ConfigurationError, PlantMismatchError, UrdfError: see the two plants.
+    """
+    options = (options or PlantOptions()).check()
+    if options.engine == "mujoco":
+        if MujocoPlant is None:
+            raise ConfigurationError(
+                "plant.engine", 'mujoco needs the mujoco package: pip install "nnac[mujoco]"'
+            )
+        return MujocoPlant(robot, period, substeps=substeps, joint_stops=joint_stops,
+                           integrator=resolve_engine_integrator(options, integrator),
+                           payload_mass=payload_mass, payload_time=payload_time,
+                           options=options)  # fmt: skip
+    return Plant(robot, period, integrator=integrator, substeps=substeps, joint_stops=joint_stops,
+                 payload_mass=payload_mass, payload_time=payload_time)  # fmt: skip
+
+
+def resolve_engine_integrator(options: PlantOptions, integrator: str) -> str:
+    """The MuJoCo plant's integrator for a scenario's ``integrator`` (``"auto"``: implicitfast)."""
+    if options.engine == "mujoco" and integrator == "auto":
+        return MUJOCO_DEFAULT_INTEGRATOR
+    return integrator
