@@ -171,7 +171,7 @@ adaptation = true
     [
         (
             "[controler]\nkv = 1",
-            r"scenario: unknown key 'controler'; valid keys: controller, disturbance, obstacles, robot, simulation, strategy, trajectory",
+            r"scenario: unknown key 'controler'; valid keys: controller, disturbance, obstacles, plant, robot, simulation, strategy, trajectory",
         ),
         ("[controller]\nkw = 1", r"\[controller\]: unknown key 'kw'"),
         ("[simulation]\nduration = ", r"invalid TOML"),

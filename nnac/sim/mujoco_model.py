@@ -20,7 +20,8 @@ MuJoCo's URDF reader has traps that change the arm without a word (DESIGN.md §1
 * joints nnac locks (off the base→tool chain, or asked) are removed from the spec with their body
   turned to the locked value, so that MuJoCo's q is nnac's q, joint by joint (:class:`JointMap`).
 
-Gravity is Pinocchio's. Contacts are off unless asked; then a ground plane is added at z = 0 and
+Gravity is Pinocchio's. MuJoCo's reset of an unstable state is off: a diverging run ends as
+diverged, as on the Pinocchio plant, not at q = 0. Contacts are off unless asked; then a ground plane is added at z = 0 and
 the URDF's collision geometry collides with it and with itself.
 """
 
@@ -217,6 +218,8 @@ def load_mujoco_arm(robot: Robot, *, timestep: float, integrator: str, contacts:
     spec.option.gravity = np.asarray(gravity, dtype=float)
     spec.option.timestep = float(timestep)
     spec.option.integrator = MUJOCO_INTEGRATORS[integrator]
+    # MuJoCo resets an unstable state to q = 0 and goes on; the loop must see the NaN and stop
+    spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     if contacts:
         spec.worldbody.add_geom(name="nnac_ground", type=mujoco.mjtGeom.mjGEOM_PLANE,
                                 size=[0.0, 0.0, 1.0])  # fmt: skip

@@ -43,9 +43,17 @@ class PlantOptions:
 
     @property
     def mismatched(self) -> bool:
-        """Whether the plant is asked to differ from the nominal URDF."""
-        given = (self.armature, self.joint_damping, self.joint_friction)
-        return any(value is not None for value in given) or self.mass_scale != 1.0
+        """Whether the plant is asked to differ from the nominal URDF (an armature of 0 is the
+        URDF's: it has none)."""
+        return bool(self._asked())
+
+    def _asked(self) -> list[str]:
+        armature = self.armature is not None and bool(np.any(np.asarray(self.armature) != 0))
+        asked = ["armature"] if armature else []
+        asked += [
+            name for name in ("joint_damping", "joint_friction") if getattr(self, name) is not None
+        ]
+        return asked + (["mass_scale"] if self.mass_scale != 1.0 else [])
 
     def check(self) -> PlantOptions:
         """These options, checked (not yet against an arm: :meth:`per_joint` is).
@@ -64,10 +72,8 @@ class PlantOptions:
                 raise ConfigurationError(f"plant.{name}", f"must be >= 0, got {shown(value)}")
         positive(self.mass_scale, "plant.mass_scale", "")
         if self.engine == "pinocchio" and (self.mismatched or self.contacts):
-            asked = [name for name in (*PER_JOINT, "contacts") if getattr(self, name)]
-            asked += ["mass_scale"] if self.mass_scale != 1.0 else []
             raise ConfigurationError(
-                f"plant.{asked[0]}",
+                f"plant.{(self._asked() or ['contacts'])[0]}",
                 "is a plant mismatch the Pinocchio plant does not model: add engine = "
                 '"mujoco" to [plant] (--plant mujoco)',
             )

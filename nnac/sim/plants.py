@@ -51,13 +51,14 @@ class SimulatedPlant(Protocol):
 
 
 def make_plant(robot: Robot, period: float, options: PlantOptions | None = None, *,
-               integrator: str = "auto", substeps: int = 1, joint_stops: bool = True,
+               integrator: str | None = None, substeps: int = 1, joint_stops: bool = True,
                payload_mass: float = 0.0, payload_time: float = math.inf) -> SimulatedPlant:  # fmt: skip
     """The plant of ``options.engine`` (Pinocchio by default) for ``robot``.
 
     Args:
-        integrator: The engine's integrator; ``"auto"`` is resolved by
-            :func:`resolve_engine_integrator` (the Pinocchio plant is given it resolved).
+        integrator: The engine's integrator; None: rk4 on Pinocchio, implicitfast on MuJoCo
+            (``"auto"`` too on MuJoCo; on Pinocchio :func:`nnac.setup.preparation.resolve_integrator`
+            resolves it, at the start posture).
         Others: see :class:`~nnac.sim.plant.Plant` and :class:`~nnac.sim.mujoco_plant.MujocoPlant`.
 
     Raises:
@@ -73,12 +74,12 @@ def make_plant(robot: Robot, period: float, options: PlantOptions | None = None,
                            integrator=resolve_engine_integrator(options, integrator),
                            payload_mass=payload_mass, payload_time=payload_time,
                            options=options)  # fmt: skip
-    return Plant(robot, period, integrator=integrator, substeps=substeps, joint_stops=joint_stops,
+    return Plant(robot, period, integrator=integrator or "rk4", substeps=substeps, joint_stops=joint_stops,
                  payload_mass=payload_mass, payload_time=payload_time)  # fmt: skip
 
 
-def resolve_engine_integrator(options: PlantOptions, integrator: str) -> str:
+def resolve_engine_integrator(options: PlantOptions, integrator: str | None) -> str | None:
     """The MuJoCo plant's integrator for a scenario's ``integrator`` (``"auto"``: implicitfast)."""
-    if options.engine == "mujoco" and integrator == "auto":
+    if options.engine == "mujoco" and integrator in (None, "auto"):
         return MUJOCO_DEFAULT_INTEGRATOR
     return integrator

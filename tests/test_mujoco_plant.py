@@ -1,0 +1,252 @@
+"""The MuJoCo plant: the same arm as Pinocchio's (checked at load), joint by joint, with MuJoCo's
+own limits, and a mismatch that changes the plant alone.
+
+Every expected value here is computed independently of the MuJoCo plant: Pinocchio's kinematics,
+M(q), g(q) and an RK4 integration of its ABA.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+mujoco = pytest.importorskip("mujoco")
+
+from conftest import load_robot, random_arm, random_configuration  # noqa: E402
+
+from nnac import Robot  # noqa: E402
+from nnac.exceptions import ConfigurationError, PlantMismatchError, ShapeError  # noqa: E402
+from nnac.model.catalog import shipped_robots_dir  # noqa: E402
+from nnac.sim.mujoco_plant import MujocoPlant  # noqa: E402
+from nnac.sim.plant import Plant  # noqa: E402
+from nnac.sim.plant_options import PlantOptions  # noqa: E402
+from nnac.sim.plants import SimulatedPlant, make_plant  # noqa: E402
+
+MUJOCO = PlantOptions(engine="mujoco")
+
+
+def _tool_pose(plant: MujocoPlant, q: np.ndarray):
+    """MuJoCo's tool body position [m] and rotation at q."""
+    data = mujoco.MjData(plant.model)
+    data.qpos[plant.arm.joints.qpos] = q
+    mujoco.mj_kinematics(plant.model, data)
+    body = plant.arm.tool_body
+    return data.xpos[body].copy(), data.xmat[body].reshape(3, 3).copy()
+
+
+def _pinocchio_tool_pose(robot: Robot, q: np.ndarray):
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    placement = data.oMf[robot.tool_frame_id]
+    return placement.translation.copy(), placement.rotation.copy()
+
+
+@pytest.mark.parametrize(
+    "robot",
+    [
+        pytest.param(lambda: load_robot("planar3r"), id="planar3r"),
+        pytest.param(lambda: random_arm(4, 6), id="random-6"),
+        pytest.param(lambda: load_robot("kinova"), id="kinova-continuous"),  # 3 continuous joints
+        pytest.param(  # a locked joint at a value other than 0: its body turned there
+            lambda: Robot.load("panda", locked_joints={"panda_joint7": 0.6}), id="panda-locked"
+        ),
+    ],
+)
+def test_joint_map_and_tool_frame_match_pinocchio(robot, rng):
+    robot = robot()
+    plant = MujocoPlant(robot, 1e-3)
+    assert plant.model.nq == plant.model.nv == robot.n  # one coordinate per joint, no more
+    for _ in range(5):
+        q = random_configuration(robot, rng, spread=4.0)  # beyond ±π on a continuous joint
+        position, rotation = _tool_pose(plant, q)
+        expected_position, expected_rotation = _pinocchio_tool_pose(robot, q)
+        np.testing.assert_allclose(position, expected_position, atol=1e-12)
+        np.testing.assert_allclose(rotation, expected_rotation, atol=1e-12)
+
+
+def test_continuous_joints_have_no_limit_in_mujoco():
+    robot = load_robot("kinova")
+    plant = MujocoPlant(robot, 1e-3)
+    for name, dof in zip(robot.joint_names, plant.arm.joints.qpos):
+        joint = next(j for j in range(plant.model.njnt) if plant.model.jnt_qposadr[j] == dof)
+        continuous = name in robot.description.continuous_joints
+        assert bool(plant.model.jnt_limited[joint]) is not continuous
+
+
+def test_a_perturbed_inertia_is_refused_naming_its_joint(tmp_path):
+    # Pinocchio's model of the arm is changed after loading; MuJoCo reads the URDF as it is
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text((shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8"))
+    for joint in (1, 3):
+        robot = Robot(urdf, tool_frame="tool", axes="xz")
+        inertia = robot.model.inertias[joint]
+        robot.model.inertias[joint] = pin.Inertia(
+            inertia.mass * 1.001, inertia.lever, inertia.inertia
+        )
+        with pytest.raises(PlantMismatchError, match=robot.joint_names[joint - 1]) as caught:
+            MujocoPlant(robot, 1e-3)
+        assert caught.value.joint == robot.joint_names[joint - 1]
+        assert "\n" not in str(caught.value)
+
+
+def test_an_inertia_mujoco_must_move_is_refused(odd_arm):
+    robot = Robot(odd_arm, tool_frame="tool", axes="xz")  # its first link breaks I1 + I2 >= I3
+    with pytest.warns(UserWarning, match="link1"), pytest.raises(PlantMismatchError):
+        MujocoPlant(robot, 1e-3)
+
+
+def test_an_asked_mismatch_lets_a_disagreeing_arm_run(odd_arm):
+    robot = Robot(odd_arm, tool_frame="tool", axes="xz")
+    with pytest.warns(UserWarning, match="mismatch was asked"):
+        MujocoPlant(robot, 1e-3, options=PlantOptions(engine="mujoco", armature=0.01))
+
+
+def _rk4_free_fall(robot: Robot, q: np.ndarray, duration: float, h: float) -> np.ndarray:
+    """Pinocchio's plant, zero torque, RK4 (its own integrator, not MuJoCo's)."""
+    plant = Plant(robot, h, integrator="rk4", joint_stops=False)
+    qd, zero = np.zeros(robot.n), np.zeros(robot.n)
+    for k in range(round(duration / h)):
+        q, qd = plant.step(q, qd, zero, k * h)
+    return q
+
+
+def _mujoco_free_fall(robot, q, duration, h, substeps=1, integrator="implicitfast"):
+    plant = MujocoPlant(robot, h, substeps=substeps, integrator=integrator, joint_stops=False)
+    qd, zero = np.zeros(robot.n), np.zeros(robot.n)
+    for k in range(round(duration / h)):
+        q, qd = plant.step(q, qd, zero, k * h)
+    return q
+
+
+def test_free_fall_matches_pinocchio_rk4():
+    # the planar arm (no friction in its URDF) falls for 0.3 s from the paper's start. MuJoCo's
+    # implicitfast is first-order: its error at h is about twice the change from h to h/2 and
+    # halves with h; MuJoCo's own rk4 is fourth-order and agrees with Pinocchio's to round-off
+    robot = load_robot("planar3r")
+    q0, duration, h = np.array([0.3, 0.9, 0.9]), 0.3, 1e-3
+    reference = _rk4_free_fall(robot, q0.copy(), duration, h / 4)
+    coarse = _mujoco_free_fall(robot, q0.copy(), duration, h)
+    fine = _mujoco_free_fall(robot, q0.copy(), duration, h, substeps=2)
+    error_coarse = np.abs(coarse - reference).max()
+    error_fine = np.abs(fine - reference).max()
+    assert error_coarse < 3 * np.abs(coarse - fine).max()
+    assert 0.4 < error_fine / error_coarse < 0.6  # first order
+    rk4 = _mujoco_free_fall(robot, q0.copy(), duration, h, integrator="rk4")
+    assert np.abs(rk4 - reference).max() < 1e-9
+
+
+def test_joint_limits_are_enforced_by_mujoco():
+    # the planar arm's base joint pulled 0.5 rad past its upper limit (π) by a PD with gravity
+    # compensation. Past the limit MuJoCo's soft constraint gives, in the constraint's space,
+    # a = (1 − d)·a0 + d·a_ref with a_ref = −k·r (at rest), k = 1/(d_max·τ_c)², τ_c = 0.02 s
+    # (solref), d between 0.9 and d_max = 0.95 (solimp): at rest a = 0, so the penetration is
+    # r = (1 − d)/d · a0 / k, a0 the joint's acceleration without the limit (from Pinocchio's M)
+    robot = load_robot("planar3r")
+    truth, target = robot.ground_truth, np.array([np.pi + 0.5, 0.9, 0.9])
+
+    def pull(joint_stops):
+        plant = MujocoPlant(robot, 1e-3, joint_stops=joint_stops)
+        q, qd, stopped = np.array([2.8, 0.9, 0.9]), np.zeros(3), False
+        for k in range(4000):
+            tau = truth.gravity(q) + 20 * (target - q) - 5 * qd
+            q, qd = plant.step(q, qd, tau, k * 1e-3)
+            stopped = stopped or plant.stopped
+        return q, tau, stopped
+
+    q, tau, stopped = pull(True)
+    a0 = np.linalg.solve(truth.mass_matrix(q), tau - truth.gravity(q))[0]
+    k = 1 / (0.95 * 0.02) ** 2
+    least, most = (0.05 / 0.95) * a0 / k, (0.1 / 0.9) * a0 / k
+    assert stopped
+    assert 0.95 * least < q[0] - robot.upper_limits[0] < 1.05 * most
+    free, _, free_stopped = pull(False)
+    assert not free_stopped and free[0] == pytest.approx(target[0], abs=0.01)
+
+
+def test_an_unstable_state_is_not_reset_but_left_to_the_loop():
+    # gains far too high for the folded arm's last link: MuJoCo would reset to q = 0 and go on
+    robot = load_robot("planar3r")
+    plant, truth = MujocoPlant(robot, 1e-3), robot.ground_truth
+    q, qd, target = np.array([0.3, 2.9, 0.3]), np.zeros(3), np.array([0.3, 2.9, 0.3])
+    for k in range(200):
+        q, qd = plant.step(q, qd, truth.gravity(q) + 200 * (target - q) - 40 * qd, k * 1e-3)
+    assert not np.all(np.isfinite(q))
+
+
+def test_the_plant_does_not_clip_torques():
+    # effort clipping is the loop's job on either plant: a torque over the URDF limit acts whole
+    robot = load_robot("planar3r")
+    q = np.array([0.3, 0.9, 0.9])
+    tau = 3 * robot.effort_limits * np.array([1.0, 0.0, 0.0])
+    _, qd = MujocoPlant(robot, 1e-4).step(q, np.zeros(3), tau)
+    expected = np.linalg.solve(
+        robot.ground_truth.mass_matrix(q), tau - robot.ground_truth.gravity(q)
+    )
+    np.testing.assert_allclose(qd / 1e-4, expected, rtol=1e-3)
+
+
+def test_armature_and_mass_scale_change_the_plant_as_physics_says():
+    # one step from rest: q̈ solves (s·M + A) q̈ = τ − s·g, with M, g from Pinocchio
+    robot = random_arm(2, 5)
+    q, h = robot.start_posture, 1e-4
+    armature, scale = 0.05 * np.arange(1, robot.n + 1), 1.3
+    tau = 0.5 * robot.effort_limits * np.cos(np.arange(robot.n))
+    options = PlantOptions(engine="mujoco", armature=tuple(armature), mass_scale=scale)
+    _, qd = MujocoPlant(robot, h, options=options).step(q, np.zeros(robot.n), tau)
+    mass, gravity = robot.ground_truth.mass_matrix(q), robot.ground_truth.gravity(q)
+    expected = np.linalg.solve(scale * mass + np.diag(armature), tau - scale * gravity)
+    np.testing.assert_allclose(qd / h, expected, rtol=1e-9)
+    nominal = np.linalg.solve(mass, tau - gravity)
+    assert np.abs(expected - nominal).max() > 1e-2 * np.abs(nominal).max()  # it did change
+
+
+def test_damping_and_friction_options_replace_the_urdfs():
+    robot = load_robot("xarm7")
+    options = PlantOptions(engine="mujoco", joint_damping=0.1, joint_friction=(0.1,) * 7)
+    plant = MujocoPlant(robot, 1e-3, options=options)
+    np.testing.assert_array_equal(plant.model.dof_damping[plant.arm.joints.dof], 0.1)
+    np.testing.assert_array_equal(plant.model.dof_frictionloss[plant.arm.joints.dof], 0.1)
+    nominal = MujocoPlant(robot, 1e-3)  # the URDF's <dynamics>, mapped joint by joint
+    np.testing.assert_array_equal(nominal.model.dof_damping[nominal.arm.joints.dof], robot.damping)
+    np.testing.assert_array_equal(
+        nominal.model.dof_frictionloss[nominal.arm.joints.dof], robot.coulomb_friction
+    )
+
+
+def test_a_per_joint_option_of_the_wrong_length_is_refused():
+    with pytest.raises(ShapeError, match=r"plant\.armature"):
+        MujocoPlant(load_robot("planar3r"), 1e-3, options=PlantOptions("mujoco", armature=(1, 2)))
+
+
+def test_a_mismatch_on_the_pinocchio_plant_is_refused_in_one_line():
+    with pytest.raises(ConfigurationError, match='engine = "mujoco"'):
+        make_plant(load_robot("planar3r"), 1e-3, PlantOptions(armature=0.1))
+
+
+def test_both_plants_satisfy_the_protocol():
+    robot = load_robot("planar3r")
+    for options in (PlantOptions(), MUJOCO):
+        plant = make_plant(robot, 1e-3, options)
+        assert isinstance(plant, SimulatedPlant)
+        assert plant.engine == options.engine
+
+
+def test_integrators_and_timestep():
+    robot = load_robot("planar3r")
+    assert make_plant(robot, 2e-3, MUJOCO).integrator == "implicitfast"
+    plant = make_plant(robot, 2e-3, MUJOCO, integrator="implicit", substeps=4)
+    assert plant.model.opt.timestep == pytest.approx(5e-4)
+    assert plant.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICIT
+    with pytest.raises(ConfigurationError, match="implicitfast"):
+        MujocoPlant(robot, 1e-3, integrator="leapfrog")
+    assert plant.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT  # contacts off
+    contacts = MujocoPlant(robot, 1e-3, options=PlantOptions("mujoco", contacts=True))
+    assert not contacts.model.opt.disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert mujoco.mj_name2id(contacts.model, mujoco.mjtObj.mjOBJ_GEOM, "nnac_ground") >= 0
+
+
+def test_gravity_is_pinocchios():
+    robot = load_robot("planar3r")
+    plant = MujocoPlant(robot, 1e-3)
+    np.testing.assert_array_equal(plant.model.opt.gravity, robot.model.gravity.linear)
