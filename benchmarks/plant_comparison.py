@@ -7,14 +7,13 @@ first ten of the catalog that are neither a preset nor a ``_limited`` variant) r
 scenario (``nnac run --robot NAME``: the default strategy, derived gains) once on Pinocchio's plant
 and once on MuJoCo's (``--plant mujoco``: implicitfast at the same 1 ms, no mismatch). For each: the
 status, the RMS tool error over the last 5 s on each plant, their ratio (MuJoCo / Pinocchio; the
-target is ≤ 1.5), and the wall time per control step of each run (the whole loop: controller and
-plant). An arm MuJoCo refuses to load (the load-time cross-check) gets the one-line reason.
+target is ≤ 1.5). An arm MuJoCo refuses to load (the load-time cross-check) gets the one-line
+reason. What a step costs on each plant is benchmarks/bench_plant.py's (timed alone, medians).
 """
 
 from __future__ import annotations
 
 import argparse
-import time
 import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -39,21 +38,18 @@ def arm_names() -> list[str]:
 
 
 def run(name: str, engine: str, duration: float) -> dict:
-    """One run of arm ``name``'s default scenario on ``engine``: status, RMS, wall per step."""
+    """One run of arm ``name``'s default scenario on ``engine``: status, RMS, strategy."""
     scenario = apply_overrides(scenario_for(name), {"simulation": {"duration": duration},
                                                     "plant": {"engine": engine}})  # fmt: skip
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
             prepared = scenario.prepare()
-            start = time.perf_counter()
             log = prepared.run()
         except NnacError as error:
-            return {"status": "refused", "reason": str(error).split(": ", 1)[-1][:160]}
-        wall = time.perf_counter() - start
+            return {"status": "refused", "reason": str(error)[:200]}
     return {"status": log.status, "rms_mm": log.rms_error(5.0) * 1e3, "n": prepared.robot.n,
-            "strategy": prepared.scenario.strategy_choice(prepared.robot)[0],
-            "us_per_step": 1e6 * wall / (log.t.size - 1)}  # fmt: skip
+            "strategy": prepared.scenario.strategy_choice(prepared.robot)[0]}  # fmt: skip
 
 
 def row(name: str, duration: float) -> str:
@@ -61,12 +57,11 @@ def row(name: str, duration: float) -> str:
     pin, mj = run(name, "pinocchio", duration), run(name, "mujoco", duration)
     if mj["status"] == "refused" or pin["status"] == "refused":
         which = mj if mj["status"] == "refused" else pin
-        return f"| {name} | | | {pin['status']} | {mj['status']}: {which['reason']} | | | | |"
+        return f"| {name} | | | {pin['status']} | {mj['status']}: {which['reason']} | | | |"
     ratio = mj["rms_mm"] / pin["rms_mm"]
     return (
         f"| {name} | {pin['n']} | {pin['strategy']} | {pin['status']} | {mj['status']} | "
-        f"{pin['rms_mm']:.3g} | {mj['rms_mm']:.3g} | {ratio:.2f} | "
-        f"{pin['us_per_step']:.0f} / {mj['us_per_step']:.0f} |"
+        f"{pin['rms_mm']:.3g} | {mj['rms_mm']:.3g} | {ratio:.2f} |"
     )
 
 
@@ -80,11 +75,10 @@ def main() -> None:
     names = arm_names()
     lines = [
         f"Default scenario of each arm, {args.duration:g} s at 1 ms, no tuning; RMS over the last "
-        "5 s; ratio = MuJoCo / Pinocchio (target ≤ 1.5); wall µs per control step (loop and plant).",
+        "5 s; ratio = MuJoCo / Pinocchio (target ≤ 1.5).",
         "",
-        "| arm | n | strategy | Pinocchio | MuJoCo | RMS Pinocchio [mm] | RMS MuJoCo [mm] | ratio "
-        "| µs/step Pinocchio / MuJoCo |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| arm | n | strategy | Pinocchio | MuJoCo | RMS Pinocchio [mm] | RMS MuJoCo [mm] | ratio |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     with ProcessPoolExecutor(args.jobs) as pool:
         for line in pool.map(row, names, [args.duration] * len(names)):
