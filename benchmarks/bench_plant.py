@@ -9,8 +9,9 @@ strategy), timed in this process, alternately, ``--repeats`` times each, medians
   simulated seconds at 1 ms): Pinocchio's RK4 (four ABA calls), MuJoCo's implicitfast and MuJoCo's
   rk4;
 * the whole run of the scenario (the closed loop, logging, Ω and verdict: ``PreparedRun.run``) on
-  the Pinocchio plant (RK4) and on the MuJoCo plant (implicitfast), per control step, and their
-  ratio (median of the per-repeat ratios; below 1: the MuJoCo run is cheaper).
+  the Pinocchio plant (the scenario's integrator: RK4, or ``implicit`` where the URDF's friction is
+  too stiff for RK4 at 1 ms, the xArm7's) and on the MuJoCo plant (implicitfast), per control step,
+  and their ratio (median of the per-repeat ratios; below 1: the MuJoCo run is cheaper).
 """
 
 from __future__ import annotations
@@ -59,7 +60,7 @@ def main() -> None:
     args = parser.parse_args()
     rows = [
         "| arm | n | plant step: Pinocchio RK4 [µs] | MuJoCo implicitfast [µs] | MuJoCo rk4 [µs] "
-        "| run on Pinocchio RK4 [µs/step] | run on MuJoCo [µs/step] | MuJoCo / Pinocchio |",
+        "| run on Pinocchio [µs/step] (integrator) | run on MuJoCo [µs/step] | MuJoCo / Pinocchio |",
         "|---|---|---|---|---|---|---|---|",
     ]
     print("\n".join(rows), flush=True)
@@ -83,7 +84,8 @@ def main() -> None:
         ratio = statistics.median(m / p for p, m in zip(runs["pin"], runs["mj"]))
         rows.append(
             f"| {name} | {prepared.robot.n} | {per['pin']:.1f} | {per['mj']:.1f} | "
-            f"{per['mj_rk4']:.1f} | {run['pin']:.1f} | {run['mj']:.1f} | {ratio:.2f} |"
+            f"{per['mj_rk4']:.1f} | {run['pin']:.1f} ({prepared.integrator}) | {run['mj']:.1f} | "
+            f"{ratio:.2f} |"
         )
         print(rows[-1], flush=True)
 

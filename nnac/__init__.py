@@ -16,6 +16,7 @@ from nnac.exceptions import (
     NnacError,
     NotResetError,
     PathOutOfReachError,
+    PlantMismatchError,
     ShapeError,
     SignalError,
     SimulationDivergedError,
@@ -32,6 +33,8 @@ from nnac.model.task_models import CartesianModel, OperationalSpaceModel
 from nnac.setup.presets import scenario_for
 from nnac.sim.log import SimulationLog
 from nnac.sim.plant import Plant
+from nnac.sim.plant_options import PlantOptions
+from nnac.sim.plants import make_plant
 from nnac.sim.simulation import simulate
 from nnac.tasks.augmented import AugmentedTask
 from nnac.tasks.cartesian import CartesianTask
@@ -67,6 +70,8 @@ __all__ = [
     "OperationalSpaceModel",
     "PathOutOfReachError",
     "Plant",
+    "PlantMismatchError",
+    "PlantOptions",
     "RedundancyCriterion",
     "RestPosture",
     "Robot",
@@ -81,6 +86,7 @@ __all__ = [
     "UrdfError",
     "ViewerStoppedError",
     "WeightsMismatchError",
+    "make_plant",
     "scenario_for",
     "simulate",
 ]

@@ -31,7 +31,19 @@ NAMED_TUPLE_BUG = re.compile(
 
 
 def readme_pdoc_command() -> list[str]:
-    """The README's command that builds the reference into docs/api, as arguments."""
+    """The README's command that builds the reference into docs/api, as arguments (without the
+    environment assignments before it: :func:`readme_pdoc_environment`)."""
+    return [a for a in _readme_pdoc_words() if not re.fullmatch(r"[A-Z_]+=\S*", a)]
+
+
+def readme_pdoc_environment() -> dict[str, str]:
+    """The ``NAME=value`` assignments the README's pdoc command starts with."""
+    words = _readme_pdoc_words()
+    leading = words[: next(i for i, w in enumerate(words) if not re.fullmatch(r"[A-Z_]+=\S*", w))]
+    return dict(w.split("=", 1) for w in leading)
+
+
+def _readme_pdoc_words() -> list[str]:
     blocks = re.findall(r"```bash\n(.*?)```", README.read_text(encoding="utf-8"), flags=re.S)
     (command,) = [b.strip() for b in blocks if "pdoc" in b]
     return shlex.split(command)
@@ -63,7 +75,7 @@ def api(tmp_path_factory) -> Path:
     assert arguments[:3] == ["python", "-m", "pdoc"] and "docs/api" in arguments
     arguments = [sys.executable, *arguments[1:]]
     arguments[arguments.index("docs/api")] = str(out)
-    env = {**os.environ, "MPLBACKEND": "agg"}
+    env = {**os.environ, "MPLBACKEND": "agg", **readme_pdoc_environment()}
     done = subprocess.run(arguments, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     problems = warnings_in(done.stdout + done.stderr)

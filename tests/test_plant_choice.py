@@ -93,3 +93,24 @@ def test_a_run_on_mujoco_is_logged_as_one():
     # than it is (implicitfast is first-order at 1 ms)
     difference = np.abs(mujoco_log.e - pinocchio.e).max()
     assert difference < 0.05 * np.abs(pinocchio.e).max()
+
+
+def test_the_mujoco_example_drives_a_closed_loop_of_its_own():
+    import re
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "mujoco_closed_loop.py"
+    result = subprocess.run(
+        [sys.executable, str(path), "--robot", "planar3r", "--duration", "2", "--no-viewer"],
+        capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    found = re.search(r"RMS tracking error over the last 2 s ([\d.]+) mm", result.stdout)
+    assert found, result.stdout
+    # the user's loop is nnac's MuJoCo plant stepped by hand: the same run as nnac's own
+    scenario = apply_overrides(default_scenario(), {"simulation": {"duration": 2.0},
+                                                    "plant": {"engine": "mujoco"}})  # fmt: skip
+    log = scenario.run()
+    assert float(found.group(1)) == pytest.approx(log.rms_error(2.0) * 1e3, rel=0.02)

@@ -329,6 +329,8 @@ def _notes(prepared: PreparedRun) -> list[str]:
     robot, scenario = prepared.robot, prepared.scenario
     kind, why = scenario.strategy_choice(robot)
     notes = [f"strategy {1 if kind == 'cartesian' else 2} ({kind}): {why}"]
+    if scenario.plant.engine != "pinocchio":  # the plant, its integrator and what it was given
+        notes.append(f"plant: {scenario.plant.to_dict()}, integrator {prepared.integrator}")
     if robot.auto_locked:
         names = ", ".join(robot.auto_locked)
         notes.append(

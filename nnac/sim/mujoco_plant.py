@@ -31,8 +31,6 @@ from nnac.sim.mujoco_model import MUJOCO_INTEGRATORS, load_mujoco_arm
 from nnac.sim.plant import EXPLICIT_LIMITS
 from nnac.sim.plant_options import PlantOptions
 
-_LIMIT = mujoco.mjtConstraint.mjCNSTR_LIMIT_JOINT
-
 
 class MujocoPlant:
     """The simulated arm over one control period at a time, on MuJoCo.
@@ -155,6 +153,6 @@ class MujocoPlant:
         stopped = False
         for _ in range(self.substeps):
             mujoco.mj_step(model, data)
-            stopped = stopped or (data.nefc > 0 and bool(np.any(data.efc_type == _LIMIT)))
+            stopped = stopped or data.nl > 0  # joint-limit rows in this step's constraints
         self.stopped = stopped
         return data.qpos[self._qpos].copy(), data.qvel[self._dof].copy()

@@ -3,6 +3,8 @@ it (:class:`SimulatedPlant`) and the one place that builds it from the scenario'
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import math
 from typing import Protocol, runtime_checkable
 
@@ -14,10 +16,10 @@ from nnac.model.robot import Robot
 from nnac.sim.plant import Plant
 from nnac.sim.plant_options import PlantOptions
 
-try:
-    from nnac.sim.mujoco_plant import MujocoPlant
-except ImportError:  # mujoco is an optional dependency: pip install "nnac[mujoco]"
-    MujocoPlant = None
+#: Where the MuJoCo plant lives. It is imported when a MuJoCo plant is first asked for, never with
+#: nnac: mujoco is an optional dependency (pip install "nnac[mujoco]"), and importing it loads
+#: its renderer's GLFW (a subprocess), which ``import nnac`` must not cost.
+MUJOCO_PLANT = "nnac.sim.mujoco_plant"
 
 #: The integrator ``"auto"`` picks on MuJoCo (mjctrl's operational-space example uses it).
 MUJOCO_DEFAULT_INTEGRATOR = "implicitfast"
@@ -66,11 +68,11 @@ def make_plant(robot: Robot, period: float, options: PlantOptions | None = None,
     """
     options = (options or PlantOptions()).check()
     if options.engine == "mujoco":
-        if MujocoPlant is None:
+        if importlib.util.find_spec("mujoco") is None:
             raise ConfigurationError(
                 "plant.engine", 'mujoco needs the mujoco package: pip install "nnac[mujoco]"'
             )
-        return MujocoPlant(robot, period, substeps=substeps, joint_stops=joint_stops,
+        return importlib.import_module(MUJOCO_PLANT).MujocoPlant(robot, period, substeps=substeps, joint_stops=joint_stops,
                            integrator=resolve_engine_integrator(options, integrator),
                            payload_mass=payload_mass, payload_time=payload_time,
                            options=options)  # fmt: skip
