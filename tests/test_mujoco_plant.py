@@ -250,3 +250,34 @@ def test_gravity_is_pinocchios():
     robot = load_robot("planar3r")
     plant = MujocoPlant(robot, 1e-3)
     np.testing.assert_array_equal(plant.model.opt.gravity, robot.model.gravity.linear)
+
+
+def test_a_joint_held_a_little_past_its_limit_is_named():
+    # MuJoCo's soft limits hold a joint slightly past the limit, where Pinocchio's stops hold it
+    # exactly at it: the verdict names the joint either way
+    from nnac.sim.verdict import joints_at_limits
+
+    robot = load_robot("planar3r")
+    q = np.tile([0.3, 0.9, 0.9], (10, 1))
+    q[:5, 1] = robot.upper_limits[1] + 2e-3  # past it, as a soft limit leaves it
+    q[5:7, 2] = robot.lower_limits[2]  # exactly at it, as a stop leaves it
+    assert joints_at_limits(q, robot) == [
+        f"'joint2' at its upper limit {robot.upper_limits[1]:.4g} rad in 50.0% of the steps",
+        f"'joint3' at its lower limit {robot.lower_limits[2]:.4g} rad in 20.0% of the steps",
+    ]
+
+
+def test_a_mesh_nnac_cannot_find_is_left_out_unless_contacts_need_it(tmp_path):
+    # the dynamics need no mesh: a missing one is dropped; contacts need the collision shapes
+    from nnac.exceptions import UrdfError
+
+    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
+    shape = '<geometry><mesh filename="meshes/absent.stl"/></geometry>'
+    extra = f"<visual>{shape}</visual><collision>{shape}</collision>"
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text(text.replace('<link name="link2">', f'<link name="link2">{extra}', 1))
+    robot = Robot(urdf, tool_frame="tool", axes="xz")
+    plant = MujocoPlant(robot, 1e-3)
+    assert plant.arm.dropped_meshes == ("meshes/absent.stl", "meshes/absent.stl")
+    with pytest.raises(UrdfError, match=r"absent\.stl"):
+        MujocoPlant(robot, 1e-3, options=PlantOptions("mujoco", contacts=True))

@@ -7,9 +7,10 @@ MuJoCo's URDF reader has traps that change the arm without a word (DESIGN.md §1
   compiler is told ``fusestatic="false" discardvisual="false"`` inside the URDF itself, which is the
   only place the reader looks before it parses;
 * it strips the folders of mesh paths and does not resolve ``package://``: every mesh is first
-  resolved by nnac (:func:`nnac.model.meshes.absolute_mesh_paths`) and its absolute path written
-  into the spec; geoms of formats MuJoCo has no decoder for (Collada ``.dae``) are removed — they
-  carry no mass (inertias come from the URDF's ``<inertial>``, never from geometry);
+  resolved by nnac (:func:`nnac.model.meshes.resolve_mesh_uri`) and its absolute path written
+  into the spec; geoms of formats MuJoCo has no decoder for (Collada ``.dae``), and meshes that
+  cannot be found (where contacts are not asked), are removed — they carry no mass (inertias come
+  from the URDF's ``<inertial>``, never from geometry);
 * continuous joints (unbounded revolute in nnac's text) would get a ±10¹⁰ range: they are made
   unlimited;
 * MuJoCo refuses an inertia that is not positive definite or breaks the triangle inequality, which
@@ -35,7 +36,7 @@ import mujoco
 import numpy as np
 
 from nnac.exceptions import UrdfError
-from nnac.model.meshes import absolute_mesh_paths
+from nnac.model.meshes import resolve_mesh_uri
 from nnac.model.robot import Robot
 from nnac.model.urdf import UNBOUNDED_LIMIT
 
@@ -74,7 +75,8 @@ class MujocoArm:
     Attributes:
         model: The compiled ``mujoco.MjModel``.  joints: nnac's joints in it.
         tool_body: The body id of the tool frame (kept as a body of its own).
-        dropped_meshes: Mesh files MuJoCo cannot decode, whose geoms were removed.
+        dropped_meshes: Mesh files MuJoCo cannot decode or nnac cannot find, whose geoms were
+            removed.
         adjusted_links: Links whose inertia was moved to one MuJoCo accepts.
     """
 
@@ -115,29 +117,46 @@ def _accept_inertias(spec) -> tuple[str, ...]:
     return tuple(changed)
 
 
-def _urdf_text(robot: Robot) -> str:
+def _urdf_text(robot: Robot, contacts: bool) -> tuple[str, list[Path], list[str]]:
     """nnac's URDF text with absolute mesh paths and MuJoCo's compiler told to keep every frame
-    and visual, and never to take inertia from geometry."""
-    root = ET.fromstring(absolute_mesh_paths(robot.description, robot.package_dirs))
+    and visual, and never to take inertia from geometry; the mesh files resolved, and the meshes
+    that could not be, whose visuals (and, without contacts, collision shapes) were left out — the
+    dynamics need neither.
+
+    Raises:
+        UrdfError: a collision mesh that cannot be found, where contacts are asked.
+    """
+    description = robot.description
+    root = ET.fromstring(description.xml)
+    resolved, missing = [], []
+    for link in root.findall("link"):
+        for kind in ("visual", "collision"):
+            for element in link.findall(kind):
+                for mesh in element.findall("geometry/mesh"):
+                    uri = mesh.get("filename", "")
+                    try:
+                        path = resolve_mesh_uri(uri, description.path, robot.package_dirs)
+                    except UrdfError:
+                        if contacts and kind == "collision":
+                            raise
+                        link.remove(element)
+                        missing.append(uri)
+                        continue
+                    mesh.set("filename", str(path))
+                    resolved.append(path)
     for old in root.findall("mujoco"):
         root.remove(old)  # a file's own <mujoco> block would override these
     extension = ET.SubElement(root, "mujoco")
     ET.SubElement(extension, "compiler", fusestatic="false", discardvisual="false",
                   inertiafromgeom="false", balanceinertia="false", strippath="false",
                   angle="radian", boundmass=repr(MASS_FLOOR), boundinertia=repr(MOMENT_FLOOR))  # fmt: skip
-    return ET.tostring(root, encoding="unicode")
+    return ET.tostring(root, encoding="unicode"), resolved, missing
 
 
-def _mesh_files(robot: Robot) -> list[Path]:
-    """Every resolved mesh file of the URDF, in file order."""
-    root = ET.fromstring(absolute_mesh_paths(robot.description, robot.package_dirs))
-    return [Path(mesh.get("filename", "")) for mesh in root.iter("mesh")]
-
-
-def _place_meshes(spec, robot: Robot) -> tuple[str, ...]:
+def _place_meshes(spec, robot: Robot, files: list[Path]) -> tuple[str, ...]:
     """Write each mesh's resolved absolute path into the spec; drop the geoms of undecodable
     formats. Returns the dropped files."""
-    resolved = {path.name: path for path in _mesh_files(robot)}
+    resolved = {path.name: path for path in files}
     by_path = {str(path): path for path in resolved.values()}
     dropped, undecodable = [], set()
     for mesh in list(spec.meshes):
@@ -197,10 +216,13 @@ def load_mujoco_arm(robot: Robot, *, timestep: float, integrator: str, contacts:
             joints are not nnac's.
     """
     try:
-        spec = mujoco.MjSpec.from_string(_urdf_text(robot))
+        text, files, missing = _urdf_text(robot, contacts)
+        spec = mujoco.MjSpec.from_string(text)
+    except UrdfError:
+        raise
     except Exception as error:  # MuJoCo raises a bare ValueError with its parser's message
         raise UrdfError(f"MuJoCo cannot read the URDF: {error}", robot.description.path) from None
-    dropped = _place_meshes(spec, robot)
+    dropped = (*_place_meshes(spec, robot, files), *missing)
     adjusted = _accept_inertias(spec)
     for equality in list(spec.equalities):
         spec.delete(equality)

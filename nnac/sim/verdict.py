@@ -85,12 +85,14 @@ def degradations(log, reach: float, robot=None, self_motion_free: bool = False) 
 
 def joints_at_limits(q: np.ndarray, robot, most: int = 3) -> list[str]:
     """The joints that spent most steps at a position limit, up to ``most``, as phrases such as
-    "'joint2' at its upper limit 1.763 rad in 96.9% of the steps" (q: (N, n) [rad])."""
+    "'joint2' at its upper limit 1.763 rad in 96.9% of the steps" (q: (N, n) [rad]). At or past
+    it: the Pinocchio plant's stops hold a joint exactly there, MuJoCo's soft limits a little past."""
     steps = max(q.shape[0], 1)
     found = []
     for side, limits in (("lower", robot.lower_limits), ("upper", robot.upper_limits)):
         finite = np.isfinite(limits)
-        at = np.isclose(q, limits, rtol=0.0, atol=1e-9) & finite
+        past = q - limits if side == "upper" else limits - q
+        at = (past >= -1e-9) & finite
         for joint in np.flatnonzero(at.any(axis=0)):
             found.append((int(at[:, joint].sum()), side, int(joint), float(limits[joint])))
     found.sort(reverse=True)
