@@ -281,3 +281,18 @@ def test_a_mesh_nnac_cannot_find_is_left_out_unless_contacts_need_it(tmp_path):
     assert plant.arm.dropped_meshes == ("meshes/absent.stl", "meshes/absent.stl")
     with pytest.raises(UrdfError, match=r"absent\.stl"):
         MujocoPlant(robot, 1e-3, options=PlantOptions("mujoco", contacts=True))
+
+
+def test_a_payload_weighs_on_the_tool_from_its_time_on():
+    # one short step from rest at the paper's start, before and after the payload's time: MuJoCo's
+    # q̈ against Pinocchio's plant with the same point mass on the tool frame (its own model of it)
+    robot, h = load_robot("planar3r"), 1e-5
+    q, rest, tau = np.array([0.3, 0.9, 0.9]), np.zeros(3), np.zeros(3)
+    mujoco_plant = MujocoPlant(robot, h, payload_mass=2.0, payload_time=1.0)
+    pinocchio_plant = Plant(robot, h, payload_mass=2.0, payload_time=1.0)
+    for time in (0.5, 1.5):
+        _, qd = mujoco_plant.step(q, rest, tau, time)
+        _, expected = pinocchio_plant.step(q, rest, tau, time)
+        np.testing.assert_allclose(qd / h, expected / h, rtol=1e-4)
+    free = Plant(robot, h).step(q, rest, tau)[1]
+    assert np.abs(expected - free).max() > 0.05 * np.abs(free).max()  # the payload did weigh
