@@ -169,9 +169,15 @@ def test_an_unstable_state_is_not_reset_but_left_to_the_loop():
     robot = load_robot("planar3r")
     plant, truth = MujocoPlant(robot, 1e-3), robot.ground_truth
     q, qd, target = np.array([0.3, 2.9, 0.3]), np.zeros(3), np.array([0.3, 2.9, 0.3])
-    for k in range(200):
-        q, qd = plant.step(q, qd, truth.gravity(q) + 200 * (target - q) - 40 * qd, k * 1e-3)
+    said, previous = [], mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(said.append)  # MuJoCo's own would write MUJOCO_LOG.TXT here
+    try:
+        for k in range(200):
+            q, qd = plant.step(q, qd, truth.gravity(q) + 200 * (target - q) - 40 * qd, k * 1e-3)
+    finally:
+        mujoco.set_mju_user_warning(previous)
     assert not np.all(np.isfinite(q))
+    assert any("unstable" in text for text in said)
 
 
 def test_the_plant_does_not_clip_torques():
