@@ -302,3 +302,8 @@ def test_a_payload_weighs_on_the_tool_from_its_time_on():
         np.testing.assert_allclose(qd / h, expected / h, rtol=1e-4)
     free = Plant(robot, h).step(q, rest, tau)[1]
     assert np.abs(expected - free).max() > 0.05 * np.abs(free).max()  # the payload did weigh
+
+
+def test_mujocos_integrator_asked_of_the_pinocchio_plant_says_where_it_is():
+    with pytest.raises(ConfigurationError, match="implicitfast is MuJoCo's: --plant mujoco"):
+        make_plant(load_robot("planar3r"), 1e-3, PlantOptions(), integrator="implicitfast")

@@ -76,8 +76,14 @@ class Plant:
         joint_stops: bool = True,
     ):
         if integrator not in INTEGRATORS:
+            mujoco = (
+                " (implicitfast is MuJoCo's: --plant mujoco)"
+                if integrator == "implicitfast"
+                else ""
+            )
             raise ConfigurationError(
-                "integrator", f"unknown {shown(integrator)}; valid: {', '.join(INTEGRATORS)}"
+                "integrator",
+                f"unknown {shown(integrator)}; valid: {', '.join(INTEGRATORS)}{mujoco}",
             )
         if not isinstance(substeps, int) or isinstance(substeps, bool) or substeps < 1:
             raise ConfigurationError(
