@@ -16,7 +16,12 @@ mujoco = pytest.importorskip("mujoco")
 from conftest import load_robot, random_arm, random_configuration  # noqa: E402
 
 from nnac import Robot  # noqa: E402
-from nnac.exceptions import ConfigurationError, PlantMismatchError, ShapeError  # noqa: E402
+from nnac.exceptions import (  # noqa: E402
+    ConfigurationError,
+    NnacWarning,
+    PlantMismatchError,
+    ShapeError,
+)
 from nnac.model.catalog import shipped_robots_dir  # noqa: E402
 from nnac.sim.mujoco_plant import MujocoPlant  # noqa: E402
 from nnac.sim.plant import Plant  # noqa: E402
@@ -307,3 +312,22 @@ def test_a_payload_weighs_on_the_tool_from_its_time_on():
 def test_mujocos_integrator_asked_of_the_pinocchio_plant_says_where_it_is():
     with pytest.raises(ConfigurationError, match="implicitfast is MuJoCo's: --plant mujoco"):
         make_plant(load_robot("planar3r"), 1e-3, PlantOptions(), integrator="implicitfast")
+
+
+def test_mujocos_warnings_are_nnac_warnings_not_a_file_or_stdout(tmp_path, monkeypatch, capfd):
+    # MuJoCo's own handler prints on stdout (nnac run --json keeps it for the JSON) and appends
+    # to MUJOCO_LOG.TXT in the working directory
+    monkeypatch.chdir(tmp_path)
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(None)
+    robot = load_robot("planar3r")
+    try:
+        plant, truth = MujocoPlant(robot, 1e-3), robot.ground_truth
+        q, qd, target = np.array([0.3, 2.9, 0.3]), np.zeros(3), np.array([0.3, 2.9, 0.3])
+        with pytest.warns(NnacWarning, match="MuJoCo: .*unstable"):
+            for k in range(200):
+                q, qd = plant.step(q, qd, truth.gravity(q) + 200 * (target - q) - 40 * qd, k * 1e-3)
+    finally:
+        mujoco.set_mju_user_warning(previous)
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    assert "unstable" not in capfd.readouterr().out

@@ -32,6 +32,19 @@ from nnac.sim.plant import EXPLICIT_LIMITS
 from nnac.sim.plant_options import PlantOptions
 
 
+def _warn(text: str) -> None:
+    warnings.warn(f"MuJoCo: {text.strip()}", NnacWarning, stacklevel=2)
+
+
+def route_warnings() -> None:
+    """MuJoCo's warnings (an unstable state, a full constraint buffer) as :class:`NnacWarning`,
+    unless the program already handles them (``mujoco.set_mju_user_warning``): MuJoCo's own
+    handler prints them on stdout, which ``nnac run --json`` keeps for the JSON, and appends them
+    to ``MUJOCO_LOG.TXT`` in the working directory."""
+    if mujoco.get_mju_user_warning() is None:
+        mujoco.set_mju_user_warning(_warn)
+
+
 class MujocoPlant:
     """The simulated arm over one control period at a time, on MuJoCo.
 
@@ -70,6 +83,7 @@ class MujocoPlant:
                 "substeps", f"must be a whole number >= 1, got {shown(substeps)}"
             )
         self.options = (options or PlantOptions(engine="mujoco")).check()
+        route_warnings()
         self.dynamics = robot.ground_truth
         self.period = positive(period, "period", "s")
         self.integrator, self.substeps = integrator, substeps
