@@ -64,11 +64,13 @@ class _Announcer:
         self.stream.write(f"nnac: preparing: {what} ({self.clock() - self.start:.1f} s so far)\n")
         self.stream.flush()
 
-    def close(self) -> None:
+    def close(self, finished: bool) -> None:
+        """Stop saying stages; one line with the time taken if any was said and the preparation
+        ``finished`` (one that raised says nothing of being prepared: its error follows)."""
         if self.timer is not None:
             self.timer.cancel()
         with self.lock:
-            if self.said:
+            if self.said and finished:
                 self.stream.write(f"nnac: prepared in {self.clock() - self.start:.1f} s\n")
                 self.stream.flush()
             self.said = set()
@@ -85,11 +87,13 @@ def announcing(after: float | None = None, stream=None, clock=time.monotonic, en
         return
     announcer = _Announcer(AFTER if after is None else after, stream or sys.stderr, clock)
     _active = announcer
+    finished = False
     try:
         yield
+        finished = True
     finally:
         _active = None
-        announcer.close()
+        announcer.close(finished)
 
 
 @contextlib.contextmanager

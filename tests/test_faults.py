@@ -145,7 +145,8 @@ def test_two_nnac_processes_cannot_share_a_results_folder(tmp_path):
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)  # fmt: skip
     try:
         _wait_for(lambda: (folder / LOCK_NAME).exists(), 120, "the first run did not start")
-        second = subprocess.run([*NNAC, "run", "--duration", "0.1", "--out", str(folder)],
+        # --quiet: on a loaded machine a preparation past 2 s says its stages on stderr first
+        second = subprocess.run([*NNAC, "run", "--duration", "0.1", "--out", str(folder), "--quiet"],
                                 capture_output=True, text=True, timeout=120)  # fmt: skip
     finally:
         first.send_signal(signal.SIGTERM)

@@ -173,7 +173,7 @@ def test_a_sweep_figure_that_cannot_be_drawn(capsys, tmp_path, monkeypatch):
              "rms_error_last_5s_m": 0.004, "wall_time_s": 1.0} for c in spec.cases]  # fmt: skip
     write_rows(out / "results.csv", spec.keys, rows)
 
-    def broken(path, keys, rows):
+    def broken(path, keys, rows, window):
         raise ValueError("cannot draw")
 
     monkeypatch.setattr(run, "write_figure", broken)

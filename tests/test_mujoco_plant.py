@@ -7,6 +7,8 @@ M(q), g(q) and an RK4 integration of its ABA.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -331,3 +333,51 @@ def test_mujocos_warnings_are_nnac_warnings_not_a_file_or_stdout(tmp_path, monke
         mujoco.set_mju_user_warning(previous)
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
     assert "unstable" not in capfd.readouterr().out
+
+
+def _cube_stl(path, half: float) -> None:
+    """A binary STL cube (MuJoCo reads no ASCII STL) of half-side ``half`` [m] at its origin."""
+    corners = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]) * half
+    faces = [(0, 1, 3), (0, 3, 2), (4, 6, 7), (4, 7, 5), (0, 4, 5), (0, 5, 1), (2, 3, 7),
+             (2, 7, 6), (0, 2, 6), (0, 6, 4), (1, 5, 7), (1, 7, 3)]  # fmt: skip
+    record = np.zeros(len(faces), dtype=[("normal", "<f4", 3), ("points", "<f4", (3, 3)),
+                                         ("attribute", "<u2")])  # fmt: skip
+    record["points"] = corners[np.array(faces)]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(bytes(80) + np.uint32(len(faces)).tobytes() + record.tobytes())
+
+
+def test_two_meshes_of_one_file_name_stay_two_meshes(tmp_path):
+    # a link's visual a/x.stl and collision b/x.stl: MuJoCo must get each file, not one for both
+    _cube_stl(tmp_path / "a" / "x.stl", 0.01)
+    _cube_stl(tmp_path / "b" / "x.stl", 0.15)
+    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
+    extra = ('<visual><geometry><mesh filename="a/x.stl"/></geometry></visual>'
+             '<collision><geometry><mesh filename="b/x.stl"/></geometry></collision>')  # fmt: skip
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text(text.replace('<link name="link2">', f'<link name="link2">{extra}', 1))
+    robot = Robot(urdf, tool_frame="tool", axes="xz")
+    model = MujocoPlant(robot, 1e-3, options=PlantOptions("mujoco", contacts=True)).model
+    extents = sorted(
+        float(np.ptp(model.mesh_vert[model.mesh_vertadr[k] : model.mesh_vertadr[k] + model.mesh_vertnum[k]], axis=0).max())
+        for k in range(model.nmesh)
+    )  # fmt: skip
+    assert extents == pytest.approx([0.02, 0.30])
+
+
+def test_an_inertia_moved_on_a_part_no_joint_carries_is_not_named(tmp_path):
+    # a part fixed to the base (TIAGo's antennas) whose inertia MuJoCo must move: it changes no
+    # dynamics of the arm, so the load is quiet about it and the check passes
+    text = (shipped_robots_dir() / "planar3r.urdf").read_text(encoding="utf-8")
+    antenna = ('<link name="antenna"><inertial><mass value="0.1"/><inertia ixx="0.001" ixy="0" '
+               'ixz="0" iyy="0.001" iyz="0" izz="0.04"/></inertial></link>'
+               '<joint name="antenna_joint" type="fixed"><parent link="base_link"/>'
+               '<child link="antenna"/></joint>')  # fmt: skip
+    urdf = tmp_path / "planar.urdf"
+    urdf.write_text(text.replace("</robot>", f"{antenna}</robot>"), encoding="utf-8")
+    robot = Robot(urdf, tool_frame="tool", axes="xz")
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        plant = MujocoPlant(robot, 1e-3)
+    assert plant.arm.adjusted_links == ()
+    assert not [w for w in said if "MuJoCo does not take the inertia" in str(w.message)]

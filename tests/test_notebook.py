@@ -148,3 +148,17 @@ def test_a_pose_run_from_disk_is_drawn_with_its_frames(tmp_path):
     (srcdoc,) = SRCDOC.findall(view)
     moved = {a["path"] for a in page_commands(html.unescape(srcdoc))[-1]["animations"]}
     assert {"/meshcat/nnac/frames/tool", "/meshcat/nnac/frames/desired"} <= moved
+
+
+def test_an_approach_axis_run_from_disk_is_drawn_without_frames(tmp_path):
+    """A pose5 log (the approach axis: two orientation rows, which fix no frame) is drawn, the
+    arm animated and no desired frame made up."""
+    from nnac.setup.presets import scenario_for
+
+    log = replace(scenario_for("ur5"), task_kind="pose5", duration=0.1).run()
+    log.save(tmp_path / "log")
+    view = SimulationLog.load(tmp_path / "log.npz")._repr_html_()
+    (srcdoc,) = SRCDOC.findall(view)
+    moved = {a["path"] for a in page_commands(html.unescape(srcdoc))[-1]["animations"]}
+    assert any("/meshcat/nnac/" in path for path in moved)
+    assert not any("/frames/" in path for path in moved)

@@ -68,11 +68,13 @@ def test_a_20s_page_is_small_needs_no_server_and_animates_each_30th_of_a_second(
             continue  # a joint that carries no geometry is not drawn
         tracks = {track["name"]: track["keys"] for track in clip["tracks"]}
         times = np.array([key["time"] for key in tracks[".position"]]) / clip["fps"]
-        # about 30 frames a simulated second, evenly spaced, each at a logged instant, 0 to 20 s
+        # about 30 frames a simulated second, evenly spaced, each at a logged instant, from 0 to
+        # the run's last row (the final interval shorter)
         spacing = np.diff(times)
-        assert spacing.min() > 1 / 31 and spacing.max() < 1 / 29
-        np.testing.assert_allclose(spacing, spacing[0], atol=1e-6)
-        assert times[0] == 0 and 20.0 - spacing[0] < times[-1] <= 20.0 + 1e-6
+        assert spacing[:-1].min() > 1 / 31 and spacing[:-1].max() < 1 / 29
+        np.testing.assert_allclose(spacing[:-1], spacing[0], atol=1e-6)
+        assert 0 < spacing[-1] <= spacing[0] + 1e-6
+        assert times[0] == 0 and times[-1] == pytest.approx(log.t[-1], abs=1e-6)
         for i in (0, 1, times.size // 3, times.size - 1):  # the joint's placement at that instant
             row = int(np.argmin(np.abs(log.t - times[i])))
             assert abs(log.t[row] - times[i]) < 1e-6
@@ -241,7 +243,7 @@ def test_a_live_run_still_exports_its_page(tmp_path, capsys):
     assert code == 0, capsys.readouterr().err
     commands = page_commands(page.read_text(encoding="utf-8"))
     keys = commands[-1]["animations"][0]["clip"]["tracks"][0]["keys"]
-    assert len(keys) == len(range(0, 301, 33))  # rows 0, 33, …, 297 of the 0.3 s at 1 kHz
+    assert len(keys) == len(range(0, 301, 33)) + 1  # rows 0, 33, …, 297 and 300 (the end)
 
 
 def test_a_strategy_2_page_animates_its_bars():

@@ -3,6 +3,10 @@ a mismatch that changes the plant and never the controller."""
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 
@@ -50,6 +54,20 @@ def test_bad_plant_entries_are_refused_in_one_line(plant, needle):
     with pytest.raises(ConfigurationError, match=needle) as caught:
         apply_overrides(default_scenario(), {"plant": plant})
     assert "\n" not in str(caught.value)
+
+
+def test_plant_options_from_python_are_checked_as_a_files_are():
+    """From Python, contacts = "no" is not taken as true, and a MuJoCo plant is not given the
+    Pinocchio plant's options."""
+    with pytest.raises(ConfigurationError, match=r"plant\.contacts: must be true or false"):
+        PlantOptions(engine="mujoco", contacts="no").check()
+    pytest.importorskip("mujoco")
+    from conftest import load_robot
+
+    from nnac.sim.mujoco_plant import MujocoPlant
+
+    with pytest.raises(ConfigurationError, match=r"plant\.engine: a MujocoPlant takes mujoco"):
+        MujocoPlant(load_robot("planar3r"), 1e-3, options=PlantOptions("pinocchio"))
 
 
 def test_the_plant_keys_are_sweepable(tmp_path):
@@ -114,3 +132,15 @@ def test_the_mujoco_example_drives_a_closed_loop_of_its_own():
                                                     "plant": {"engine": "mujoco"}})  # fmt: skip
     log = scenario.run()
     assert float(found.group(1)) == pytest.approx(log.rms_error(2.0) * 1e3, rel=0.02)
+
+
+def test_a_mujoco_run_prints_json_alone_on_stdout(tmp_path):
+    # a process of its own: what MuJoCo's C code would print goes to the process's stdout, which
+    # an in-process capture does not see
+    pytest.importorskip("mujoco")
+    done = subprocess.run([sys.executable, "-m", "nnac.app.cli", "run", "--plant", "mujoco",
+                           "--duration", "0.2", "--no-figures", "--quiet", "--json", "--out",
+                           str(tmp_path / "run")], capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["status"] == "complete" and summary["results"] == str(tmp_path / "run")

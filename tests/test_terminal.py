@@ -172,6 +172,20 @@ def test_a_stage_is_said_only_once_the_preparation_runs_late():
     ]
 
 
+def test_a_preparation_that_fails_does_not_say_it_was_prepared():
+    """A failed preparation says the stage it was in, then its error: never "prepared in"."""
+    now = [0.0]
+    screen = _Terminal()
+    with (
+        pytest.raises(ValueError),
+        stages.announcing(after=1.0, stream=screen, clock=lambda: now[0]),
+    ):
+        now[0] = 2.0
+        with stages.stage("path check"):
+            raise ValueError("the path is out of reach")
+    assert screen.text.splitlines() == ["nnac: preparing: path check (2.0 s so far)"]
+
+
 def test_the_ascii_fallback_transliterates_the_symbols():
     assert plain("τ = Jᵀu, Ω, N·s/m, m², q̇, θ̂, ‖e‖ → 0") == (
         "tau = J^Tu, Omega, N*s/m, m^2, qdot, theta_hat, ||e|| -> 0"

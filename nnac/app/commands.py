@@ -29,6 +29,7 @@ from nnac.setup.scenario import Scenario, default_scenario
 from nnac.setup.scenario_file import load_scenario
 from nnac.sim.log import SimulationLog, window_words
 from nnac.viewer.logged_robot import logged_robot
+from nnac.viewer.page import export_page
 
 #: The exit status of a run that ended but was not healthy (:mod:`nnac.sim.verdict`).
 DEGRADED_EXIT = 3
@@ -78,8 +79,6 @@ def _open_viewer(robot, args, outputs: Outputs):
 def _export_page(robot, log, args, outputs: Outputs, missing=(OSError,)) -> None:
     """Write the --export-html page with no server (into ``outputs``: the page, or why not, for
     the errors ``missing`` names; others, such as a replayed log that is not the robot's, raise)."""
-    from nnac.viewer.page import export_page
-
     try:
         outputs.written.append(export_page(robot, log, args.export_html))
     except missing as error:  # a folder in the way, a full disk

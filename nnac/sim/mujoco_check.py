@@ -10,8 +10,9 @@ random ones inside the limits (seeded: the check is the same every time), with r
 Tolerance: every entry of M within :data:`RELATIVE_TOLERANCE` × max|M|, and every bias force within
 :data:`RELATIVE_TOLERANCE` × (max|b| + max|M| · 1 rad/s²). The two libraries agree to 1.2e-11 or better of
 that scale on every arm of example-robot-data that MuJoCo loads as given (the massless frames'
-floor of :data:`nnac.sim.mujoco_model.MASS_FLOOR` included); the two arms whose link inertias MuJoCo
-had to move (:mod:`nnac.sim.mujoco_model`), Romeo's and Allegro's, disagree by 1e-3 or more. 1e-8
+floor of :data:`nnac.sim.mujoco_model.MASS_FLOOR` included); the two arms whose moving links'
+inertias MuJoCo had to move (:mod:`nnac.sim.mujoco_model`), Romeo's and Allegro's, disagree by 1e-3
+or more (TIAGo's base antennas are moved too, but no joint carries them). 1e-8
 sits between the two with three orders of margin on one side and five on the other.
 """
 

@@ -117,6 +117,15 @@ def _accept_inertias(spec) -> tuple[str, ...]:
     return tuple(changed)
 
 
+def _moves(body) -> bool:
+    """Whether a joint (left after locking) moves ``body``: its own or an ancestor's."""
+    while body is not None and body.name != "world":
+        if len(body.joints):
+            return True
+        body = body.parent
+    return False
+
+
 def _urdf_text(robot: Robot, contacts: bool) -> tuple[str, list[Path], list[str]]:
     """nnac's URDF text with absolute mesh paths and MuJoCo's compiler told to keep every frame
     and visual, and never to take inertia from geometry; the mesh files resolved, and the meshes
@@ -156,11 +165,15 @@ def _urdf_text(robot: Robot, contacts: bool) -> tuple[str, list[Path], list[str]
 def _place_meshes(spec, robot: Robot, files: list[Path]) -> tuple[str, ...]:
     """Write each mesh's resolved absolute path into the spec; drop the geoms of undecodable
     formats. Returns the dropped files."""
-    resolved = {path.name: path for path in files}
-    by_path = {str(path): path for path in resolved.values()}
+    by_path = {str(path): path for path in files}
+    names: dict[str, set[Path]] = {}
+    for path in files:
+        names.setdefault(path.name, set()).add(path)
+    # by its file's name only where that name is one file's: two folders' x.stl are two meshes
+    by_name = {name: paths.pop() for name, paths in names.items() if len(paths) == 1}
     dropped, undecodable = [], set()
     for mesh in list(spec.meshes):
-        path = by_path.get(mesh.file) or resolved.get(Path(mesh.file).name)
+        path = by_path.get(mesh.file) or by_name.get(Path(mesh.file).name)
         if path is None:  # what MuJoCo made of a path nnac resolved: refuse, never guess
             raise UrdfError(f"MuJoCo reads mesh {mesh.file!r}, which nnac did not resolve",
                             robot.description.path, mesh.file)  # fmt: skip
@@ -232,6 +245,8 @@ def load_mujoco_arm(robot: Robot, *, timestep: float, integrator: str, contacts:
             _lock(spec, joint, locked[joint.name])
         elif not joint_limits or abs(joint.range[1]) >= UNBOUNDED_LIMIT:
             joint.limited = mujoco.mjtLimited.mjLIMITED_FALSE
+    # only the moving links' inertias are the user's concern (a base's fixed parts carry no joint)
+    adjusted = tuple(name for name in adjusted if _moves(spec.body(name)))
     tool_link = robot.description.link_of_frame(robot.tool_frame)
     if payload:
         spec.body(tool_link).add_body(name="nnac_payload", mass=0.0, inertia=[0.0, 0.0, 0.0],

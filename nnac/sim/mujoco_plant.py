@@ -83,6 +83,11 @@ class MujocoPlant:
                 "substeps", f"must be a whole number >= 1, got {shown(substeps)}"
             )
         self.options = (options or PlantOptions(engine="mujoco")).check()
+        if self.options.engine != "mujoco":
+            raise ConfigurationError(
+                "plant.engine",
+                f"a MujocoPlant takes mujoco's options, got {shown(self.options.engine)}",
+            )
         route_warnings()
         self.dynamics = robot.ground_truth
         self.period = positive(period, "period", "s")

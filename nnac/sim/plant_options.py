@@ -59,8 +59,8 @@ class PlantOptions:
         """These options, checked (not yet against an arm: :meth:`per_joint` is).
 
         Raises:
-            ConfigurationError: an unknown engine, a negative or non-finite value, a mismatch or
-                contacts asked of the Pinocchio plant.
+            ConfigurationError: an unknown engine, a negative or non-finite value, contacts that
+                are not a bool, a mismatch or contacts asked of the Pinocchio plant.
         """
         if self.engine not in ENGINES:
             raise ConfigurationError(
@@ -71,6 +71,10 @@ class PlantOptions:
             if value is not None and np.any(real_vector(value, f"plant.{name}") < 0):
                 raise ConfigurationError(f"plant.{name}", f"must be >= 0, got {shown(value)}")
         positive(self.mass_scale, "plant.mass_scale", "")
+        if not isinstance(self.contacts, (bool, np.bool_)):  # "no" would be true
+            raise ConfigurationError(
+                "plant.contacts", f"must be true or false, got {shown(self.contacts)}"
+            )
         if self.engine == "pinocchio" and (self.mismatched or self.contacts):
             raise ConfigurationError(
                 f"plant.{(self._asked() or ['contacts'])[0]}",

@@ -72,12 +72,14 @@ def make_plant(robot: Robot, period: float, options: PlantOptions | None = None,
             raise ConfigurationError(
                 "plant.engine", 'mujoco needs the mujoco package: pip install "nnac[mujoco]"'
             )
-        return importlib.import_module(MUJOCO_PLANT).MujocoPlant(robot, period, substeps=substeps, joint_stops=joint_stops,
+        plant_class = importlib.import_module(MUJOCO_PLANT).MujocoPlant
+        return plant_class(robot, period, substeps=substeps, joint_stops=joint_stops,
                            integrator=resolve_engine_integrator(options, integrator),
                            payload_mass=payload_mass, payload_time=payload_time,
                            options=options)  # fmt: skip
-    return Plant(robot, period, integrator=integrator or "rk4", substeps=substeps, joint_stops=joint_stops,
-                 payload_mass=payload_mass, payload_time=payload_time)  # fmt: skip
+    return Plant(robot, period, integrator=integrator or "rk4", substeps=substeps,
+                 joint_stops=joint_stops, payload_mass=payload_mass,
+                 payload_time=payload_time)  # fmt: skip
 
 
 def resolve_engine_integrator(options: PlantOptions, integrator: str | None) -> str | None:

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from nnac.checks import shown
 from nnac.exceptions import ConfigurationError
+from nnac.model.orientation import ORIENTATIONS
 from nnac.model.robot import Robot
 from nnac.sim.log import SimulationLog
 
@@ -47,9 +48,10 @@ def logged_robot(meta: dict, option: str = "--robot") -> tuple:
         raise ConfigurationError(
             option, f"the log's locked joints {shown(locked)} are not joint = value"
         )
-    if orientation not in ("none", "full"):
+    if not isinstance(orientation, str) or orientation not in ORIENTATIONS:
         raise ConfigurationError(
-            option, f"the log's orientation is {shown(orientation)}, not 'none' or 'full'"
+            option,
+            f"the log's orientation is {shown(orientation)}, not one of {', '.join(ORIENTATIONS)}",
         )
     return name, tool, axes, locked, orientation
 

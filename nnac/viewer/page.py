@@ -25,6 +25,7 @@ import re
 import struct
 from pathlib import Path
 
+import meshcat.animation
 import numpy as np
 import pinocchio as pin
 
@@ -192,8 +193,6 @@ def animate(scene: ArmScene, log: SimulationLog) -> None:
     Raises:
         ViewerError: a log of another robot, or with unusable obstacles.
     """
-    import meshcat.animation
-
     rows = scene.start_replay(log)
     robot = scene.robot
     h, criterion = log.h, log.task_values.get("criterion")
@@ -204,8 +203,9 @@ def animate(scene: ArmScene, log: SimulationLog) -> None:
     seconds_per_frame = float(log.t[rows[1]] - log.t[rows[0]]) if rows.size > 1 else 1.0
     animation = meshcat.animation.Animation(default_framerate=1.0 / seconds_per_frame)
     data = robot.model.createData()
-    for frame, k in enumerate(rows):
+    for k in rows:  # the last row, after a shorter interval, at its own fraction of a frame
         pin.forwardKinematics(robot.model, data, log.q[k])
+        frame = float(log.t[k] - log.t[rows[0]]) / seconds_per_frame
         with animation.at_frame(scene.meshcat, frame) as at:
             for joint in scene.joints:
                 _key(at[f"{ROOT}/robot/joint{joint}"], data.oMi[joint])

@@ -298,7 +298,8 @@ class ArmScene:
         if log.t.size < 2:
             return np.arange(log.t.size)
         stride = max(1, round(1.0 / (FRAME_RATE * (log.t[1] - log.t[0]))))
-        return np.arange(0, log.t.size, stride)
+        rows = np.arange(0, log.t.size, stride)
+        return rows if rows[-1] == log.t.size - 1 else np.append(rows, log.t.size - 1)  # the end
 
     def start_replay(self, log: SimulationLog) -> np.ndarray:
         """Check the log is this robot's, draw its desired path and its obstacles (where it has
@@ -313,9 +314,10 @@ class ArmScene:
         return rows
 
     def logged_pose(self, log: SimulationLog, k: int) -> np.ndarray | None:
-        """Row k's desired tool pose, rebuilt from what the log keeps (x_d and e_o), or None."""
+        """Row k's desired tool pose, rebuilt from what the log keeps (x_d and e_o), or None (a
+        task without a full orientation: an approach axis's two rows do not fix a frame)."""
         error = log.e_orientation
-        if error is None:
+        if error is None or not self.pose:
             return None
         rotation = desired_rotation(error[k], self.robot.tool_rotation(log.q[k]))
         return pin.SE3(rotation, log.xd[k, :3].copy()).homogeneous
