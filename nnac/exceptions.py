@@ -374,7 +374,7 @@ class PlantMismatchError(NnacError):
 
     def __init__(self, joint: str, what: str, error: float, tolerance: float, q):
         self.joint, self.what, self.error, self.tolerance, self.q = joint, what, error, tolerance, q
-        super().__init__(f"MuJoCo's {what} disagree with Pinocchio's at joint {joint!r}: {error:.2g} of "
+        super().__init__(f"MuJoCo's {what} and Pinocchio's disagree at joint {joint!r}: {error:.2g} of "
                          f"its scale > {tolerance:g} (q = {np.round(q, 3).tolist()})")  # fmt: skip
 
 
