@@ -21,15 +21,16 @@ SPEC = '[simulation]\nduration = 0.2\n\n[sweep]\n"controller.seed" = [0, 1]\n'
 
 
 @pytest.fixture(autouse=True)
-def alarm():
-    """Fail a case that takes more than 60 s instead of hanging the suite (autouse where it is
-    imported)."""
+def alarm(request):
+    """Fail a case that takes more than its module's ``ALARM_SECONDS`` (60 s unless it says) instead
+    of hanging the suite (autouse where it is imported)."""
+    seconds = getattr(request.module, "ALARM_SECONDS", 60)
 
     def expired(signum, frame):
-        raise TimeoutError("a hostile input took more than 60 s")
+        raise TimeoutError(f"a hostile case took more than {seconds} s")
 
     previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
+    signal.alarm(seconds)
     yield
     signal.alarm(0)
     signal.signal(signal.SIGALRM, previous)

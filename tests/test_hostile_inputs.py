@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import json
 import re
-import signal
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hostile import alarm  # noqa: F401 (alarm: autouse, 60 s a case)
 
 from nnac.app.cli import main
 
@@ -138,20 +138,6 @@ TOML_CASES = {
         r"invalid TOML: Exceeds the limit \(4300 digits\)",
     ),
 }
-
-
-@pytest.fixture(autouse=True)
-def alarm():
-    """Fail a case that takes more than 60 s instead of hanging the suite."""
-
-    def expired(signum, frame):
-        raise TimeoutError("a hostile input took more than 60 s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(60)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, previous)
 
 
 def one_line_error(capsys, arguments: list[str]) -> str:

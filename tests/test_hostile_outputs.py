@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
+from hostile import alarm  # noqa: F401 (alarm: autouse, ALARM_SECONDS a case)
 
 from nnac.app.cli import main
 from nnac.app.commands import OUTPUT_EXIT
@@ -27,16 +27,8 @@ ROBOTS = Path(__file__).resolve().parent.parent / "robots"
 NNAC = [sys.executable, "-m", "nnac.app.cli"]
 
 
-@pytest.fixture(autouse=True)
-def alarm():
-    def expired(signum, frame):
-        raise TimeoutError("a hostile output took more than 120 s")
-
-    previous = signal.signal(signal.SIGALRM, expired)
-    signal.alarm(120)
-    yield
-    signal.alarm(0)
-    signal.signal(signal.SIGALRM, previous)
+#: What a case may take before the alarm fails it [s] (hostile.alarm).
+ALARM_SECONDS = 120
 
 
 def missing(capsys, arguments: list[str]) -> str:
