@@ -134,7 +134,8 @@ def test_the_barrier_is_twice_continuously_differentiable_and_bounded():
         h = 1e-6
         up, down = criterion.barrier(d + h), criterion.barrier(d - h)
         assert slope == pytest.approx((up[0] - down[0]) / (2 * h), abs=1e-6)
-        assert curvature == pytest.approx((up[1] - down[1]) / (2 * h), abs=1e-4)
+        # a central difference of φ' is off by at most h·max|φ‴| = h·C/a (the ramp's φ‴)
+        assert curvature == pytest.approx((up[1] - down[1]) / (2 * h), abs=h * stiffest / (s / 2))
         assert 0.0 <= curvature <= stiffest + 1e-12  # bounded, inside the obstacle too
         assert abs(up[2] - down[2]) < 1e-3 * stiffest  # φ'' continuous (C²)
     assert criterion.barrier(s) == (0.0, 0.0, 0.0)

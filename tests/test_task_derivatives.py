@@ -40,7 +40,7 @@ from conftest import load_robot, random_arm
 from nnac import Robot
 from nnac.model.collision import clearances
 from nnac.model.obstacles import Obstacle
-from nnac.tasks.augmented import AugmentedTask
+from nnac.tasks.augmented import AugmentedTask, NullSpace
 from nnac.tasks.cartesian import CartesianTask, Task
 from nnac.tasks.criteria import (
     ArmCriterion,
@@ -231,20 +231,43 @@ def _unit(n: int, k: int) -> np.ndarray:
     return unit
 
 
+def plane_correction(task: Task, q: np.ndarray) -> np.ndarray:
+    """J_e less the exact ∂X/∂q at q, (n, n): c·Nᵀ(H − ∇²Ω) on the h rows, H the Hessian the
+    criterion gives J_h (``terms_at``: a distance barrier's witness plane, ∇²Ω for every other
+    criterion) and N the first step's basis at q; zero for a Cartesian task."""
+    n = task.robot.n
+    correction = np.zeros((task.dimension, n))
+    if not isinstance(task, AugmentedTask) or not task.criterion.reads_arm:
+        return correction
+    kinematics = task.robot  # the task's TaskKinematics
+    state = kinematics.arm_state(q, kinematics.model.createData())
+    given, exact = task.criterion.terms_at(state)[2], task.criterion.hessian_at(state)
+    tool = task.tool_dimension
+    basis = NullSpace(task.peek(q)[1][:tool]).basis
+    correction[tool:] = task.scale * basis.T @ (given - exact)
+    return correction
+
+
 @pytest.mark.parametrize("case", CASES, ids=_id)
 def test_j_j_dot_and_dj_dq_match_central_differences(case, rng):
+    """J_e against differences of X, less :func:`plane_correction` (nonzero for the distance
+    criteria at some posture tested, so their witness-plane J_h is checked to be exactly that)."""
     task = build(*case)
     robot = arm(case[0], case[1])  # the task keeps its kinematics only; the postures need the start
     n, tool = robot.n, task.tool_dimension
+    corrected = 0.0
     for q in postures(robot, rng):
         task.reset(q)
         x0, measured = task.measure(q)  # the first step's J (strategy 2: the numpy path)
+        correction = plane_correction(task, q)
+        corrected = max(corrected, float(np.linalg.norm(correction)))
+        measured = measured - correction
 
         def chart(q_at, x0=x0):
             x, xd = task.relative(task.peek(q_at)[0], x0)  # aligned to q's basis
             return x - xd
 
-        _, peeked = task.peek(q)  # a later step's J at q (strategy 2: the compiled path)
+        peeked = task.peek(q)[1] - correction  # a later step's (strategy 2: the compiled path)
         difference = np.column_stack(
             [(chart(q + _unit(n, k)) - chart(q - _unit(n, k))) / (2 * STEP) for k in range(n)]
         )
@@ -263,6 +286,9 @@ def test_j_j_dot_and_dj_dq_match_central_differences(case, rng):
         for k in range(n):
             partial = (jacobian(q + _unit(n, k)) - jacobian(q - _unit(n, k))) / (2 * STEP)
             _close(derivatives[k], partial, f"∂J/∂q_{k}")
+    # the planar arm's three capsules have one self pair, out of reach at these postures
+    if case[2] == "clearance" or (case[2] == "self_collision" and case[0] != "planar3r"):
+        assert corrected > 1e-3, "no posture tested had a pair whose witness plane differs"
 
 
 def _subclasses(cls) -> set:

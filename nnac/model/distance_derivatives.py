@@ -123,7 +123,8 @@ def gather(model, collision, pairs, within: float, contacts: Contacts) -> int:
 
 def add_contacts(arm: ArmState, model, collision, contacts: Contacts, gradient: np.ndarray,
                  hessian: np.ndarray, floor: float = RHO_FLOOR,
-                 barrier: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> float:  # fmt: skip
+                 barrier: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 plane: bool = False) -> float:  # fmt: skip
     """Σ φ(d) over the gathered contacts, adding Σ φ'(d)∇d to ``gradient`` (n,) and
     Σ φ''(d)∇d∇dᵀ + φ'(d)∇²d to ``hessian`` (n, n), φ the barrier of
     :mod:`nnac.tasks.criteria.distance_barrier` given as ``barrier`` = (s [m], a [m], C [1/m²]);
@@ -133,6 +134,8 @@ def add_contacts(arm: ArmState, model, collision, contacts: Contacts, gradient: 
         model, collision: The :class:`~nnac.model.collision.CollisionModel` and its data, its
             joint placements (``collision.placements``) at the arm's state.
         floor: The least ρ [m] the 1/ρ term divides by.
+        plane: Add the witness plane's ∇²d, n·W (:func:`nnac.model.distance_kernel.contact_terms`),
+            instead of the exact one: continuous where the nearest features change.
     """
     linear = np.array(arm.data.J[:3], dtype=float).reshape(3, arm.n)
     return contact_terms(contacts.count, contacts.pairs, contacts.distances, contacts.points,
@@ -140,15 +143,18 @@ def add_contacts(arm: ArmState, model, collision, contacts: Contacts, gradient: 
                          collision.placements, model.shape_placements, model.codes,
                          model.parameters, model.tolerances, model.vertices, model.vertex_offsets,
                          model.joints, model.moved, arm.joint_axes(), linear, arm.ancestry, floor,
-                         *barrier, gradient, hessian)  # fmt: skip
+                         *barrier, plane, gradient, hessian)  # fmt: skip
 
 
-def pair_derivatives(arm: ArmState, model, collision, pair: int, floor: float = RHO_FLOOR):
+def pair_derivatives(arm: ArmState, model, collision, pair: int, floor: float = RHO_FLOOR,
+                     plane: bool = False):  # fmt: skip
     """d [m], ∇d (n,) [m/rad] and ∇²d (n, n) [m/rad²] of one pair of a
     :class:`~nnac.model.collision.CollisionModel` at the arm's state (its shapes placed in
-    ``collision`` from ``arm.data``: :meth:`~nnac.model.collision.CollisionModel.place`)."""
+    ``collision`` from ``arm.data``: :meth:`~nnac.model.collision.CollisionModel.place`); with
+    ``plane``, the witness plane's ∇²d instead (:func:`add_contacts`)."""
     contacts = Contacts(1)
     gather(model, collision, [pair], np.inf, contacts)
     gradient, hessian = np.zeros(arm.n), np.zeros((arm.n, arm.n))
-    distance = add_contacts(arm, model, collision, contacts, gradient, hessian, floor)
+    distance = add_contacts(arm, model, collision, contacts, gradient, hessian, floor,
+                            plane=plane)  # fmt: skip
     return float(distance), gradient, hessian

@@ -215,6 +215,7 @@ def contact_terms(
     safety: float,
     ramp: float,
     stiffest: float,
+    plane: bool,
     gradient: np.ndarray,
     hessian: np.ndarray,
 ) -> float:
@@ -240,6 +241,10 @@ def contact_terms(
             (3, n) and the strict ancestry (n, n) (:func:`distance_terms`).
         rho_floor: The least ρ [m] the 1/ρ term divides by.  safety, ramp, stiffest: the
             barrier's s [m], its ramp a [m] and its largest curvature C [1/m²] (:func:`barrier`).
+        plane: Whether ∇²d is the witness plane's, n·W at the witness points (the Hessian of
+            n·(p₂ − p₁) with n and both witness points held fixed to their bodies), instead of
+            the exact one of the nearest features: it leaves out the curvature across the normal
+            and the features' turning, which jump where the nearest features change.
     """
     n = axes.shape[1]
     core_first, core_second = np.empty(3), np.empty(3)
@@ -255,17 +260,24 @@ def contact_terms(
             multiply4(joint_placements[joints[shape]], shape_placements[shape], placed[side])
         normal = normals[c]
         a, b = shapes
-        _, kind_first = side_feature(
-            codes[a], parameters[a], placed[0, :3, :3], placed[0, :3, 3], points[c, 0], normal,
-            vertices[offsets[a] : offsets[a + 1]], tolerances[a], core_first, direction_first,
-        )  # fmt: skip
-        _, kind_second = side_feature(
-            codes[b], parameters[b], placed[1, :3, :3], placed[1, :3, 3], points[c, 1], -normal,
-            vertices[offsets[b] : offsets[b + 1]], tolerances[b], core_second, direction_second,
-        )  # fmt: skip
-        distance_terms(axes, linear, ancestry, moved[joints[a]], moved[joints[b]], core_first,
-                       core_second, normal, kind_first, kind_second, direction_first,
-                       direction_second, rho_floor, g, h)  # fmt: skip
+        if plane:  # two body points, no flats, no 1/ρ term: n·W at the witness points
+            distance_terms(axes, linear, ancestry, moved[joints[a]], moved[joints[b]],
+                           points[c, 0], points[c, 1], normal, 0, 0, direction_first,
+                           direction_second, np.inf, g, h)  # fmt: skip
+        else:
+            _, kind_first = side_feature(
+                codes[a], parameters[a], placed[0, :3, :3], placed[0, :3, 3], points[c, 0],
+                normal, vertices[offsets[a] : offsets[a + 1]], tolerances[a], core_first,
+                direction_first,
+            )  # fmt: skip
+            _, kind_second = side_feature(
+                codes[b], parameters[b], placed[1, :3, :3], placed[1, :3, 3], points[c, 1],
+                -normal, vertices[offsets[b] : offsets[b + 1]], tolerances[b], core_second,
+                direction_second,
+            )  # fmt: skip
+            distance_terms(axes, linear, ancestry, moved[joints[a]], moved[joints[b]],
+                           core_first, core_second, normal, kind_first, kind_second,
+                           direction_first, direction_second, rho_floor, g, h)  # fmt: skip
         if stiffest == 0.0:
             value, slope, curvature = distances[c], 1.0, 0.0
         else:

@@ -105,11 +105,13 @@ def _manipulability(context: CriterionContext, parameters: dict) -> RedundancyCr
 def _clearance(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
     """Refuses a start inside an obstacle here, before the run."""
     safety = parameters.get("safety", SAFETY)
-    return Clearance(context.robot, context.obstacles, safety, start=context.q0)
+    return Clearance(context.robot, context.obstacles, safety, start=context.q0,
+                     hessian=parameters.get("hessian", "plane"))  # fmt: skip
 
 
 def _self_collision(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
-    return SelfCollision(context.robot, parameters.get("safety", SAFETY), start=context.q0)
+    return SelfCollision(context.robot, parameters.get("safety", SAFETY), start=context.q0,
+                         hessian=parameters.get("hessian", "plane"))  # fmt: skip
 
 
 #: Every built-in criterion by the name a scenario gives it.
@@ -118,6 +120,6 @@ BUILT_INS: dict[str, BuiltIn] = {
     "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
     "joint_limits": BuiltIn((), _joint_limits),
     "manipulability": BuiltIn(("posture_weight", "rest", "weights"), _manipulability),
-    "clearance": BuiltIn(("safety",), _clearance),
-    "self_collision": BuiltIn(("safety",), _self_collision),
+    "clearance": BuiltIn(("safety", "hessian"), _clearance),
+    "self_collision": BuiltIn(("safety", "hessian"), _self_collision),
 }

@@ -23,7 +23,10 @@ transport term is computed with a zero Hessian, then (∇²Ω N)ᵀ is added.
 
 A criterion that reads the arm (:attr:`~nnac.tasks.criteria.RedundancyCriterion.reads_arm`) is given
 the :class:`~nnac.model.arm_state.ArmState` of the task's own pass of the kinematics, so its Ω, ∇Ω
-and ∇²Ω cost no second pass.
+and ∇²Ω cost no second pass. Its ``terms_at`` names the Hessian J_h is built from: ∇²Ω, except
+for the distance barriers (``clearance``, ``self_collision``), whose exact ∇²Ω jumps where the
+nearest features of two polytopes change and which give the continuous witness-plane Hessian
+instead; h itself is exact (:mod:`nnac.tasks.criteria.distance_barrier`).
 """
 
 from __future__ import annotations
@@ -293,7 +296,7 @@ class AugmentedTask(Task):
         """
         n = self.dimension
         criterion, state = self.criterion, self._state
-        if self._reads_arm:  # one call for Ω, ∇Ω and ∇²Ω: the sums and guards pass once
+        if self._reads_arm:  # one call for Ω, ∇Ω and the Hessian: the sums and guards pass once
             self._value, raw, raw_hessian = criterion.terms_at(state, self._exact_hessian)
         else:
             raw = criterion.gradient(q)

@@ -103,9 +103,11 @@ class RedundancyCriterion(ABC):
         return self.hessian_along(arm.q, directions)
 
     def terms_at(self, arm, hessian: bool = True):
-        """Ω, ∇Ω (n,) and ∇²Ω (n, n) (None unless ``hessian``) at ``arm`` in one call: the
-        ``*_at`` methods' figures; a criterion made of others (a sum, a guard) passes once, and
-        one that computes all three together (a distance barrier) computes them once."""
+        """Ω, ∇Ω (n,) and the Hessian (n, n) J_h is built from (None unless ``hessian``) at
+        ``arm`` in one call: the ``*_at`` methods' figures, ∇²Ω unless the criterion says
+        otherwise (a distance barrier gives its witness plane's, continuous where the exact one
+        jumps: :mod:`nnac.tasks.criteria.distance_barrier`); a criterion made of others (a sum, a
+        guard) passes once, and one that computes all three together computes them once."""
         return (self.value_at(arm), self.gradient_at(arm),
                 self.hessian_at(arm) if hessian else None)  # fmt: skip
 

@@ -5,7 +5,13 @@ from __future__ import annotations
 from nnac.exceptions import ConfigurationError
 from nnac.model.collision import CollisionModel, check_start_clear
 from nnac.model.collision_geometry import CAPSULE_SHARE
-from nnac.tasks.criteria.distance_barrier import SAFETY, STIFFNESS, DistanceBarrier, check_safety
+from nnac.tasks.criteria.distance_barrier import (
+    SAFETY,
+    STIFFNESS,
+    DistanceBarrier,
+    check_hessian,
+    check_safety,
+)
 
 #: What a ``clearance`` without obstacles is told.
 NO_OBSTACLES = (
@@ -29,23 +35,27 @@ class Clearance(DistanceBarrier):
         safety: s [m], the distance below which the barrier acts.
         start: A start posture [rad], (n,), checked clear of every obstacle; None: not checked.
         stiffness: κ [-] (:data:`~nnac.tasks.criteria.distance_barrier.STIFFNESS`).
+        hessian: What J_h is built from, ``"plane"`` or ``"exact"``
+            (:class:`~nnac.tasks.criteria.distance_barrier.DistanceBarrier`).
 
     Raises:
-        ConfigurationError: no obstacle, a safety that is not a distance in (0, 1] m.
+        ConfigurationError: no obstacle, a safety that is not a distance in (0, 1] m, an
+            unknown hessian.
         StartCollisionError: a start at which a link touches or is inside an obstacle.
         UrdfError: collision geometry that cannot be read.
     """
 
     def __init__(self, robot, obstacles, safety: float = SAFETY, start=None,
-                 stiffness: float = STIFFNESS):  # fmt: skip
+                 stiffness: float = STIFFNESS, hessian: str = "plane"):  # fmt: skip
         obstacles = tuple(obstacles)
         if not obstacles:
             raise ConfigurationError("clearance", NO_OBSTACLES)
         safety = check_safety(safety, "clearance")
+        hessian = check_hessian(hessian, "clearance")
         collision = CollisionModel(robot, obstacles)
         if start is not None:
             check_start_clear(collision, start)
-        super().__init__(robot, collision, collision.obstacle_pairs, safety, stiffness)
+        super().__init__(robot, collision, collision.obstacle_pairs, safety, stiffness, hessian)
         self.obstacles = obstacles
         if collision.approximated:
             radius = CAPSULE_SHARE * self.length

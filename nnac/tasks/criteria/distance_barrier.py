@@ -11,12 +11,13 @@ arm's reach [m], :func:`nnac.model.reach.reach`):
 J_h stays continuous as a pair enters the zone. Its curvature is bounded, φ'' ≤ C everywhere,
 inside an obstacle too: along its own direction the barrier's curvature in joint space, φ''(∇d·u)²
 for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
-radian; like the joint-limit guard's (:data:`nnac.tasks.criteria.limit_guard.STIFFNESS`) it is so
-bounded against the rest posture's weights (at most 1), which keeps the h rows within what the
-gains derived at the start hold (``benchmarks/clearance_scenes.py`` measures λ·dt along the runs:
-the barrier raises it by half at most there). The ramp a = s/2 puts that curvature to work early:
-at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7 times a cubic's of the same largest
-curvature (which spends its whole zone reaching it).
+radian. κ = 60 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5,
+whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held
+14 mm against the rest posture's pull and κ = 60 holds 23 mm, while the loop's λ·dt along the
+runs stays below 0.5 on the Panda and the UR5 (``benchmarks/clearance_scenes.py``; the figures
+are in docs/strategies.md). The ramp a = s/2 puts that curvature to work early: at d = 2 cm, with
+s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7 times a cubic's of the same largest curvature (which
+spends its whole zone reaching it).
 
 ∇Ω = Σ φ'(d) ∇d and ∇²Ω = Σ φ''(d) ∇d ∇dᵀ + φ'(d) ∇²d, with ∇d and ∇²d from the witness points
 and their features (:mod:`nnac.model.distance_derivatives`): exact where the nearest features of
@@ -24,8 +25,23 @@ both shapes stay the same, d > 0 and ρ (the distance between the features' core
 obstacle its centre's distance to the link's nearest point) is at least :data:`FLOOR_SHARE`·s;
 below that the curvature term across the normal divides by FLOOR_SHARE·s instead of ρ (a
 vertex of a link within a centimetre of a box obstacle's edge, two links' vertices; the
-difference is at most ‖J‖²(1/ρ − 1/(FLOOR_SHARE·s)), J the core's Jacobian). Only the pairs within
-s cost anything beyond the broad phase; Ω, ∇Ω and ∇²Ω of one state are computed together, once
+difference is at most ‖J‖²(1/ρ − 1/(FLOOR_SHARE·s)), J the core's Jacobian).
+:meth:`DistanceBarrier.hessian` and :meth:`DistanceBarrier.hessian_at` give that ∇²Ω.
+
+**What J_h is built from.** A polytope's distance (a hull's, a box's) is only once continuously
+differentiable: where the nearest features change (a witness point crossing from a face onto an
+edge) ∇²d jumps by up to ‖J‖²/ρ, and φ'(d)∇²d with it. Built from ∇²Ω, J_h jumped by as much as
+its own size from one 1 ms step to the next as a link slid past a sphere, and at barriers strong
+enough for the UR5 the loop chattered into the torque limits (``benchmarks/clearance_scenes.py
+--clearance '{"hessian": "exact"}'``). So by default (``hessian="plane"``) J_h is built from the
+*witness plane's* Hessian, Σ φ''(d)∇d∇dᵀ + φ'(d) n·W: the Hessian of n·(p₂ − p₁) with the normal n
+and both witness points p_i held fixed to their bodies (W their second derivatives in q). It has
+the same value and gradient as d at q, and it moves continuously with the witness points; it
+leaves out the curvature across the normal and the features' turning. h = Nᵀ∇Ω and its zeros (the
+criterion's minima along the self-motion) are exact; J_h q̇, the loop's ḣ, differs from the rate
+of h by Nᵀ Σ φ'(d)(∇²d − n·W) q̇, which vanishes as the arm comes to rest. ``hessian="exact"``
+builds J_h from ∇²Ω. Only the pairs within s cost anything beyond the broad phase; Ω, ∇Ω and the
+Hessian J_h is built from are computed together, once per state
 (:meth:`~nnac.tasks.criteria.RedundancyCriterion.terms_at`).
 """
 
@@ -44,7 +60,7 @@ from nnac.model.reach import reach
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 
 #: κ [-]: the barrier's largest curvature is κ / L² [1/m²] (see the module docstring).
-STIFFNESS = 20.0
+STIFFNESS = 60.0
 #: The barrier's ramp a, as a share of s [-]: its curvature rises from 0 at d = s to its largest
 #: at d = s − a, and stays there.
 RAMP = 0.5
@@ -53,6 +69,8 @@ FLOOR_SHARE = 0.1
 #: The default safety distance s [m], and the largest accepted.
 SAFETY = 0.1
 LARGEST_SAFETY = 1.0
+#: The Hessians J_h may be built from: the witness plane's (the default) or the exact ∇²Ω.
+HESSIANS = ("plane", "exact")
 
 
 def check_safety(value, where: str) -> float:
@@ -71,6 +89,19 @@ def check_safety(value, where: str) -> float:
     return float(value)
 
 
+def check_hessian(value, where: str) -> str:
+    """The Hessian J_h is built from: one of :data:`HESSIANS`.
+
+    Raises:
+        ConfigurationError: naming ``where`` and the value.
+    """
+    if not (isinstance(value, str) and value in HESSIANS):
+        raise ConfigurationError(
+            where, f"hessian must be one of {', '.join(map(repr, HESSIANS))}, got {value!r}"
+        )
+    return value
+
+
 class DistanceBarrier(ArmCriterion):
     """Ω = Σ φ(d) over some pairs of a collision model (see the module docstring).
 
@@ -78,13 +109,18 @@ class DistanceBarrier(ArmCriterion):
         robot: The arm.  collision: its :class:`~nnac.model.collision.CollisionModel`.
         pairs: The pairs barred, indices into the model's pairs, (P,).
         safety: s [m].  stiffness: κ [-], > 0.
+        hessian: What J_h is built from: ``"plane"``, the witness-plane Hessian (continuous where
+            the nearest features change), or ``"exact"``, ∇²Ω (the module docstring).
 
     Attributes:
         notes: One-line remarks for the run's notes (an approximated arm, pairs left out).
     """
 
-    def __init__(self, robot, collision: CollisionModel, pairs, safety: float, stiffness: float):
+    def __init__(self, robot, collision: CollisionModel, pairs, safety: float, stiffness: float,
+                 hessian: str = "plane"):  # fmt: skip
         super().__init__(robot.task_kinematics)
+        self.hessian_kind = check_hessian(hessian, type(self).__name__)
+        self._plane = self.hessian_kind == "plane"
         self.collision = collision
         self.pairs = np.asarray(pairs, dtype=np.int64)
         self.safety = float(safety)
@@ -96,8 +132,8 @@ class DistanceBarrier(ArmCriterion):
         self._floor = FLOOR_SHARE * self.safety  # the least ρ the Hessian divides by
         self._collision_data = collision.data()
         self._contacts = Contacts(len(self.pairs))
-        self._state = None
-        self._terms = (0.0, np.zeros(self.n), np.zeros((self.n, self.n)))
+        self._state = [None, None]  # the last state evaluated, exact and witness-plane
+        self._terms = [None, None]  # and its Ω, ∇Ω and ∇²Ω
         self.notes: tuple[str, ...] = ()
 
     def barrier(self, distance: float) -> tuple[float, float, float]:
@@ -108,32 +144,41 @@ class DistanceBarrier(ArmCriterion):
         """The pairs' contacts within the safety distance at the arm's state."""
         return self.collision.contacts(arm.data, self._collision_data, self.pairs, self.safety)
 
-    def _evaluate(self, arm):
-        """Ω, ∇Ω (n,) and ∇²Ω (n, n) at the state, computed once per state."""
-        if arm is self._state:
-            return self._terms
+    def _evaluate(self, arm, plane: bool = False):
+        """Ω, ∇Ω (n,) and ∇²Ω (n, n) at the state, computed once per state: the exact ∇²Ω, or
+        with ``plane`` the witness-plane Hessian J_h is built from (the module docstring)."""
+        if arm is self._state[plane]:
+            return self._terms[plane]
         gradient, hessian = np.zeros(self.n), np.zeros((self.n, self.n))
         collision, data, contacts = self.collision, self._collision_data, self._contacts
         near = collision.near(arm.data, data, self.pairs, self.safety, arm.q)
         value = 0.0
         if near.size and gather(collision, data, near, self.safety, contacts):
             value = add_contacts(arm, collision, data, contacts, gradient, hessian, self._floor,
-                                 self._barrier)  # fmt: skip
-        self._state, self._terms = arm, (value, gradient, hessian)
-        return self._terms
+                                 self._barrier, plane)  # fmt: skip
+        self._state[plane], self._terms[plane] = arm, (value, gradient, hessian)
+        return self._terms[plane]
 
     def terms_at(self, arm, hessian: bool = True):
-        value, gradient, curvature = self._evaluate(arm)
+        """Ω, ∇Ω (n,) and the Hessian (n, n) J_h is built from: the witness plane's unless
+        :attr:`hessian_kind` is ``"exact"`` (the module docstring)."""
+        value, gradient, curvature = self._evaluate(arm, plane=self._plane)
         return value, gradient.copy(), (curvature.copy() if hessian else None)
 
-    def value_at(self, arm) -> float:
-        return float(self._evaluate(arm)[0])
+    def value_at(self, arm) -> float:  # the same from either evaluation: share terms_at's
+        return float(self._evaluate(arm, plane=self._plane)[0])
 
     def gradient_at(self, arm) -> np.ndarray:
-        return self._evaluate(arm)[1].copy()
+        return self._evaluate(arm, plane=self._plane)[1].copy()
 
     def hessian_at(self, arm) -> np.ndarray:
+        """The exact ∇²Ω (n, n) at ``arm``, wherever the nearest features stay the same."""
         return self._evaluate(arm)[2].copy()
+
+    def plane_hessian_at(self, arm) -> np.ndarray:
+        """The witness-plane Hessian (n, n) at ``arm`` (the module docstring): what J_h is built
+        from unless :attr:`hessian_kind` is ``"exact"``."""
+        return self._evaluate(arm, plane=True)[2].copy()
 
     def values(self, qs: np.ndarray) -> np.ndarray:
         """Ω at each row of ``qs`` (N, n) [rad], (N,): the joint placements alone at each (no
@@ -148,7 +193,8 @@ class DistanceBarrier(ArmCriterion):
 
     def barrier_dict(self) -> dict:
         """The barrier's figures for a subclass's :meth:`to_dict`."""
-        return {"safety": self.safety, "stiffness": self.stiffness, "length_m": self.length}
+        return {"safety": self.safety, "stiffness": self.stiffness, "length_m": self.length,
+                "hessian": self.hessian_kind}  # fmt: skip
 
     @abstractmethod
     def to_dict(self) -> dict:

@@ -6,7 +6,13 @@ import numpy as np
 
 from nnac.model.collision import CollisionModel, posture_data
 from nnac.model.collision_geometry import CAPSULE_SHARE
-from nnac.tasks.criteria.distance_barrier import SAFETY, STIFFNESS, DistanceBarrier, check_safety
+from nnac.tasks.criteria.distance_barrier import (
+    SAFETY,
+    STIFFNESS,
+    DistanceBarrier,
+    check_hessian,
+    check_safety,
+)
 
 
 class SelfCollision(DistanceBarrier):
@@ -25,21 +31,25 @@ class SelfCollision(DistanceBarrier):
         safety: s [m], the distance below which the barrier acts.
         start: The start posture [rad], (n,) (the robot's by default).
         stiffness: κ [-] (:data:`~nnac.tasks.criteria.distance_barrier.STIFFNESS`).
+        hessian: What J_h is built from, ``"plane"`` or ``"exact"``
+            (:class:`~nnac.tasks.criteria.distance_barrier.DistanceBarrier`).
 
     Raises:
-        ConfigurationError: a safety that is not a distance in (0, 1] m.
+        ConfigurationError: a safety that is not a distance in (0, 1] m, an unknown hessian.
         UrdfError: collision geometry that cannot be read.
     """
 
-    def __init__(self, robot, safety: float = SAFETY, start=None, stiffness: float = STIFFNESS):
+    def __init__(self, robot, safety: float = SAFETY, start=None, stiffness: float = STIFFNESS,
+                 hessian: str = "plane"):  # fmt: skip
         safety = check_safety(safety, "self_collision")
+        hessian = check_hessian(hessian, "self_collision")
         collision = CollisionModel(robot)
         start = robot.start_posture if start is None else np.asarray(start, dtype=float)
         data = posture_data(robot, start)
         near = {c.pair for c in collision.contacts(data, collision.data(), collision.self_pairs,
                                                    safety)}  # fmt: skip
         pairs = [p for p in collision.self_pairs.tolist() if p not in near]
-        super().__init__(robot, collision, pairs, safety, stiffness)
+        super().__init__(robot, collision, pairs, safety, stiffness, hessian)
         self.left_out = tuple(collision.describe_pair(p) for p in sorted(near))
         notes = []
         if near:
