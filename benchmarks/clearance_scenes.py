@@ -227,7 +227,8 @@ def null_space_pulls(prepared, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def shortfall(prepared, log, obstacle) -> str:
     """Why a scene falls short, read at its closest approach: whether h had settled (|h| against
     the rest posture's pull along the null space), how far the self-motion moves the nearest link
-    (|Nᵀ∇d|), the joints held at a limit and the share of clipped steps."""
+    (|Nᵀ∇d|), the joints held at a limit and the share of clipped steps; then the verdict's
+    reasons for a degraded run (:mod:`nnac.sim.verdict`)."""
     k = int(np.argmin(log.clearance))
     q = log.q[k]
     rest, barrier = null_space_pulls(prepared, q)
@@ -241,6 +242,7 @@ def shortfall(prepared, log, obstacle) -> str:
         f"|Nᵀ∇Ω_rest| = {np.linalg.norm(rest):.3g} (the barrier's {np.linalg.norm(barrier):.3g}), "
         f"|Nᵀ∇d| = {lever:.3g} m/rad, at a limit: {', '.join(held) or 'none'}, "
         f"clipped {100 * np.mean(np.any(log.saturated, axis=-1) if log.saturated.ndim > 1 else log.saturated):.1f} % of the steps"
+        + "".join(f"; {reason}" for reason in log.metadata.get("verdict", ()))
     )
 
 
