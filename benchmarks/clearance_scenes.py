@@ -38,9 +38,11 @@ import pinocchio as pin
 import nnac
 from nnac.control.stability import loop_stiffness
 from nnac.model.collision import CollisionModel, clearances, posture_data
+from nnac.model.collision_geometry import CAPSULE_SHARE
 from nnac.model.distance_derivatives import pair_derivatives
 from nnac.model.obstacles import Obstacle
 from nnac.model.pinocchio_model import build_geometry
+from nnac.model.reach import reach
 from nnac.tasks.augmented import NullSpace
 
 #: The default run's clearance a scene must reach [m] (the arm passes through the sphere, or within
@@ -150,11 +152,44 @@ def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
     return chosen, left_out
 
 
+def capsule_clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
+    """For an arm whose URDF has no collision geometry: the least distance [m] at each posture
+    between spheres and the capsules nnac makes it of (each joint's origin to its child's, the
+    last to the tool frame; radius CAPSULE_SHARE of the reach), from Pinocchio's placements and
+    a point-to-segment distance here, not nnac's collision model or coal."""
+    model, data = robot.model, robot.model.createData()
+    radius = CAPSULE_SHARE * reach(robot)[1]
+    tool = model.frames[robot.tool_frame_id]
+    out = np.empty(len(qs))
+    for k, q in enumerate(qs):
+        pin.framesForwardKinematics(model, data, q)
+        nearest = np.inf
+        for joint in range(1, model.njoints):
+            children = [c for c in range(1, model.njoints) if model.parents[c] == joint]
+            if children:
+                end = data.oMi[children[0]].translation
+            elif tool.parentJoint == joint:
+                end = data.oMf[robot.tool_frame_id].translation
+            else:
+                continue
+            start = data.oMi[joint].translation
+            for obstacle in obstacles:
+                centre, axis = np.asarray(obstacle.center, dtype=float), end - start
+                t = np.clip((centre - start) @ axis / max(axis @ axis, 1e-300), 0.0, 1.0)
+                gap = np.linalg.norm(centre - start - t * axis) - radius - obstacle.radius
+                nearest = min(nearest, gap)
+        out[k] = nearest
+    return out
+
+
 def urdf_clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
     """The least distance [m] at each posture between the URDF's own collision geometry (meshes
-    as coal reads them, not their hulls; the base left out) and spheres, by ``pin.computeDistances``."""
+    as coal reads them, not their hulls; the base left out) and spheres, by ``pin.computeDistances``;
+    :func:`capsule_clearances` for an arm whose URDF has none."""
     geometry = build_geometry(robot.description, robot.package_dirs, robot.locked_joints,
                               pin.GeometryType.COLLISION)  # fmt: skip
+    if not any(item.parentJoint != 0 for item in geometry.geometryObjects):
+        return capsule_clearances(robot, obstacles, qs)
     arm = geometry.ngeoms
     for obstacle in obstacles:
         placement = pin.SE3(np.eye(3), np.array(obstacle.center, dtype=float))

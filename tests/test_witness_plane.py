@@ -1,6 +1,6 @@
 """The witness-plane Hessian that J_h is built from for the distance barriers: that it is the
-Hessian of n·(p₂ − p₁) with the normal and both witness points held fixed to their bodies
-(against central differences of that function, computed here from Pinocchio's kinematics alone),
+Hessian of n·(p₂ − p₁) with the normal fixed in the world and both witness points held on their
+bodies (against central differences of that function, computed here from Pinocchio's kinematics alone),
 that it moves continuously where the exact ∇²d jumps (a link sliding past a sphere), and that the
 criteria give it to J_h while their ``hessian`` stays exact."""
 
@@ -19,7 +19,7 @@ from nnac.exceptions import ConfigurationError
 from nnac.model.collision import CollisionModel
 from nnac.model.distance_derivatives import pair_derivatives
 from nnac.model.obstacles import Obstacle
-from nnac.tasks.criteria import Clearance, SelfCollision
+from nnac.tasks.criteria import Clearance, RedundancyCriterion, SelfCollision, WeightedSum
 
 STEP = 1e-6
 #: |plane − difference| allowed (a wrong or missing term is O(0.1)).
@@ -158,6 +158,29 @@ def test_the_criteria_give_j_h_the_plane_hessian_and_keep_theirs_exact(kind):
     np.testing.assert_array_equal(exact.terms_at(arm)[2], exact.hessian_at(arm))
     np.testing.assert_allclose(gradient, exact.terms_at(arm)[1], atol=1e-12)
     assert plane.to_dict()["hessian"] == "plane" and exact.to_dict()["hessian"] == "exact"
+    # along the null space, as the task asks inside a sum with a term that has no Hessian
+    directions = np.linalg.qr(np.cos(np.outer(np.arange(1.0, 8.0), [1.0, 2.0, 3.0])))[0]
+    np.testing.assert_allclose(plane.hessian_along_at(arm, directions), for_j_h @ directions)
+    np.testing.assert_allclose(exact.hessian_along_at(arm, directions),
+                               exact.hessian_at(arm) @ directions)  # fmt: skip
+    quartic = Quartic()
+    total = WeightedSum([plane, quartic], [1.0, 1.0])
+    assert not total.exact_hessian  # the task then differences the quartic along N
+    np.testing.assert_allclose(
+        total.hessian_along_at(arm, directions),
+        for_j_h @ directions + quartic.hessian_along(q, directions),
+        atol=1e-6,
+    )
+
+
+class Quartic(RedundancyCriterion):
+    """Σ q⁴/4, with no Hessian of its own."""
+
+    def value(self, q):
+        return float(np.sum(np.asarray(q) ** 4) / 4)
+
+    def gradient(self, q):
+        return np.asarray(q, dtype=float) ** 3
 
 
 def test_an_unknown_hessian_is_refused_in_one_line_naming_the_criterion():

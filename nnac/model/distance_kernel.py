@@ -242,7 +242,7 @@ def contact_terms(
         rho_floor: The least ρ [m] the 1/ρ term divides by.  safety, ramp, stiffest: the
             barrier's s [m], its ramp a [m] and its largest curvature C [1/m²] (:func:`barrier`).
         plane: Whether ∇²d is the witness plane's, n·W at the witness points (the Hessian of
-            n·(p₂ − p₁) with n and both witness points held fixed to their bodies), instead of
+            n·(p₂ − p₁) with n fixed in the world and both witness points on their bodies), instead of
             the exact one of the nearest features: it leaves out the curvature across the normal
             and the features' turning, which jump where the nearest features change.
     """
@@ -255,9 +255,6 @@ def contact_terms(
     for c in range(count):
         pair = pairs[c]
         shapes = (first[pair], second[pair])
-        for side in range(2):
-            shape = shapes[side]
-            multiply4(joint_placements[joints[shape]], shape_placements[shape], placed[side])
         normal = normals[c]
         a, b = shapes
         if plane:  # two body points, no flats, no 1/ρ term: n·W at the witness points
@@ -265,6 +262,9 @@ def contact_terms(
                            points[c, 0], points[c, 1], normal, 0, 0, direction_first,
                            direction_second, np.inf, g, h)  # fmt: skip
         else:
+            for side in range(2):  # the shapes placed, for their features
+                shape = shapes[side]
+                multiply4(joint_placements[joints[shape]], shape_placements[shape], placed[side])
             _, kind_first = side_feature(
                 codes[a], parameters[a], placed[0, :3, :3], placed[0, :3, 3], points[c, 0],
                 normal, vertices[offsets[a] : offsets[a + 1]], tolerances[a], core_first,

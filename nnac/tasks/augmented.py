@@ -14,7 +14,8 @@ Two details decide whether this works:
   (:mod:`nnac.tasks.null_space_kernel`), and :class:`NullSpace` remains the reference and the first step.
 * **The exact J_h.** ∂N/∂q is not zero. For the aligned basis ∂N/∂q_k = −J⁺ (∂J/∂q_k) N, hence
   J_h e_k = Nᵀ ∇²Ω e_k − Nᵀ (∂J/∂q_k)ᵀ (J⁺)ᵀ ∇Ω, with ∂J/∂q_k exact from Pinocchio and J⁺ from the
-  same SVD (no matrix is inverted).
+  same SVD (no matrix is inverted). (The distance barriers put their witness-plane Hessian in place
+  of ∇²Ω, below.)
 
 J_h needs ∇²Ω only as Nᵀ∇²Ω = (∇²Ω N)ᵀ. A criterion without a Hessian of its own
 (:attr:`~nnac.tasks.criteria.RedundancyCriterion.exact_hessian` false) is therefore differentiated
@@ -112,7 +113,8 @@ def h_jacobian(
 
     Args:
         jacobian_derivatives: ∂J/∂q_k for every k, shape (n, m, n).
-        gradient, hessian: ∇Ω(q) and ∇²Ω(q) if already computed.
+        gradient, hessian: ∇Ω(q) and the Hessian J_h is built from (∇²Ω, or a distance barrier's
+            witness plane's: ``terms_at``) if already computed.
     """
     basis = null_space.basis
     gradient = criterion.gradient(q) if gradient is None else gradient
@@ -165,7 +167,7 @@ class AugmentedTask(Task):
         self._exact_hessian = bool(criterion.exact_hessian)
         self._reads_arm = bool(criterion.reads_arm)
         self._state = None  # the last evaluation's ArmState, for a criterion that reads the arm
-        self._value = 0.0  # and its Ω there (terms_at gives Ω, ∇Ω and ∇²Ω in one call)
+        self._value = 0.0  # and its Ω there (terms_at gives Ω, ∇Ω and the Hessian in one call)
         self._zero_hessian = np.zeros((robot.n, robot.n))
 
     def reset(self, q0: np.ndarray) -> None:
@@ -288,8 +290,9 @@ class AugmentedTask(Task):
         j_e[self.tool_dimension :] += self.scale * along.T
 
     def _criterion_terms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """∇Ω(q) (n,) and ∇²Ω(q) (n, n) as C-contiguous float64; zeros for ∇²Ω where the
-        criterion has no Hessian of its own (:meth:`_add_projected_hessian` adds it along N).
+        """∇Ω(q) (n,) and the Hessian J_h is built from (n, n; ``terms_at``'s for a criterion that
+        reads the arm) as C-contiguous float64; zeros where the criterion has no Hessian of its
+        own (:meth:`_add_projected_hessian` adds it along N).
 
         Raises:
             ConfigurationError: a criterion whose gradient or Hessian has the wrong shape.

@@ -11,11 +11,12 @@ arm's reach [m], :func:`nnac.model.reach.reach`):
 J_h stays continuous as a pair enters the zone. Its curvature is bounded, φ'' ≤ C everywhere,
 inside an obstacle too: along its own direction the barrier's curvature in joint space, φ''(∇d·u)²
 for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
-radian. κ = 60 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5,
+radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5,
 whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held
-14 mm against the rest posture's pull and κ = 60 holds 23 mm, while the loop's λ·dt along the
-runs stays below 0.5 on the Panda and the UR5 (``benchmarks/clearance_scenes.py``; the figures
-are in docs/strategies.md). The ramp a = s/2 puts that curvature to work early: at d = 2 cm, with
+14 mm against the rest posture's pull and κ = 50 holds 22 mm. It is not higher because the
+barrier's curvature raises the h rows' λ·dt along a run, against gains derived at the start: on a
+random arm the loop held at κ = 50 (λ·dt 1.2) and lost its tool at κ = 60
+(``benchmarks/clearance_scenes.py``; the figures are in docs/strategies.md). The ramp a = s/2 puts that curvature to work early: at d = 2 cm, with
 s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7 times a cubic's of the same largest curvature (which
 spends its whole zone reaching it).
 
@@ -35,7 +36,8 @@ its own size from one 1 ms step to the next as a link slid past a sphere, and at
 enough for the UR5 the loop chattered into the torque limits (``benchmarks/clearance_scenes.py
 --clearance '{"hessian": "exact"}'``). So by default (``hessian="plane"``) J_h is built from the
 *witness plane's* Hessian, Σ φ''(d)∇d∇dᵀ + φ'(d) n·W: the Hessian of n·(p₂ − p₁) with the normal n
-and both witness points p_i held fixed to their bodies (W their second derivatives in q). It has
+held fixed in the world and both witness points p_i held on their bodies (W their second
+derivatives in q). It has
 the same value and gradient as d at q, and it moves continuously with the witness points; it
 leaves out the curvature across the normal and the features' turning. h = Nᵀ∇Ω and its zeros (the
 criterion's minima along the self-motion) are exact; J_h q̇, the loop's ḣ, differs from the rate
@@ -60,7 +62,7 @@ from nnac.model.reach import reach
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 
 #: κ [-]: the barrier's largest curvature is κ / L² [1/m²] (see the module docstring).
-STIFFNESS = 60.0
+STIFFNESS = 50.0
 #: The barrier's ramp a, as a share of s [-]: its curvature rises from 0 at d = s to its largest
 #: at d = s − a, and stays there.
 RAMP = 0.5
@@ -133,7 +135,7 @@ class DistanceBarrier(ArmCriterion):
         self._collision_data = collision.data()
         self._contacts = Contacts(len(self.pairs))
         self._state = [None, None]  # the last state evaluated, exact and witness-plane
-        self._terms = [None, None]  # and its Ω, ∇Ω and ∇²Ω
+        self._terms = [None, None]  # and its Ω, ∇Ω and Hessian (exact, witness-plane)
         self.notes: tuple[str, ...] = ()
 
     def barrier(self, distance: float) -> tuple[float, float, float]:
@@ -174,6 +176,12 @@ class DistanceBarrier(ArmCriterion):
     def hessian_at(self, arm) -> np.ndarray:
         """The exact ∇²Ω (n, n) at ``arm``, wherever the nearest features stay the same."""
         return self._evaluate(arm)[2].copy()
+
+    def hessian_along_at(self, arm, directions: np.ndarray) -> np.ndarray:
+        """The Hessian J_h is built from (:meth:`terms_at`'s) times D (n, r), (n, r): what the
+        augmented task asks of a barrier inside a sum whose other terms have no Hessian of their
+        own (it then differences those along N)."""
+        return self._evaluate(arm, plane=self._plane)[2] @ np.asarray(directions, dtype=float)
 
     def plane_hessian_at(self, arm) -> np.ndarray:
         """The witness-plane Hessian (n, n) at ``arm`` (the module docstring): what J_h is built
