@@ -10,6 +10,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from nnac import Robot
@@ -22,6 +23,14 @@ from nnac.tasks.criteria import RedundancyCriterion
 def load_robot(name: str) -> Robot:
     """A catalog robot, loaded once and shared (tests must not mutate it)."""
     return Robot.load(name)
+
+
+def joint_origin(robot: Robot, joint: int, q: np.ndarray) -> np.ndarray:
+    """The world position [m] of joint ``joint``'s origin at q (the robot's reduced model)."""
+    model = robot.task_kinematics.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, q)
+    return data.oMi[joint].translation.copy()
 
 
 @functools.cache

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import load_robot, random_arm
+from conftest import joint_origin, load_robot, random_arm
 
 from nnac.exceptions import ConfigurationError, StartCollisionError
 from nnac.model.collision import CollisionModel
@@ -19,13 +19,6 @@ from nnac.tasks.criteria import Clearance, SelfCollision
 STEP = 1e-6
 #: |exact − difference| allowed on ∇d and ∇²d (the largest seen is 1e-9; a wrong term is O(0.1)).
 TOLERANCE = 1e-7
-
-
-def _joint_origin(robot, joint: int, q: np.ndarray) -> np.ndarray:
-    model = robot.task_kinematics.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, q)
-    return data.oMi[joint].translation.copy()
 
 
 def _derivatives_at(robot, model: CollisionModel, pairs, q, within: float):
@@ -68,7 +61,7 @@ def test_pair_hessians_match_differences_for_every_feature_pair():
     (hull against hull) and a capsule arm against a sphere and itself."""
     panda = load_robot("panda")
     q = panda.start_posture + 0.1 * np.sin(np.arange(1.0, 8.0))
-    elbow, hand = _joint_origin(panda, 4, q), _joint_origin(panda, 7, q)
+    elbow, hand = joint_origin(panda, 4, q), joint_origin(panda, 7, q)
     scenes = [
         Obstacle("sphere", tuple(elbow + np.array([0.0, 0.15, 0.05])), radius=0.05),
         Obstacle("box", tuple(elbow + np.array([0.2, 0.0, 0.0])), size=(0.1, 0.1, 0.1)),
@@ -83,7 +76,7 @@ def test_pair_hessians_match_differences_for_every_feature_pair():
     checked += _check_against_differences(panda, model, model.self_pairs, q)
     arm = random_arm(1, 7)
     q7 = arm.start_posture
-    beside = _joint_origin(arm, 3, q7) + np.array([0.0, 0.0, 0.12])
+    beside = joint_origin(arm, 3, q7) + np.array([0.0, 0.0, 0.12])
     model = CollisionModel(arm, (Obstacle("sphere", tuple(beside), radius=0.04),))
     checked += _check_against_differences(arm, model, model.obstacle_pairs, q7)
     model = CollisionModel(arm)
@@ -97,7 +90,7 @@ def test_the_capped_curvature_differs_by_at_most_what_the_docs_say():
     zero; a box's core is its witness point), and it does move where the features curve."""
     panda = load_robot("panda")
     q = panda.start_posture + 0.1 * np.sin(np.arange(1.0, 8.0))
-    hand = _joint_origin(panda, 7, q)
+    hand = joint_origin(panda, 7, q)
     kinematics = panda.task_kinematics
     arm = kinematics.arm_state(q, kinematics.model.createData())
     moved = 0
@@ -123,7 +116,7 @@ def test_the_capped_curvature_differs_by_at_most_what_the_docs_say():
 
 def test_the_barrier_is_twice_continuously_differentiable_and_bounded():
     robot = load_robot("panda")
-    elbow = _joint_origin(robot, 4, robot.start_posture)
+    elbow = joint_origin(robot, 4, robot.start_posture)
     criterion = Clearance(
         robot, (Obstacle("sphere", tuple(elbow + np.array([0.0, 0.4, 0.0])), 0.05),)
     )
@@ -146,7 +139,7 @@ def test_the_criteria_agree_with_differences_of_their_own_value():
     """Ω, ∇Ω and ∇²Ω of clearance and self_collision at postures where pairs are within s."""
     robot = load_robot("panda")
     q0 = robot.start_posture
-    elbow = _joint_origin(robot, 4, q0)
+    elbow = joint_origin(robot, 4, q0)
     for criterion in (
         Clearance(
             robot, (Obstacle("sphere", tuple(elbow + np.array([0.0, 0.2, 0.0])), 0.05),), 0.2, q0
@@ -182,7 +175,7 @@ def test_clearance_without_obstacles_says_how_to_give_them():
 def test_a_start_inside_an_obstacle_is_refused_before_the_run():
     robot = load_robot("panda")
     q0 = robot.start_posture
-    elbow = _joint_origin(robot, 4, q0)
+    elbow = joint_origin(robot, 4, q0)
     ball = Obstacle("sphere", tuple(elbow), radius=0.04, name="obstacle 1")
     with pytest.raises(StartCollisionError) as caught:
         criterion_for({"criterion": "rest_posture+clearance"}, True, robot, q0, (ball,))
@@ -244,7 +237,7 @@ def test_the_augmented_task_logs_the_criterion_it_was_given_in_one_call():
 
     robot = load_robot("panda")
     q0 = robot.start_posture
-    elbow = _joint_origin(robot, 4, q0)
+    elbow = joint_origin(robot, 4, q0)
     ball = Obstacle("sphere", tuple(elbow + np.array([0.0, 0.2, 0.0])), radius=0.05)
     criterion = criterion_for({"criterion": "rest_posture+clearance"}, True, robot, q0, (ball,))
     start = robot.position(q0)

@@ -12,7 +12,7 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import load_robot, random_arm
+from conftest import joint_origin, load_robot, random_arm
 
 import nnac
 from nnac.exceptions import ConfigurationError
@@ -24,13 +24,6 @@ from nnac.tasks.criteria import Clearance, RedundancyCriterion, SelfCollision, W
 STEP = 1e-6
 #: |plane − difference| allowed (a wrong or missing term is O(0.1)).
 TOLERANCE = 1e-6
-
-
-def _origin(robot, joint: int, q: np.ndarray) -> np.ndarray:
-    model = robot.task_kinematics.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, q)
-    return data.oMi[joint].translation.copy()
 
 
 def _state(robot, model: CollisionModel, q: np.ndarray):
@@ -92,7 +85,7 @@ def test_the_plane_hessian_is_that_of_the_witness_points_held_on_their_bodies():
     Panda against itself (hull against hull) and a capsule arm against a sphere."""
     panda = load_robot("panda")
     q = panda.start_posture + 0.1 * np.sin(np.arange(1.0, 8.0))
-    elbow, hand = _origin(panda, 4, q), _origin(panda, 7, q)
+    elbow, hand = joint_origin(panda, 4, q), joint_origin(panda, 7, q)
     checked = 0
     for obstacle in (
         Obstacle("sphere", tuple(elbow + np.array([0.0, 0.15, 0.05])), radius=0.05),
@@ -104,7 +97,7 @@ def test_the_plane_hessian_is_that_of_the_witness_points_held_on_their_bodies():
     model = CollisionModel(panda)
     checked += _check_plane(panda, model, model.self_pairs, q, 0.15)
     arm = random_arm(1, 7)
-    beside = _origin(arm, 3, arm.start_posture) + np.array([0.0, 0.0, 0.12])
+    beside = joint_origin(arm, 3, arm.start_posture) + np.array([0.0, 0.0, 0.12])
     model = CollisionModel(arm, (Obstacle("sphere", tuple(beside), radius=0.04),))
     checked += _check_plane(arm, model, model.obstacle_pairs, arm.start_posture, 0.5)
     assert checked >= 20
@@ -116,7 +109,7 @@ def test_the_plane_hessian_moves_continuously_where_the_exact_one_jumps():
     the witness plane's changes in any step, which stays of the order of the step."""
     panda = load_robot("panda")
     q0 = panda.start_posture + 0.1 * np.sin(np.arange(1.0, 8.0))
-    centre = _origin(panda, 4, q0) + np.array([0.0, 0.15, 0.05])
+    centre = joint_origin(panda, 4, q0) + np.array([0.0, 0.15, 0.05])
     model = CollisionModel(panda, (Obstacle("sphere", tuple(centre), radius=0.05),))
     direction = np.zeros(panda.n)
     direction[[0, 2]] = [1.0, 0.5]
@@ -142,7 +135,9 @@ def test_the_criteria_give_j_h_the_plane_hessian_and_keep_theirs_exact(kind):
     robot = load_robot("panda")
     q0 = robot.start_posture
     if kind == "clearance":
-        ball = Obstacle("sphere", tuple(_origin(robot, 4, q0) + np.array([0.0, 0.2, 0.0])), 0.05)
+        ball = Obstacle(
+            "sphere", tuple(joint_origin(robot, 4, q0) + np.array([0.0, 0.2, 0.0])), 0.05
+        )
         plane, exact = (Clearance(robot, (ball,), 0.2, q0, hessian=h) for h in ("plane", "exact"))
     else:
         plane, exact = (SelfCollision(robot, 0.05, q0, hessian=h) for h in ("plane", "exact"))
