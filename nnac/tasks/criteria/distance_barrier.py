@@ -16,9 +16,9 @@ whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest ap
 14 mm against the rest posture's pull and κ = 50 holds 22 mm. It is not higher because the
 barrier's curvature raises the h rows' λ·dt along a run, against gains derived at the start: on a
 random arm the loop held at κ = 50 (λ·dt 1.2) and lost its tool at κ = 60
-(``benchmarks/clearance_scenes.py``; the figures are in docs/strategies.md). The ramp a = s/2 puts that curvature to work early: at d = 2 cm, with
-s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7 times a cubic's of the same largest curvature (which
-spends its whole zone reaching it).
+(``benchmarks/clearance_scenes.py``; the figures are in docs/strategies.md). The ramp a = s/2
+puts that curvature to work early: at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7
+times a cubic's of the same largest curvature (which spends its whole zone reaching it).
 
 ∇Ω = Σ φ'(d) ∇d and ∇²Ω = Σ φ''(d) ∇d ∇dᵀ + φ'(d) ∇²d, with ∇d and ∇²d from the witness points
 and their features (:mod:`nnac.model.distance_derivatives`): exact where the nearest features of
@@ -34,16 +34,16 @@ differentiable: where the nearest features change (a witness point crossing from
 edge) ∇²d jumps by up to ‖J‖²/ρ, and φ'(d)∇²d with it. Built from ∇²Ω, J_h jumped by as much as
 its own size from one 1 ms step to the next as a link slid past a sphere, and at barriers strong
 enough for the UR5 the loop chattered into the torque limits (``benchmarks/clearance_scenes.py
---clearance '{"hessian": "exact"}'``). So by default (``hessian="plane"``) J_h is built from the
-*witness plane's* Hessian, Σ φ''(d)∇d∇dᵀ + φ'(d) n·W: the Hessian of n·(p₂ − p₁) with the normal n
-held fixed in the world and both witness points p_i held on their bodies (W their second
-derivatives in q). It has
-the same value and gradient as d at q, and it moves continuously with the witness points; it
-leaves out the curvature across the normal and the features' turning. h = Nᵀ∇Ω and its zeros (the
-criterion's minima along the self-motion) are exact; J_h q̇, the loop's ḣ, differs from the rate
-of h by Nᵀ Σ φ'(d)(∇²d − n·W) q̇, which vanishes as the arm comes to rest. ``hessian="exact"``
-builds J_h from ∇²Ω. Only the pairs within s cost anything beyond the broad phase; Ω, ∇Ω and the
-Hessian J_h is built from are computed together, once per state
+--clearance '{"weight": 1.2, "hessian": "exact"}'``, κ = 60). So by default (``hessian="plane"``)
+J_h is built from the *witness plane's* Hessian, Σ φ''(d)∇d∇dᵀ + φ'(d) n·W: the Hessian of
+n·(p₂ − p₁) with the normal n held fixed in the world and both witness points p_i held on their
+bodies (W their second derivatives in q). It has the same value and gradient as d at q, and it
+moves continuously with the witness points; it leaves out the curvature across the normal and the
+features' turning. h = Nᵀ∇Ω and its zeros (the criterion's minima along the self-motion) are
+exact; J_h q̇, the loop's ḣ, differs from the rate of h by Nᵀ Σ φ'(d)(∇²d − n·W) q̇, which vanishes
+as the arm comes to rest. ``hessian="exact"`` builds J_h from ∇²Ω. Only the pairs within s cost
+anything beyond the broad phase; Ω, ∇Ω and the Hessian J_h is built from are computed together,
+once per state
 (:meth:`~nnac.tasks.criteria.RedundancyCriterion.terms_at`).
 """
 
