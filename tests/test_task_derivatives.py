@@ -35,7 +35,7 @@ import inspect
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import load_robot, random_arm
+from conftest import joint_origin, load_robot, random_arm
 
 from nnac import Robot
 from nnac.model.collision import clearances
@@ -117,10 +117,7 @@ class ElbowHeight(ArmCriterion):
 def ball_beside(robot: Robot) -> Obstacle:
     """A sphere a few centimetres from the arm's middle link at its start, so that a clearance of
     0.3 m acts at the postures tested (the first placement that is clear of the arm)."""
-    model = robot.task_kinematics.model
-    data = model.createData()
-    pin.forwardKinematics(model, data, robot.start_posture)
-    middle = data.oMi[1 + robot.n // 2].translation
+    middle = joint_origin(robot, 1 + robot.n // 2, robot.start_posture)
     for offset in (0.12, 0.16, 0.2, 0.25):
         for axis in (np.array(v, dtype=float) for v in np.eye(3).tolist() + (-np.eye(3)).tolist()):
             ball = Obstacle("sphere", tuple(middle + offset * axis), radius=0.04)
