@@ -8,6 +8,7 @@ import re
 import shutil
 import tempfile
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
@@ -23,6 +24,11 @@ from nnac.tasks.criteria import RedundancyCriterion
 def load_robot(name: str) -> Robot:
     """A catalog robot, loaded once and shared (tests must not mutate it)."""
     return Robot.load(name)
+
+
+def controller_task(n: int, m: int, tool: int) -> SimpleNamespace:
+    """What a controller's reset reads of a task: n joints, m rows of which ``tool`` are the tool's."""
+    return SimpleNamespace(robot=SimpleNamespace(n=n), dimension=m, tool_dimension=tool)
 
 
 def joint_origin(robot: Robot, joint: int, q: np.ndarray) -> np.ndarray:

@@ -4,10 +4,10 @@ and the compiled kernel held to the numpy reference."""
 from __future__ import annotations
 
 from dataclasses import replace
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from conftest import controller_task
 
 from nnac.control import networks
 from nnac.control.controllers import (
@@ -179,19 +179,18 @@ def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
         np.testing.assert_array_equal(getattr(scaled, name), getattr(plain, name))
 
 
-def _task(n: int, m: int, tool: int):
-    """What a controller's reset reads of a task: n joints, m rows of which ``tool`` are the tool's."""
-    return SimpleNamespace(robot=SimpleNamespace(n=n), dimension=m, tool_dimension=tool)
-
-
+@pytest.mark.parametrize("schedule", [False, True])
 @pytest.mark.parametrize("input_bias", [False, True])
 @pytest.mark.parametrize("sign", ["derived", "paper"])
 @pytest.mark.parametrize(("n", "m", "tool"), [(3, 2, 2), (3, 3, 2), (7, 3, 3), (7, 7, 3)])
-def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, rng):
+def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, schedule, rng):
     # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
     # changes the result: distinct Γ per layer, per-row κ, per-row K_v, Λ and Γ factors, distinct
-    # h-row gains, distinct hidden sizes.
+    # h-row gains, distinct hidden sizes. With the h rows' schedule, a limit that some steps' rows
+    # pass and others do not.
     h = m - tool
+    if schedule and not h:
+        pytest.skip("no h rows to schedule")
     gains = NeuralGains(
         kv=tuple(20.0 - 1.5 * i for i in range(tool)), lam=tuple(10.0 - 0.7 * i for i in range(tool)),
         h_kv=tuple(6.0 + 1.3 * i for i in range(h)) or 10.0, h_lam=4.2,
@@ -200,14 +199,18 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, r
         gamma_m_hidden=0.3, gamma_m_output=1.1, gamma_c_hidden=0.7, gamma_c_output=2.3,
         gamma_h_hidden=1.9, gamma_h_output=4.1, gamma_rows=tuple(0.5 + 0.4 * i for i in range(m)),
     )  # fmt: skip
+    if schedule:
+        root = rng.normal(size=(n, n))
+        gains = replace(gains, h_mobility=(root @ root.T + n * np.eye(n)) / n, h_rate_limit=0.02)
     shape = replace(SHAPE, input_bias=input_bias)
     controllers = [
         NeuralAdaptiveController(gains, shape, backend) for backend in ("compiled", "numpy")
     ]
     start = rng.normal(size=networks.NetworkWeights(n, m, shape).theta.size) * 0.5
     for controller in controllers:
-        controller.reset(_task(n, m, tool), 1e-3)
+        controller.reset(controller_task(n, m, tool), 1e-3)
         controller.weights.theta[:] = start
+    shares = []
     for _ in range(50):
         signals = TaskSignals(
             rng.normal(size=n), rng.normal(size=n), rng.normal(size=m), rng.normal(size=(m, n)),
@@ -227,6 +230,9 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, r
             rtol=0, atol=1e-12,
         )  # fmt: skip
         controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
+        shares.extend(controllers[0].diagnostic_vector[3 * m + 1 :])
+    if schedule:  # both sides of the limit were met
+        assert min(shares) < 0.9 and max(shares) == 1.0
 
 
 def test_the_h_rows_take_the_h_gains_and_the_tool_rows_their_own():
@@ -240,7 +246,7 @@ def test_the_h_rows_take_the_h_gains_and_the_tool_rows_their_own():
     )  # fmt: skip
     for backend in ("compiled", "numpy"):
         controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
-        controller.reset(_task(n, m, tool), 1e-3)
+        controller.reset(controller_task(n, m, tool), 1e-3)
         controller.compute(signals)
         e, s, u = np.split(controller.diagnostic_vector[: 3 * m], 3)
         e_dot = signals.jacobian @ signals.qd

@@ -12,6 +12,7 @@ import numpy as np
 
 from nnac.checks import check_keys, shown
 from nnac.control.controllers import NetworkShape, NeuralGains
+from nnac.control.controllers.gains import SCHEDULE_KEYS
 from nnac.exceptions import ConfigurationError
 from nnac.model.obstacles import obstacles_from_tables
 from nnac.setup.criterion_choice import check_spec
@@ -19,8 +20,9 @@ from nnac.setup.scenario import GAIN_MODES, Scenario
 from nnac.setup.scenario_schema import check_types
 from nnac.sim.plant_options import PlantOptions
 
-#: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve.
-_GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam"}
+#: The h rows' gains are set in [strategy] (kv, lam), next to the criterion they serve; their
+#: schedule (h_mobility, h_rate_limit) is derived from the arm with the gains, not written in a file.
+_GAIN_KEYS = {f.name for f in fields(NeuralGains)} - {"h_kv", "h_lam", *SCHEDULE_KEYS}
 _SHAPE_KEYS = {f.name for f in fields(NetworkShape)} - {"input_bias"}  # the scenario's own key
 _TABLES = {"robot", "trajectory", "strategy", "simulation", "controller", "disturbance", "plant"}
 #: The array of tables beside them: ``[[obstacles]]`` (it replaces the scenario's obstacles).

@@ -13,6 +13,7 @@ from dataclasses import fields
 
 from nnac.checks import shown
 from nnac.control.controllers import NetworkShape, NeuralGains
+from nnac.control.controllers.gains import SCHEDULE_KEYS
 from nnac.exceptions import ConfigurationError
 
 #: Kinds: "number" (an int or float), "count" (a whole number), "numbers" (a number or a list of
@@ -37,7 +38,8 @@ SCHEMA: dict[str, dict[str, str]] = {
                    "substeps": "count", "joint_stops": "bool", "max_log_gb": "number"},
     "controller": {
         **{f.name: "numbers" if "tuple" in str(f.type) else "number"
-           for f in fields(NeuralGains) if f.name not in ("h_kv", "h_lam", "regressor_sign")},
+           for f in fields(NeuralGains)
+           if f.name not in ("h_kv", "h_lam", "regressor_sign", *SCHEDULE_KEYS)},
         **{f.name: "count" if f.type == "int" else "number" for f in fields(NetworkShape)
            if f.name != "input_bias"},
         "input_bias": "bool|auto", "regressor_sign": "text", "gamma": "number", "hidden": "count", "adaptation": "bool",

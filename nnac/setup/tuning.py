@@ -33,20 +33,24 @@ from a datasheet: the controller itself never sees M, C or g.
   task's orientation rows have K_v hundreds of times below its position rows').
 * **The digital loop.** The fastest damping rate λ of the whole loop (:mod:`nnac.control.stability`) is then
   computed; above λ·dt = :data:`LOOP_MARGIN` the bandwidth of the stiffest rows (the h rows, or the
-  tool rows) is lowered in proportion, until it is under the margin.
+  tool rows) is lowered in proportion, until it is under the margin. Along the run J_h changes
+  (a distance barrier's curvature near an obstacle), so the h rows' K_v is scheduled: the gains
+  carry M(q₀)⁻¹ and the limit λ·dt = 1 (:data:`nnac.control.stability.MARGINAL`, where the loop
+  is warned about), and each step an h row whose own rate would pass it takes the K_v that keeps
+  it there (:mod:`nnac.control.gain_schedule`).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from nnac._stages import staged
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.networks import NetworkWeights
-from nnac.control.stability import loop_stiffness
+from nnac.control.stability import MARGINAL, loop_stiffness
 from nnac.exceptions import SingularConfigurationError
 from nnac.model.task_models import task_space_inertia
 
@@ -307,4 +311,8 @@ def tune(
     if h_cut < 1.0:
         tuning.report["h_bandwidth_rad_s"] = h_cut * H_BANDWIDTH_SHARE * cut * BANDWIDTH
     tuning.report["loop_rate_dt"] = loop.product
-    return tuning
+    if augmented_task is None:
+        return tuning
+    mobility = np.linalg.inv(robot.mass_matrix(q0))
+    gains = replace(tuning.gains, h_mobility=0.5 * (mobility + mobility.T), h_rate_limit=MARGINAL)
+    return Tuning(gains, tuning.h_scale, tuning.report)

@@ -7,9 +7,11 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from nnac.checks import non_negative, shown
+from nnac.checks import REAL_KINDS, non_negative, positive, shown
 from nnac.exceptions import ConfigurationError
 
+#: The fields of the h rows' K_v schedule (:mod:`nnac.control.gain_schedule`), derived with the gains.
+SCHEDULE_KEYS = ("h_mobility", "h_rate_limit")
 #: The sign in the hidden→output law's regressor σ ∓ σ'⊙a: derived (−) or as printed (+).
 REGRESSOR_SIGNS = {"derived": -1.0, "paper": 1.0}
 
@@ -49,6 +51,28 @@ def _broadcast(value, name: str, rows: int, what: str) -> np.ndarray:
     return array
 
 
+def _inverse_inertia(value) -> tuple[tuple[float, ...], ...]:
+    """A symmetric positive definite (n, n) matrix, as nested tuples."""
+    try:
+        matrix = np.asarray(value)
+        matrix = matrix.astype(float) if matrix.dtype.kind in REAL_KINDS else None
+    except (TypeError, ValueError, OverflowError):  # ragged rows, text, ints beyond a float
+        matrix = None
+    square = matrix is not None and matrix.ndim == 2 and matrix.shape[0] == matrix.shape[1] > 0
+    if not (square and np.all(np.isfinite(matrix))):
+        raise ConfigurationError(
+            "h_mobility", f"must be a square (n, n) matrix of finite numbers, got {shown(value)}"
+        )
+    scale = float(np.abs(matrix).max())
+    if not np.allclose(matrix, matrix.T, rtol=0.0, atol=1e-9 * scale) or not (
+        np.linalg.eigvalsh(0.5 * (matrix + matrix.T)).min() > 0
+    ):
+        raise ConfigurationError(
+            "h_mobility", "must be symmetric positive definite (an inverse inertia M₀⁻¹)"
+        )
+    return tuple(tuple(float(v) for v in row) for row in matrix)
+
+
 @dataclass(frozen=True)
 class NeuralGains:
     """All gains of the controller of eqs. 10, 11 and 17. The defaults are the paper's (section 4).
@@ -75,6 +99,11 @@ class NeuralGains:
         h_kv: K_v of the rows a task adds after the tool's (strategy 2's h rows), one for all or
             one per h row [N·s/m]. Paper: 10.
         h_lam: Λ of those rows [1/s]. Paper: 5.
+        h_mobility: M₀⁻¹, the arm's nominal inverse joint inertia at the start, (n, n) nested
+            tuples, symmetric positive definite [1/(kg·m²) on revolute joints], or None (the paper:
+            no schedule). With it each h row's K_v is lowered along the run wherever that row alone
+            would damp faster than ``h_rate_limit``/dt (:mod:`nnac.control.gain_schedule`).
+        h_rate_limit: The largest λ·dt an h row may have alone under that schedule [-], in (0, 2).
 
     A per-row ``kv`` or ``lam`` lists the tool rows only; the h rows take ``h_kv`` and ``h_lam``.
 
@@ -97,6 +126,8 @@ class NeuralGains:
     gamma_rows: float | tuple[float, ...] = 1.0
     h_kv: float | tuple[float, ...] = 10.0
     h_lam: float | tuple[float, ...] = 5.0
+    h_mobility: tuple[tuple[float, ...], ...] | None = None
+    h_rate_limit: float = 1.0
 
     def __post_init__(self):
         for name, unit in (("kv", "N·s/m"), ("lam", "1/s"), ("h_kv", "N·s/m"), ("h_lam", "1/s")):
@@ -110,6 +141,12 @@ class NeuralGains:
                 "regressor_sign",
                 f"unknown value {shown(self.regressor_sign)}; valid: {', '.join(REGRESSOR_SIGNS)}",
             )
+        limit = positive(self.h_rate_limit, "h_rate_limit", "")
+        if not limit < 2.0:
+            raise ConfigurationError("h_rate_limit", f"must be a λ·dt in (0, 2), got {limit:g}")
+        object.__setattr__(self, "h_rate_limit", limit)
+        if self.h_mobility is not None:
+            object.__setattr__(self, "h_mobility", _inverse_inertia(self.h_mobility))
 
     @property
     def regressor_sign_value(self) -> float:
@@ -177,8 +214,13 @@ class NeuralGains:
         return _broadcast(self.kappa, "kappa", dimension, "rows in the task")
 
     def to_dict(self) -> dict:
-        """The gains as a JSON-serialisable dict."""
-        return asdict(self)
+        """The gains as a JSON-serialisable dict; without the h rows' schedule where there is none,
+        as logs and weights files written before it existed describe the paper's gains."""
+        gains = asdict(self)
+        if self.h_mobility is None:
+            for key in SCHEDULE_KEYS:
+                del gains[key]
+        return gains
 
 
 #: The most hidden neurons a row network may have: the weights and the per-step cost grow with it.

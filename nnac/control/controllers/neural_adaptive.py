@@ -10,6 +10,7 @@ from nnac.checks import positive, shown
 from nnac.control import networks
 from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
+from nnac.control.gain_schedule import scheduled_kv, scheduled_kv_into
 from nnac.exceptions import (
     ConfigurationError,
     NotResetError,
@@ -29,7 +30,8 @@ class NeuralAdaptiveController(Controller):
     Three row-stacked one-hidden-layer networks learn M*, C* and H* on line with the Lyapunov-derived
     law of eq. 11 (with e-modification), integrated by an explicit Euler step at the control period.
     Nothing is inverted and no dynamic model is used: the controller sees only q, q̇, x, J and the
-    desired trajectory. It is :class:`~nnac.control.controllers.base.Diagnosed`,
+    desired trajectory (derived gains schedule the h rows' K_v with a constant M(q₀)⁻¹ fixed offline
+    with them, :mod:`nnac.control.gain_schedule`). It is :class:`~nnac.control.controllers.base.Diagnosed`,
     :class:`~nnac.control.controllers.base.TaskDamped` and :class:`~nnac.control.controllers.base.Adaptive`
     (``adapting = False`` freezes the weights).
 
@@ -55,20 +57,25 @@ class NeuralAdaptiveController(Controller):
             )
         self.backend = backend
         self.weights: networks.NetworkWeights | None = None
+        self._schedule = None
         self.adapting = True
 
     def reset(self, task: Task, period: float) -> None:
         """Fresh weights (seeded) and per-row gains for the task's n joints and m rows.
 
-        Rows after the task's tool rows (strategy 2's h rows) take the gains' ``h_kv`` and ``h_lam``.
+        Rows after the task's tool rows (strategy 2's h rows) take the gains' ``h_kv`` and ``h_lam``,
+        their K_v scheduled along the run where the gains have ``h_mobility``
+        (:mod:`nnac.control.gain_schedule`).
 
         Raises:
-            ConfigurationError: a non-positive period, or per-row gains of the wrong length.
+            ConfigurationError: a non-positive period, per-row gains of the wrong length, or an
+                ``h_mobility`` of another size than the arm's joints.
         """
         period = positive(period, "period", "s")
         n, m = task.robot.n, task.dimension
         self.n, self.m, self.period = n, m, period
         self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
+        self._schedule = self._h_schedule(task.tool_dimension, n, m, period)
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
         self._bias = int(self.shape.input_bias)
@@ -78,12 +85,28 @@ class NeuralAdaptiveController(Controller):
         self._sign = self.gains.regressor_sign_value
         self._shapes = signal_shapes(n, m)
         self._tau = np.zeros(n)
-        self._diag = np.zeros(3 * m + 1)
+        self._diag = np.zeros(3 * m + 1 + (m - task.tool_dimension if self._schedule else 0))
+        self._kernel_diag = self._diag[: 3 * m + 1]  # the kernel's part; the h rows' shares follow
         if self.backend == "compiled":
             from nnac.control.neural_kernel import neural_step
 
             self._kernel = neural_step
             self._warm_up()
+
+    def _h_schedule(self, tool_rows: int, n: int, m: int, period: float):
+        """What :mod:`nnac.control.gain_schedule` needs, or None without ``h_mobility`` or h rows:
+        the derived K_v, the tool rows' count, M₀⁻¹, the rate limit [1/s] and the h rows' shares."""
+        mobility = self.gains.h_mobility
+        if mobility is None or m == tool_rows:
+            return None
+        mobility = np.array(mobility, dtype=np.float64)
+        if mobility.shape != (n, n):
+            raise ConfigurationError(
+                "h_mobility",
+                f"is {mobility.shape[0]}×{mobility.shape[1]} but the arm has {n} joints",
+            )
+        shares = np.ones(m - tool_rows)
+        return self.kv.copy(), tool_rows, mobility, self.gains.h_rate_limit / period, shares
 
     def _warm_up(self) -> None:
         """Call the kernel once on scratch copies, so that loading it (numba's cache, ~0.2 s) happens
@@ -97,6 +120,10 @@ class NeuralAdaptiveController(Controller):
             self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max, self._kappa, self._sign,
             0.0, np.zeros(n), np.zeros(3 * m + 1),
         )  # fmt: skip
+        if self._schedule:
+            kv, tool_rows, mobility, limit, _ = self._schedule
+            scheduled_kv_into(kv, np.zeros((m, n)), tool_rows, mobility, limit, kv.copy(),
+                              np.ones(m - tool_rows))  # fmt: skip
 
     def compute(self, signals: TaskSignals) -> np.ndarray:
         """τ = Jᵀu [N·m], shape (n,); the weights advance by one control period unless frozen.
@@ -128,14 +155,29 @@ class NeuralAdaptiveController(Controller):
     def _step(self, signals: TaskSignals) -> int:
         """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
         g = self.gains
+        if self._schedule:  # K_v of this step into self.kv (a shape the kernel then refuses: -1)
+            kv, tool_rows, mobility, limit, shares = self._schedule
+            jacobian = signals[3]
+            if not (isinstance(jacobian, np.ndarray) and jacobian.dtype == np.float64
+                    and jacobian.flags.c_contiguous):  # fmt: skip
+                raise TypeError("the Jacobian is converted first")  # as the kernel would refuse it
+            if jacobian.shape != (self.m, self.n):
+                return -1
+            scheduled_kv_into(kv, jacobian, tool_rows, mobility, limit, self.kv, shares)
+            self._diag[3 * self.m + 1 :] = shares
         return self._kernel(
             self.weights.theta, self.weights.offsets, self._hidden, self._bias, self.n, self.m,
             *signals,
             self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
-            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau, self._diag,
+            self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau,
+            self._kernel_diag,
         )  # fmt: skip
 
     def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
+        if self._schedule:
+            kv, tool_rows, mobility, limit, _ = self._schedule
+            self.kv, shares = scheduled_kv(kv, signals.jacobian, tool_rows, mobility, limit)
+            self._diag[3 * self.m + 1 :] = shares
         x_dot = signals.jacobian @ signals.qd
         tracking = networks.tracking_signals(
             signals.x, x_dot, signals.xd, signals.xd_dot, signals.xd_ddot, self.lam
@@ -183,12 +225,17 @@ class NeuralAdaptiveController(Controller):
         self.weights.theta[:] = state
 
     def feedback_damping(self) -> np.ndarray:
-        """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s."""
+        """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s
+        (K_v as the last step scheduled it, :mod:`nnac.control.gain_schedule`)."""
         return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
 
     def diagnostic_fields(self) -> dict[str, int | None]:
-        """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar)."""
-        return {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
+        """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar); under the
+        h rows' schedule also ``h_kv_share``, each h row's K_v(t)/K_v [-] (m − tool rows)."""
+        fields = {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
+        if self._schedule:
+            fields["h_kv_share"] = self.m - self._schedule[1]
+        return fields
 
     @property
     def diagnostic_vector(self) -> np.ndarray:
