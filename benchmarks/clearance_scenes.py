@@ -232,14 +232,20 @@ def step_costs(runs, chunk: int = 500) -> list[tuple[float, float]]:
 
 def worst_loop_rate(prepared, log, every: int = 100) -> float:
     """The largest λ·dt of the loop (:func:`nnac.control.stability.loop_stiffness`, the h rows'
-    and tool rows' K_v) at every ``every``-th logged posture: the gains were derived at the start."""
+    and tool rows' K_v) at every ``every``-th logged posture, with the true M(q): the gains were
+    derived at the start, the h rows' K_v as the run scheduled it (the log's ``h_kv_share``)."""
     robot, task, gains = prepared.robot, prepared.task, prepared.controller.gains
     kv, _ = gains.rows(robot.m, task.dimension - robot.m)
+    shares = log.diagnostics.get("h_kv_share")
     worst = 0.0
-    for q in log.q[::every]:
+    for k in range(0, log.q.shape[0], every):
+        q = log.q[k]
         task.reset(q)
         _, jacobian = task.measure(q)
-        rate = loop_stiffness(robot, jacobian, np.asarray(kv), q, prepared.scenario.period).product
+        scheduled = np.array(kv)
+        if shares is not None:
+            scheduled[robot.m :] *= shares[k]
+        rate = loop_stiffness(robot, jacobian, scheduled, q, prepared.scenario.period).product
         worst = max(worst, rate)
     return worst
 

@@ -13,10 +13,11 @@ inside an obstacle too: along its own direction the barrier's curvature in joint
 for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
 radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5,
 whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held
-14 mm against the rest posture's pull and κ = 50 holds 22 mm. It is not higher because the
-barrier's curvature raises the h rows' λ·dt along a run, against gains derived at the start: on a
-random arm the loop held at κ = 50 (λ·dt 1.2) and lost its tool at κ = 60
-(``benchmarks/clearance_scenes.py``; the figures are in docs/strategies.md). The ramp a = s/2
+14 mm against the rest posture's pull and κ = 50 holds 22 mm. The barrier's curvature raises J_h
+along a run, and with it the h rows' λ·dt; the h rows' K_v schedule
+(:mod:`nnac.control.gain_schedule`) holds each row's own rate there, and a heavier barrier costs
+the Panda's tracking and torque instead (``benchmarks/clearance_scenes.py``; the figures are in
+docs/strategies.md). The ramp a = s/2
 puts that curvature to work early: at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7
 times a cubic's of the same largest curvature (which spends its whole zone reaching it).
 
