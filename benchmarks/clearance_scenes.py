@@ -231,9 +231,10 @@ def step_costs(runs, chunk: int = 500) -> list[tuple[float, float]]:
 
 
 def worst_loop_rate(prepared, log, every: int = 100) -> float:
-    """The largest λ·dt of the loop (:func:`nnac.control.stability.loop_stiffness`, the h rows'
-    and tool rows' K_v) at every ``every``-th logged posture, with the true M(q): the gains were
-    derived at the start, the h rows' K_v as the run scheduled it (the log's ``h_kv_share``)."""
+    """The largest λ·dt of the loop (:func:`nnac.control.stability.loop_stiffness`) at every
+    ``every``-th logged posture, with the true M(q) and the damping on s the step had: K_v (the
+    gains were derived at the start, the h rows' K_v as the run scheduled it, the log's
+    ``h_kv_share``) and the robust term K_θ(‖θ̂‖ + θ_max) with the logged ‖θ̂‖."""
     robot, task, gains = prepared.robot, prepared.task, prepared.controller.gains
     kv, _ = gains.rows(robot.m, task.dimension - robot.m)
     shares = log.diagnostics.get("h_kv_share")
@@ -242,10 +243,11 @@ def worst_loop_rate(prepared, log, every: int = 100) -> float:
         q = log.q[k]
         task.reset(q)
         _, jacobian = task.measure(q)
-        scheduled = np.array(kv)
+        damping = np.array(kv)
         if shares is not None:
-            scheduled[robot.m :] *= shares[k]
-        rate = loop_stiffness(robot, jacobian, scheduled, q, prepared.scenario.period).product
+            damping[robot.m :] *= shares[k]
+        damping += gains.k_theta * (log.theta_norm[k] + gains.theta_max)
+        rate = loop_stiffness(robot, jacobian, damping, q, prepared.scenario.period).product
         worst = max(worst, rate)
     return worst
 

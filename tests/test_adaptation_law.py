@@ -201,7 +201,7 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, s
     )  # fmt: skip
     if schedule:
         root = rng.normal(size=(n, n))
-        gains = replace(gains, h_mobility=(root @ root.T + n * np.eye(n)) / n, h_rate_limit=0.02)
+        gains = replace(gains, h_mobility=(root @ root.T + n * np.eye(n)) / n, h_rate_limit=0.1)
     shape = replace(SHAPE, input_bias=input_bias)
     controllers = [
         NeuralAdaptiveController(gains, shape, backend) for backend in ("compiled", "numpy")

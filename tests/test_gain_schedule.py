@@ -35,49 +35,63 @@ def _signals(jacobian: np.ndarray) -> TaskSignals:
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_an_h_row_past_the_limit_takes_the_kv_that_puts_it_there(backend):
-    # With the weights at zero u = −(K_v + K_θ θ_max) s, row by row, so u shows the K_v the step
-    # used. Row 2 (an h row) alone would damp at K_v·(j M⁻¹ jᵀ) = 9 × 3.14 = 28.3 1/s, past the
-    # limit 0.02/dt = 20 1/s; row 3 (an h row) at 9 × 0.5 = 4.5 1/s, within it; the tool rows far
-    # past it and never scheduled.
+def test_an_h_row_past_the_limit_takes_the_kv_that_puts_its_damping_there(backend):
+    # With the weights at zero u = −(K_v + r) s row by row, r = K_θ θ_max = 1 the robust term, so
+    # u shows the K_v the step used. Per h row a = J_i M⁻¹ J_iᵀ, and the limit L = 0.02/dt = 20 1/s:
+    # row 2 alone would damp at (9 + 1) × 3.14 = 31.4 1/s, past L: K_v = L/a − r = 5.37; row 3 at
+    # (9 + 1) × 0.5 = 5 1/s, within L: K_v = 9; row 4 at r·a = 1 × 25 = 25 1/s from the robust
+    # term alone, past L: K_v = 0. The tool rows are far past L and never scheduled.
     gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
                         h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
-    jacobian = np.array(
-        [[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], [1.0, 0.0, 0.5], [0.0, np.sqrt(0.5 / 1.5), 0.0]]
-    )
-    rows = np.array([row @ MOBILITY @ row for row in jacobian])  # J_i M⁻¹ J_iᵀ
-    expected = np.array([900.0, 800.0, 0.02 / PERIOD / rows[2], 9.0])
-    assert rows[3] * 9.0 * PERIOD < 0.02 < rows[2] * 9.0 * PERIOD
-    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
-    controller.reset(controller_task(3, 4, 2), PERIOD)
-    signals = _signals(jacobian)
-    controller.compute(signals)
-    m = 4
-    _, s, u = np.split(controller.diagnostic_vector[: 3 * m], 3)
+    jacobian = np.array([
+        [3.0, 1.0, 0.0], [0.0, 2.0, 1.0], [1.0, 0.0, 0.5], [0.0, np.sqrt(0.5 / 1.5), 0.0],
+        [0.0, 0.0, 2.5],
+    ])  # fmt: skip
+    a = np.array([row @ MOBILITY @ row for row in jacobian])  # J_i M⁻¹ J_iᵀ
     robust = gains.k_theta * gains.theta_max  # ‖θ̂‖ = 0
-    np.testing.assert_allclose(u, -(expected + robust) * s, rtol=1e-13)
-    np.testing.assert_allclose(controller.kv, expected, rtol=1e-13)
-    np.testing.assert_allclose(controller.kv[2] * rows[2] * PERIOD, 0.02, rtol=1e-13)
-    assert controller.diagnostic_fields()["h_kv_share"] == 2
+    limit = 0.02 / PERIOD
+    assert (9.0 + robust) * a[3] < limit < (9.0 + robust) * a[2] and limit < robust * a[4]
+    expected = np.array([900.0, 800.0, limit / a[2] - robust, 9.0, 0.0])
+    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
+    m = 5
+    controller.reset(controller_task(3, m, 2), PERIOD)
+    controller.compute(_signals(jacobian))
+    _, s, u = np.split(controller.diagnostic_vector[: 3 * m], 3)
+    np.testing.assert_allclose(u, -(expected + robust) * s, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(controller.kv, expected, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose((expected[2] + robust) * a[2], limit, rtol=1e-13)  # its damping
+    assert controller.diagnostic_fields()["h_kv_share"] == 3
     np.testing.assert_allclose(
-        controller.diagnostic_vector[3 * m + 1 :], [expected[2] / 9.0, 1.0], rtol=1e-13
+        controller.diagnostic_vector[3 * m + 1 :], [expected[2] / 9.0, 1.0, 0.0], atol=1e-13
     )
     np.testing.assert_allclose(
         controller.feedback_damping(), expected + robust, rtol=1e-13
     )  # what the stability diagnostics read
 
 
-@pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_a_non_finite_jacobian_is_refused_and_the_next_step_schedules_afresh(backend):
+def test_a_refused_step_leaves_the_scheduled_kv_as_the_last_step_took_it_on_both_backends():
     gains = NeuralGains(h_kv=9.0, h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)
-    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
-    controller.reset(controller_task(3, 3, 2), PERIOD)
-    bad = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [np.nan, 1.0, 0.0]])
-    with pytest.raises(SignalError, match="jacobian"):
-        controller.compute(_signals(bad))
-    calm = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.1]])
-    controller.compute(_signals(calm))
-    np.testing.assert_array_equal(controller.kv, [20.0, 20.0, 9.0])  # within the limit: as derived
+    stiff = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.5]])  # row 3: a = 3.14
+    robust = gains.k_theta * gains.theta_max
+    scheduled = 0.02 / PERIOD / (stiff[2] @ MOBILITY @ stiff[2]) - robust
+    controllers = []
+    for backend in ("compiled", "numpy"):
+        controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
+        controller.reset(controller_task(3, 3, 2), PERIOD)
+        controller.compute(_signals(stiff))
+        np.testing.assert_allclose(controller.kv, [20.0, 20.0, scheduled], rtol=1e-13)
+        calm = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.1]])
+        for name, bad in (("x", _signals(calm)._replace(x=np.array([np.nan, 0.0, 0.0]))),
+                          ("jacobian", _signals(stiff * np.array([1.0, np.nan, 1.0])))):  # fmt: skip
+            with pytest.raises(SignalError, match=name):
+                controller.compute(bad)
+            np.testing.assert_allclose(controller.kv, [20.0, 20.0, scheduled], rtol=1e-13)
+            np.testing.assert_allclose(controller.diagnostic_vector[-1], scheduled / 9.0)
+        controllers.append(controller)
+    np.testing.assert_array_equal(*(c.feedback_damping() for c in controllers))
+    for controller in controllers:  # within the limit again: the derived K_v
+        controller.compute(_signals(np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.1]])))
+        np.testing.assert_array_equal(controller.kv, [20.0, 20.0, 9.0])
 
 
 def test_without_h_mobility_nothing_is_scheduled():
@@ -89,6 +103,8 @@ def test_without_h_mobility_nothing_is_scheduled():
     assert "h_kv_share" not in controller.diagnostic_fields()
     assert controller.diagnostic_vector.size == 3 * 3 + 1
     assert "h_mobility" not in gains.to_dict() and "h_rate_limit" not in gains.to_dict()
+    limited = NeuralGains(h_rate_limit=0.5)  # kept where it is not the default
+    assert NeuralGains(**limited.to_dict()) == limited
 
 
 @pytest.mark.parametrize(

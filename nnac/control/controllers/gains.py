@@ -12,6 +12,8 @@ from nnac.exceptions import ConfigurationError
 
 #: The fields of the h rows' K_v schedule (:mod:`nnac.control.gain_schedule`), derived with the gains.
 SCHEDULE_KEYS = ("h_mobility", "h_rate_limit")
+#: The h rows' largest λ·dt alone under the schedule: where nnac warns that a loop nears its limit.
+_DEFAULT_RATE_LIMIT = 1.0
 #: The sign in the hidden→output law's regressor σ ∓ σ'⊙a: derived (−) or as printed (+).
 REGRESSOR_SIGNS = {"derived": -1.0, "paper": 1.0}
 
@@ -127,7 +129,7 @@ class NeuralGains:
     h_kv: float | tuple[float, ...] = 10.0
     h_lam: float | tuple[float, ...] = 5.0
     h_mobility: tuple[tuple[float, ...], ...] | None = None
-    h_rate_limit: float = 1.0
+    h_rate_limit: float = _DEFAULT_RATE_LIMIT
 
     def __post_init__(self):
         for name, unit in (("kv", "N·s/m"), ("lam", "1/s"), ("h_kv", "N·s/m"), ("h_lam", "1/s")):
@@ -217,7 +219,7 @@ class NeuralGains:
         """The gains as a JSON-serialisable dict; without the h rows' schedule where there is none,
         as logs and weights files written before it existed describe the paper's gains."""
         gains = asdict(self)
-        if self.h_mobility is None:
+        if self.h_mobility is None and self.h_rate_limit == _DEFAULT_RATE_LIMIT:
             for key in SCHEDULE_KEYS:
                 del gains[key]
         return gains

@@ -73,9 +73,11 @@ class NeuralAdaptiveController(Controller):
         """
         period = positive(period, "period", "s")
         n, m = task.robot.n, task.dimension
+        kv, lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
+        schedule = self._h_schedule(kv, task.tool_dimension, n, m, period)  # may refuse: first
         self.n, self.m, self.period = n, m, period
-        self.kv, self.lam = self.gains.rows(task.tool_dimension, m - task.tool_dimension)
-        self._schedule = self._h_schedule(task.tool_dimension, n, m, period)
+        self.kv, self.lam, self._schedule = kv, lam, schedule
+        self._kv_step = kv.copy()  # the schedule's K_v, kept only once the step is taken
         self.weights = networks.NetworkWeights.initial(n, m, self.shape)
         self._hidden = np.array(self.shape.hidden_sizes(), dtype=np.int64)
         self._bias = int(self.shape.input_bias)
@@ -93,9 +95,10 @@ class NeuralAdaptiveController(Controller):
             self._kernel = neural_step
             self._warm_up()
 
-    def _h_schedule(self, tool_rows: int, n: int, m: int, period: float):
+    def _h_schedule(self, kv: np.ndarray, tool_rows: int, n: int, m: int, period: float):
         """What :mod:`nnac.control.gain_schedule` needs, or None without ``h_mobility`` or h rows:
-        the derived K_v, the tool rows' count, M₀⁻¹, the rate limit [1/s] and the h rows' shares."""
+        the derived K_v, the tool rows' count, M₀⁻¹, the rate limit [1/s] and the h rows' shares
+        (scratch)."""
         mobility = self.gains.h_mobility
         if mobility is None or m == tool_rows:
             return None
@@ -106,7 +109,7 @@ class NeuralAdaptiveController(Controller):
                 f"is {mobility.shape[0]}×{mobility.shape[1]} but the arm has {n} joints",
             )
         shares = np.ones(m - tool_rows)
-        return self.kv.copy(), tool_rows, mobility, self.gains.h_rate_limit / period, shares
+        return kv.copy(), tool_rows, mobility, self.gains.h_rate_limit / period, shares
 
     def _warm_up(self) -> None:
         """Call the kernel once on scratch copies, so that loading it (numba's cache, ~0.2 s) happens
@@ -122,7 +125,7 @@ class NeuralAdaptiveController(Controller):
         )  # fmt: skip
         if self._schedule:
             kv, tool_rows, mobility, limit, _ = self._schedule
-            scheduled_kv_into(kv, np.zeros((m, n)), tool_rows, mobility, limit, kv.copy(),
+            scheduled_kv_into(kv, np.zeros((m, n)), tool_rows, mobility, limit, 0.0, kv.copy(),
                               np.ones(m - tool_rows))  # fmt: skip
 
     def compute(self, signals: TaskSignals) -> np.ndarray:
@@ -155,28 +158,45 @@ class NeuralAdaptiveController(Controller):
     def _step(self, signals: TaskSignals) -> int:
         """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
         g = self.gains
-        if self._schedule:  # K_v of this step into self.kv (a shape the kernel then refuses: -1)
-            kv, tool_rows, mobility, limit, shares = self._schedule
-            jacobian = signals[3]
-            if not (isinstance(jacobian, np.ndarray) and jacobian.dtype == np.float64
-                    and jacobian.flags.c_contiguous):  # fmt: skip
-                raise TypeError("the Jacobian is converted first")  # as the kernel would refuse it
-            if jacobian.shape != (self.m, self.n):
-                return -1
-            scheduled_kv_into(kv, jacobian, tool_rows, mobility, limit, self.kv, shares)
-            self._diag[3 * self.m + 1 :] = shares
-        return self._kernel(
+        kv = self.kv
+        if self._schedule:
+            kv = self._scheduled_step_kv(signals)
+            if kv is None:
+                return -1  # a shape the conversion's checks then name
+        code = self._kernel(
             self.weights.theta, self.weights.offsets, self._hidden, self._bias, self.n, self.m,
             *signals,
-            self.lam, self.kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
+            self.lam, kv, self._gamma_hidden, self._gamma_output, g.k_theta, g.theta_max,
             self._kappa, self._sign, self.period if self.adapting else 0.0, self._tau,
             self._kernel_diag,
         )  # fmt: skip
+        if code == 0 and self._schedule:  # a refused step leaves K_v and its shares as they were
+            self.kv[:] = kv
+            self._diag[3 * self.m + 1 :] = self._schedule[4]
+        return code
+
+    def _scheduled_step_kv(self, signals) -> np.ndarray | None:
+        """This step's K_v from the compiled schedule, into scratch; None for a Jacobian of
+        another shape. Raises TypeError for signals the kernel would refuse (then converted)."""
+        kv, tool_rows, mobility, limit, shares = self._schedule
+        if len(signals) != len(TaskSignals._fields):
+            raise TypeError("the signals are converted first")
+        jacobian = signals[3]
+        if not (isinstance(jacobian, np.ndarray) and jacobian.dtype == np.float64
+                and jacobian.flags.c_contiguous):  # fmt: skip
+            raise TypeError("the Jacobian is converted first")  # as the kernel would refuse it
+        if jacobian.shape != (self.m, self.n):
+            return None
+        g = self.gains
+        robust = g.k_theta * (self.weights.norm() + g.theta_max)
+        scheduled_kv_into(kv, jacobian, tool_rows, mobility, limit, robust, self._kv_step, shares)
+        return self._kv_step
 
     def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
         if self._schedule:
             kv, tool_rows, mobility, limit, _ = self._schedule
-            self.kv, shares = scheduled_kv(kv, signals.jacobian, tool_rows, mobility, limit)
+            robust = self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
+            self.kv, shares = scheduled_kv(kv, signals.jacobian, tool_rows, mobility, limit, robust)
             self._diag[3 * self.m + 1 :] = shares
         x_dot = signals.jacobian @ signals.qd
         tracking = networks.tracking_signals(
