@@ -36,8 +36,8 @@ from a datasheet: the controller itself never sees M, C or g.
   tool rows) is lowered in proportion, until it is under the margin. Along the run J_h changes
   (a distance barrier's curvature near an obstacle), so the h rows' K_v is scheduled: the gains
   carry M(q₀)⁻¹ and the limit λ·dt = 1 (:data:`nnac.control.stability.MARGINAL`, where the loop
-  is warned about), and each step an h row whose own rate would pass it takes the K_v that keeps
-  it there (:mod:`nnac.control.gain_schedule`).
+  is warned about), and each step an h row whose own damping rate (K_v and the robust term)
+  would pass it takes the K_v that keeps it there (:mod:`nnac.control.gain_schedule`).
 """
 
 from __future__ import annotations
