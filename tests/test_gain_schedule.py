@@ -69,6 +69,21 @@ def test_an_h_row_past_the_limit_takes_the_kv_that_puts_its_damping_there(backen
     )  # what the stability diagnostics read
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_the_robust_term_counts_the_weights_norm_of_this_step(backend):
+    # Weights that are not zero (frozen: Γ = 0), so r = K_θ(‖θ̂‖ + θ_max) is not K_θ θ_max.
+    gains = NeuralGains(h_kv=9.0, h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)
+    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.8, seed=3), backend)
+    controller.reset(controller_task(3, 3, 2), PERIOD)
+    norm = float(np.linalg.norm(controller.weights.theta))
+    assert norm > 1.0
+    stiff = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.5]])
+    robust = gains.k_theta * (norm + gains.theta_max)
+    expected = 0.02 / PERIOD / (stiff[2] @ MOBILITY @ stiff[2]) - robust
+    controller.compute(_signals(stiff))
+    np.testing.assert_allclose(controller.kv, [20.0, 20.0, expected], rtol=1e-12)
+
+
 def test_a_refused_step_leaves_the_scheduled_kv_as_the_last_step_took_it_on_both_backends():
     gains = NeuralGains(h_kv=9.0, h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)
     stiff = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.5]])  # row 3: a = 3.14
@@ -149,7 +164,9 @@ def test_tuned_strategy_2_gains_carry_the_start_inverse_inertia_and_leave_the_st
     _, jacobian = task.measure(q0)
     kv, _ = gains.rows(robot.m, task.dimension - robot.m)
     rows = jacobian[robot.m :]
-    rates = kv[robot.m :] * np.einsum("ij,jk,ik->i", rows, inverse, rows) * prepared.scenario.period
+    robust = gains.k_theta * (prepared.controller.weights.norm() + gains.theta_max)
+    inverse_inertia = np.einsum("ij,jk,ik->i", rows, inverse, rows)
+    rates = (kv[robot.m :] + robust) * inverse_inertia * prepared.scenario.period
     assert rates.max() <= gains.h_rate_limit  # no h row starts scheduled
     with pytest.warns(NnacWarning, match="strategy 1 leaves the self-motion"):
         cartesian = replace(nnac.scenario_for("panda"), strategy={"kind": "cartesian"}).prepare()

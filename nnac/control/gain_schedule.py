@@ -55,7 +55,7 @@ def scheduled_kv(
 
     Returns:
         K_v for this step, (m,), and K_v,i(t) / K_v,i on the h rows, (m − tool_rows,). A row whose
-        J_h,i is not finite keeps its K_v (the control step refuses such a signal).
+        a_i is NaN keeps its K_v (the control step refuses a non-finite J anyway).
     """
     rows = jacobian[tool_rows:]
     h_kv = kv[tool_rows:]
