@@ -10,11 +10,13 @@ import signal
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import pytest
 
-from nnac.exceptions import ConfigurationError
+from nnac.exceptions import ConfigurationError, NnacWarning
+from nnac.sweep import case as sweep_case
 from nnac.sweep.case import run_case
 from nnac.sweep.run import run_sweep
 from nnac.sweep.spec import load_spec, spec_from_tables
@@ -440,6 +442,20 @@ def test_every_case_on_an_arm_reports_the_warnings_of_its_load(odd_arm):
     assert [row["status"] for row in rows] == ["complete", "complete", "refused"]
     assert all("breaks the triangle inequality" in row.get("warnings", "") for row in rows), rows
     assert rows[0]["warnings"] == rows[1]["warnings"] and rows[2]["message"]
+
+
+def test_a_resource_warning_from_elsewhere_is_not_the_cases(monkeypatch):
+    """A socket some other job left open, finalised while a case runs, warns in that case's
+    process: the row keeps the case's own warnings and not that one."""
+
+    def collected_mid_case(table):
+        warnings.warn("unclosed <socket.socket laddr=('127.0.0.1', 1)>", ResourceWarning, 2)
+        warnings.warn("the case's own remark", NnacWarning, 2)
+        raise ConfigurationError("scenario", "refused for the test")
+
+    monkeypatch.setattr(sweep_case, "scenario_from_table", collected_mid_case)
+    row = run_case({})
+    assert row["status"] == "refused" and row["warnings"] == "the case's own remark"
 
 
 CHILD_SCRIPT = """

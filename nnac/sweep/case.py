@@ -44,6 +44,9 @@ def run_case(table: dict, log_folder: str | None = None) -> dict:
     log = None
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        # an object the garbage collector finalises during the case (a socket another job left
+        # open in this process) is not the case's: its ResourceWarning would make rows differ
+        warnings.simplefilter("ignore", ResourceWarning)
         try:
             log = scenario_from_table(table).prepare().run()
         except SimulationDivergedError as error:
