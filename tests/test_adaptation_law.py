@@ -179,18 +179,19 @@ def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
         np.testing.assert_array_equal(getattr(scaled, name), getattr(plain, name))
 
 
-@pytest.mark.parametrize("schedule", [False, True])
 @pytest.mark.parametrize("input_bias", [False, True])
 @pytest.mark.parametrize("sign", ["derived", "paper"])
-@pytest.mark.parametrize(("n", "m", "tool"), [(3, 2, 2), (3, 3, 2), (7, 3, 3), (7, 7, 3)])
+@pytest.mark.parametrize(
+    ("n", "m", "tool", "schedule"),  # the h rows' schedule where there are h rows
+    [(3, 2, 2, False), (3, 3, 2, False), (3, 3, 2, True), (7, 3, 3, False), (7, 7, 3, False),
+     (7, 7, 3, True)],
+)  # fmt: skip
 def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, schedule, rng):
     # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
     # changes the result: distinct Γ per layer, per-row κ, per-row K_v, Λ and Γ factors, distinct
     # h-row gains, distinct hidden sizes. With the h rows' schedule, a limit that some steps' rows
     # pass and others do not.
     h = m - tool
-    if schedule and not h:
-        pytest.skip("no h rows to schedule")
     gains = NeuralGains(
         kv=tuple(20.0 - 1.5 * i for i in range(tool)), lam=tuple(10.0 - 0.7 * i for i in range(tool)),
         h_kv=tuple(6.0 + 1.3 * i for i in range(h)) or 10.0, h_lam=4.2,

@@ -1,9 +1,9 @@
 """The h rows' K_v, lowered along a run where J_h grows stiffer than the gains were derived for.
 
 Strategy 2's h rows are tuned at the start (:mod:`nnac.setup.tuning`): their K_v is set so that
-the loop's fastest damping rate λ is within λ·dt = 0.5 there. J_h does not stay as it was at the start: a distance barrier's curvature
-(``clearance``, ``self_collision``) adds φ''(d) Nᵀ∇d ∇dᵀ to it as a link nears an obstacle, and the
-limit guard adds its own near a stop. With K_v held, λ·dt climbed past the digital limit of 2 on
+the loop's fastest damping rate λ is within λ·dt = 0.5 there. J_h does not stay as it was at the
+start: a distance barrier's curvature (``clearance``, ``self_collision``) adds φ''(d) Nᵀ∇d ∇dᵀ to
+it as a link nears an obstacle, and the limit guard adds its own near a stop. With K_v held, λ·dt climbed past the digital limit of 2 on
 arms whose self-motion moves a link fast toward an obstacle, and the run diverged.
 
 So each h row i is given, at every step,

@@ -187,15 +187,14 @@ class NeuralAdaptiveController(Controller):
             raise TypeError("the Jacobian is converted first")  # as the kernel would refuse it
         if jacobian.shape != (self.m, self.n):
             return None
-        g = self.gains
-        robust = g.k_theta * (self.weights.norm() + g.theta_max)
+        robust = self._robust_damping()
         scheduled_kv_into(kv, jacobian, tool_rows, mobility, limit, robust, self._kv_step, shares)
         return self._kv_step
 
     def _compute_reference(self, signals: TaskSignals) -> np.ndarray:
         if self._schedule:
             kv, tool_rows, mobility, limit, _ = self._schedule
-            robust = self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
+            robust = self._robust_damping()
             self.kv, shares = scheduled_kv(kv, signals.jacobian, tool_rows, mobility, limit, robust)
             self._diag[3 * self.m + 1 :] = shares
         x_dot = signals.jacobian @ signals.qd
@@ -247,7 +246,11 @@ class NeuralAdaptiveController(Controller):
     def feedback_damping(self) -> np.ndarray:
         """K_v + K_θ(‖θ̂‖_F + θ_max) per row with the current weights [N·s/m], (m,): what multiplies s
         (K_v as the last step scheduled it, :mod:`nnac.control.gain_schedule`)."""
-        return self.kv + self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
+        return self.kv + self._robust_damping()
+
+    def _robust_damping(self) -> float:
+        """K_θ(‖θ̂‖_F + θ_max) with the current weights [N·s/m]: the robust term's damping on s."""
+        return self.gains.k_theta * (self.weights.norm() + self.gains.theta_max)
 
     def diagnostic_fields(self) -> dict[str, int | None]:
         """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar); under the
