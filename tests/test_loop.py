@@ -141,6 +141,26 @@ def test_signals_of_other_types_give_the_torque_arrays_give(planar3r, rng):
     np.testing.assert_array_equal(other.state(), reference.state())
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_read_only_signals_give_the_torque_writable_ones_give(planar3r, rng, backend):
+    """A driver's buffers are often read-only (``np.frombuffer``): the controller and the loop take
+    them as they take any array, and leave them as they were."""
+    task, reference = _neural(planar3r, backend)
+    _, other = _neural(planar3r, backend)
+    good = _signals(task, planar3r.start_posture, rng.normal(size=3))
+    frozen = TaskSignals(*(value.copy() for value in good))
+    for value in frozen:
+        value.flags.writeable = False
+    for _ in range(3):
+        np.testing.assert_array_equal(other.compute(frozen), reference.compute(good))
+    np.testing.assert_array_equal(other.state(), reference.state())
+    loop = _loop(planar3r)
+    q, qd = planar3r.start_posture.copy(), np.zeros(3)
+    q.flags.writeable = qd.flags.writeable = False
+    tau = loop.step(q, qd)
+    assert tau.shape == (3,) and np.all(np.isfinite(tau))
+
+
 def test_both_backends_name_the_same_signal(planar3r):
     messages = []
     for backend in ("compiled", "numpy"):

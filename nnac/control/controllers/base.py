@@ -84,6 +84,14 @@ def checked_signals(
     return signals
 
 
+def writable(signals: TaskSignals) -> TaskSignals:
+    """``signals`` with each read-only array copied (a driver's buffer, ``np.frombuffer``): the
+    compiled kernels' signatures take writable arrays only, though they write none of these."""
+    if all(value.flags.writeable for value in signals):
+        return signals
+    return TaskSignals(*(v if v.flags.writeable else v.copy() for v in signals))
+
+
 def _ready(signals: TaskSignals, shapes: tuple[tuple[int, ...], ...]) -> bool:
     """Whether every signal is already a C-contiguous float64 array of its shape: written out
     rather than looped, since the loop pays this every step. Dtypes compare equal, not identical:

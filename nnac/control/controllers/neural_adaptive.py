@@ -8,7 +8,13 @@ import numpy as np
 
 from nnac.checks import positive, shown
 from nnac.control import networks
-from nnac.control.controllers.base import Controller, TaskSignals, checked_signals, signal_shapes
+from nnac.control.controllers.base import (
+    Controller,
+    TaskSignals,
+    checked_signals,
+    signal_shapes,
+    writable,
+)
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.gain_schedule import scheduled_kv, scheduled_kv_into
 from nnac.exceptions import (
@@ -144,7 +150,7 @@ class NeuralAdaptiveController(Controller):
             bad = self._step(signals)
         except TypeError:  # another type, dtype or layout: converted (or refused), then again
             signals = checked_signals(signals, self._shapes, finite=False)
-            bad = self._step(signals)
+            bad = self._step(writable(signals))
         if bad < 0:  # a shape that n and m do not allow: named by the conversion's checks
             checked_signals(signals, self._shapes, finite=False)
             raise SignalError("signals", f"do not have the shapes {self._shapes}")
