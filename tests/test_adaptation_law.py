@@ -182,15 +182,15 @@ def test_a_rows_gamma_factor_scales_that_rows_output_layers_only(rng):
 @pytest.mark.parametrize("input_bias", [False, True])
 @pytest.mark.parametrize("sign", ["derived", "paper"])
 @pytest.mark.parametrize(
-    ("n", "m", "tool", "schedule"),  # the h rows' schedule where there are h rows
-    [(3, 2, 2, False), (3, 3, 2, False), (3, 3, 2, True), (7, 3, 3, False), (7, 7, 3, False),
-     (7, 7, 3, True)],
+    ("n", "m", "tool", "schedule"),  # the h rows' schedule (its λ·dt limit) where there are h rows
+    [(3, 2, 2, 0.0), (3, 3, 2, 0.0), (3, 3, 2, 0.1), (7, 3, 3, 0.0), (7, 7, 3, 0.0),
+     (7, 7, 3, 0.5)],
 )  # fmt: skip
 def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, schedule, rng):
     # Every gain differs from every other, so that a Γ, a K_v or a row read from the wrong place
     # changes the result: distinct Γ per layer, per-row κ, per-row K_v, Λ and Γ factors, distinct
     # h-row gains, distinct hidden sizes. With the h rows' schedule, a limit that some steps' rows
-    # pass and others do not.
+    # pass, alone or together, and others do not.
     h = m - tool
     gains = NeuralGains(
         kv=tuple(20.0 - 1.5 * i for i in range(tool)), lam=tuple(10.0 - 0.7 * i for i in range(tool)),
@@ -202,7 +202,9 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, s
     )  # fmt: skip
     if schedule:
         root = rng.normal(size=(n, n))
-        gains = replace(gains, h_mobility=(root @ root.T + n * np.eye(n)) / n, h_rate_limit=0.1)
+        gains = replace(
+            gains, h_mobility=(root @ root.T + n * np.eye(n)) / n, h_rate_limit=schedule
+        )
     shape = replace(SHAPE, input_bias=input_bias)
     controllers = [
         NeuralAdaptiveController(gains, shape, backend) for backend in ("compiled", "numpy")

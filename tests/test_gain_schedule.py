@@ -21,6 +21,7 @@ from nnac.control.stability import MARGINAL
 from nnac.exceptions import ConfigurationError, NnacWarning, SignalError
 from nnac.model.collection import random_arm_urdf
 from nnac.model.obstacles import Obstacle
+from nnac.tasks.criteria import Clearance
 
 PERIOD = 1e-3
 MOBILITY = np.array([[2.0, 0.5, 0.1], [0.5, 1.5, 0.2], [0.1, 0.2, 4.0]])  # 1/(kg·m²)
@@ -34,39 +35,105 @@ def _signals(jacobian: np.ndarray) -> TaskSignals:
     )  # fmt: skip
 
 
+def _block_rate(kv, jacobian, tool_rows, mobility, robust):
+    """λ_max of D^½ J_h M₀⁻¹ J_hᵀ D^½, D = K_v + r on the h rows, by numpy's eigvalsh."""
+    rows = jacobian[tool_rows:]
+    root = np.sqrt(np.asarray(kv)[tool_rows:] + robust)
+    return np.linalg.eigvalsh(root[:, None] * (rows @ mobility @ rows.T) * root[None, :])[-1]
+
+
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_an_h_row_past_the_limit_takes_the_kv_that_puts_its_damping_there(backend):
     # With the weights at zero u = −(K_v + r) s row by row, r = K_θ θ_max = 1 the robust term, so
     # u shows the K_v the step used. Per h row a = J_i M⁻¹ J_iᵀ, and the limit L = 0.02/dt = 20 1/s:
     # row 2 alone would damp at (9 + 1) × 3.14 = 31.4 1/s, past L: K_v = L/a − r = 5.37; row 3 at
-    # (9 + 1) × 0.5 = 5 1/s, within L: K_v = 9; row 4 at r·a = 1 × 25 = 25 1/s from the robust
-    # term alone, past L: K_v = 0. The tool rows are far past L and never scheduled.
+    # (9 + 1) × 0.5 = 5 1/s, within L: K_v = 9. The h rows do not couple through M⁻¹ (diagonal, and
+    # rows along different joints), so together they damp at their largest own rate. The tool
+    # rows are far past L and never scheduled.
+    mobility = np.diag([2.0, 1.5, 4.0])
     gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
-                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
-    jacobian = np.array([
-        [3.0, 1.0, 0.0], [0.0, 2.0, 1.0], [1.0, 0.0, 0.5], [0.0, np.sqrt(0.5 / 1.5), 0.0],
-        [0.0, 0.0, 2.5],
-    ])  # fmt: skip
-    a = np.array([row @ MOBILITY @ row for row in jacobian])  # J_i M⁻¹ J_iᵀ
+                        h_mobility=mobility, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
+    jacobian = np.array(
+        [
+            [3.0, 1.0, 0.0],
+            [0.0, 2.0, 1.0],
+            [np.sqrt(3.14 / 2.0), 0.0, 0.0],
+            [0.0, np.sqrt(1 / 3), 0.0],
+        ]
+    )
+    a = np.array([row @ mobility @ row for row in jacobian])  # J_i M⁻¹ J_iᵀ
     robust = gains.k_theta * gains.theta_max  # ‖θ̂‖ = 0
     limit = 0.02 / PERIOD
-    assert (9.0 + robust) * a[3] < limit < (9.0 + robust) * a[2] and limit < robust * a[4]
-    expected = np.array([900.0, 800.0, limit / a[2] - robust, 9.0, 0.0])
+    assert (9.0 + robust) * a[3] < limit < (9.0 + robust) * a[2]
+    expected = np.array([900.0, 800.0, limit / a[2] - robust, 9.0])
     controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
-    m = 5
+    m = 4
     controller.reset(controller_task(3, m, 2), PERIOD)
     controller.compute(_signals(jacobian))
     _, s, u = np.split(controller.diagnostic_vector[: 3 * m], 3)
     np.testing.assert_allclose(u, -(expected + robust) * s, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose(controller.kv, expected, rtol=1e-13, atol=1e-15)
     np.testing.assert_allclose((expected[2] + robust) * a[2], limit, rtol=1e-13)  # its damping
-    assert controller.diagnostic_fields()["h_kv_share"] == 3
+    assert controller.diagnostic_fields()["h_kv_share"] == 2
     np.testing.assert_allclose(
-        controller.diagnostic_vector[3 * m + 1 :], [expected[2] / 9.0, 1.0, 0.0], atol=1e-13
+        controller.diagnostic_vector[3 * m + 1 :], [expected[2] / 9.0, 1.0], atol=1e-13
     )
     np.testing.assert_allclose(
         controller.feedback_damping(), expected + robust, rtol=1e-13
     )  # what the stability diagnostics read
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_h_rows_stiffened_along_one_motion_share_one_limit(backend):
+    # A barrier's curvature stiffens every h row along the same joint motion: here three h rows
+    # whose J_h rows are nearly parallel, each alone at 13–17 1/s, within L = 20 1/s, together far
+    # past it. Their K_v is cut by one factor c, the largest that keeps the block's λ_max at L: found
+    # here by bisection on numpy's eigvalsh, against the schedule's Newton steps on Jacobi's method.
+    gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
+                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
+    motion = 0.78 * np.array([1.0, 0.3, 0.2])
+    jacobian = np.vstack([[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], motion, motion + np.array([0.0, 0.05, 0.0]),
+                          0.9 * motion - np.array([0.0, 0.0, 0.04])])  # fmt: skip
+    robust = gains.k_theta * gains.theta_max
+    limit = 0.02 / PERIOD
+    kv = np.array([900.0, 800.0, 9.0, 9.0, 9.0])
+    alone = (9.0 + robust) * np.einsum("ij,jk,ik->i", jacobian[2:], MOBILITY, jacobian[2:])
+    assert np.all(alone < limit) and _block_rate(kv, jacobian, 2, MOBILITY, robust) > 2 * limit
+    low, high = 0.0, 1.0
+    for _ in range(60):
+        middle = 0.5 * (low + high)
+        scaled = np.concatenate([kv[:2], middle * kv[2:]])
+        low, high = (
+            (middle, high)
+            if _block_rate(scaled, jacobian, 2, MOBILITY, robust) <= limit
+            else (low, middle)
+        )
+    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
+    controller.reset(controller_task(3, 5, 2), PERIOD)
+    controller.compute(_signals(jacobian))
+    np.testing.assert_allclose(controller.kv, np.concatenate([kv[:2], low * kv[2:]]), rtol=1e-12)
+    np.testing.assert_allclose(
+        _block_rate(controller.kv, jacobian, 2, MOBILITY, robust), limit, rtol=1e-12
+    )
+    np.testing.assert_allclose(controller.diagnostic_vector[3 * 5 + 1 :], [low] * 3, rtol=1e-12)
+    assert 0.1 < low < 0.6
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_where_the_robust_term_alone_passes_the_limit_the_h_rows_keep_no_kv(backend):
+    # Row 3's robust term alone damps at r·a = 1 × 25 = 25 1/s, past L = 20 1/s: no K_v on any h row
+    # can bring the block within L, and none is added; row 2 alone (5 1/s) would have kept its 9.
+    gains = NeuralGains(h_kv=9.0, h_mobility=np.diag([2.0, 1.5, 4.0]), h_rate_limit=0.02)
+    controller = NeuralAdaptiveController(
+        gains.with_gamma(0.0), NetworkShape(init_range=0.0), backend
+    )
+    controller.reset(controller_task(3, 4, 2), PERIOD)
+    jacobian = np.array(
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, np.sqrt(1 / 3), 0.0], [0.0, 0.0, 2.5]]
+    )
+    controller.compute(_signals(jacobian))
+    np.testing.assert_array_equal(controller.kv, [20.0, 20.0, 0.0, 0.0])
+    np.testing.assert_array_equal(controller.diagnostic_vector[-2:], [0.0, 0.0])
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
@@ -167,7 +234,9 @@ def test_tuned_strategy_2_gains_carry_the_start_inverse_inertia_and_leave_the_st
     robust = gains.k_theta * (prepared.controller.weights.norm() + gains.theta_max)
     inverse_inertia = np.einsum("ij,jk,ik->i", rows, inverse, rows)
     rates = (kv[robot.m :] + robust) * inverse_inertia * prepared.scenario.period
-    assert rates.max() <= gains.h_rate_limit  # no h row starts scheduled
+    assert rates.max() <= gains.h_rate_limit  # no h row starts scheduled, alone
+    block = _block_rate(kv, jacobian, robot.m, inverse, robust) * prepared.scenario.period
+    assert rates.max() <= block <= gains.h_rate_limit  # nor together
     with pytest.warns(NnacWarning, match="strategy 1 leaves the self-motion"):
         cartesian = replace(nnac.scenario_for("panda"), strategy={"kind": "cartesian"}).prepare()
     assert cartesian.controller.gains.h_mobility is None
@@ -193,3 +262,22 @@ def test_a_run_that_diverged_with_the_start_gains_holds_its_tool_and_clearance(t
     unscheduled = NeuralAdaptiveController(replace(held.gains, h_mobility=None), held.shape)
     with pytest.raises(nnac.exceptions.SimulationDivergedError):
         replace(prepared, controller=unscheduled).run()
+
+
+def test_rows_that_each_hold_their_rate_hold_it_together_where_the_barrier_stiffens_them(tmp_path):
+    # Random arm 304 with a barrier twice the default's stiffness (κ = 100): its curvature stiffens
+    # the four h rows along one joint motion. Each row held to L alone, the loop diverged (238.6 mm
+    # RMS, docs/strategies.md); the rows' common factor holds the block, and the run completes.
+    urdf = tmp_path / "random304.urdf"
+    urdf.write_text(random_arm_urdf(304, 7), encoding="utf-8")
+    ball = Obstacle("sphere", (0.365, 0.411, 0.321), radius=0.05, name="ball")
+    base = nnac.scenario_for(str(urdf))
+    strategy = {**base.strategy, "kind": "augmented", "criterion": "rest_posture"}
+    start = replace(base, strategy=strategy).prepare()
+    barrier = Clearance(start.robot, (ball,), start=start.q0, stiffness=100.0)
+    strategy = {**strategy, "criterion": ["rest_posture", barrier]}
+    prepared = replace(base, strategy=strategy, obstacles=(ball,)).prepare()
+    log = prepared.run()
+    assert log.status == "complete" and log.rms_error(5.0) < 5e-3
+    assert log.clearance.min() > 0.02
+    assert log.diagnostics["h_kv_share"].min() < 0.5

@@ -37,7 +37,8 @@ from a datasheet: the controller itself never sees M, C or g.
   (a distance barrier's curvature near an obstacle), so the h rows' K_v is scheduled: the gains
   carry M(q₀)⁻¹ and the limit λ·dt = 1 (:data:`nnac.control.stability.MARGINAL`, where the loop
   is warned about), and each step an h row whose own damping rate (K_v and the robust term)
-  would pass it takes the K_v that keeps it there (:mod:`nnac.control.gain_schedule`).
+  would pass it takes the K_v that keeps it there, and the h rows' K_v is cut by one factor where
+  they pass it together (:mod:`nnac.control.gain_schedule`).
 """
 
 from __future__ import annotations

@@ -103,9 +103,11 @@ class NeuralGains:
         h_lam: Λ of those rows [1/s]. Paper: 5.
         h_mobility: M₀⁻¹, the arm's nominal inverse joint inertia at the start, (n, n) nested
             tuples, symmetric positive definite [1/(kg·m²) on revolute joints], or None (the paper:
-            no schedule). With it each h row's K_v is lowered along the run wherever that row alone
-            would damp faster than ``h_rate_limit``/dt (:mod:`nnac.control.gain_schedule`).
-        h_rate_limit: The largest λ·dt an h row may have alone under that schedule [-], in (0, 2).
+            no schedule). With it the h rows' K_v is lowered along the run wherever a row alone, or
+            the h rows together, would damp faster than ``h_rate_limit``/dt
+            (:mod:`nnac.control.gain_schedule`).
+        h_rate_limit: The largest λ·dt the h rows may have, alone and together, under that schedule
+            [-], in (0, 2).
 
     A per-row ``kv`` or ``lam`` lists the tool rows only; the h rows take ``h_kv`` and ``h_lam``.
 

@@ -15,7 +15,7 @@ radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slo
 whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held
 14 mm against the rest posture's pull and κ = 50 holds 22 mm. The barrier's curvature raises J_h
 along a run, and with it the h rows' λ·dt; the h rows' K_v schedule
-(:mod:`nnac.control.gain_schedule`) holds each row's own rate there, and a heavier barrier costs
+(:mod:`nnac.control.gain_schedule`) holds the rows' rate there, and a heavier barrier costs
 the Panda's tracking and torque instead (``benchmarks/clearance_scenes.py``; the figures are in
 docs/strategies.md). The ramp a = s/2
 puts that curvature to work early: at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7
