@@ -16,6 +16,7 @@ from nnac.control.controllers import (
     NeuralGains,
     TaskSignals,
 )
+from nnac.control.gain_schedule import FLOOR_SLACK
 
 N, M = 3, 2
 SHAPE = NetworkShape(hidden_m=5, hidden_c=4, hidden_h=3)
@@ -213,7 +214,7 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, s
     for controller in controllers:
         controller.reset(controller_task(n, m, tool), 1e-3)
         controller.weights.theta[:] = start
-    shares = []
+    shares, bounded = [], []
     for _ in range(50):
         signals = TaskSignals(
             rng.normal(size=n), rng.normal(size=n), rng.normal(size=m), rng.normal(size=(m, n)),
@@ -234,8 +235,19 @@ def test_compiled_kernel_matches_numpy_reference(n, m, tool, sign, input_bias, s
         )  # fmt: skip
         controllers[1].weights.theta[:] = controllers[0].weights.theta  # keep both on one path
         shares.extend(controllers[0].diagnostic_vector[3 * m + 1 :])
-    if schedule:  # both sides of the limit were met
-        assert min(shares) < 0.9 and max(shares) == 1.0
+        if schedule:  # the h rows' block within its bound (numpy's eigvalsh), and at it where cut
+            robust = gains.k_theta * (np.linalg.norm(before) + gains.theta_max)
+            rows = signals.jacobian[tool:]
+            block = rows @ np.array(gains.h_mobility) @ rows.T
+            rate, floor = (
+                np.linalg.eigvalsh(np.sqrt(d)[:, None] * block * np.sqrt(d)[None, :])[-1] * 1e-3
+                for d in (controllers[0].kv[tool:] + robust, np.full(h, robust))
+            )
+            bound = max(schedule, (1 + FLOOR_SLACK) * floor)
+            assert rate <= bound * (1 + 1e-9)
+            bounded.append(rate >= bound * (1 - 1e-9))
+    if schedule:  # both sides of the limit were met, and the rows' block was held at its bound
+        assert min(shares) < 0.9 and max(shares) == 1.0 and any(bounded)
 
 
 def test_the_h_rows_take_the_h_gains_and_the_tool_rows_their_own():

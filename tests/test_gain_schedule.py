@@ -17,6 +17,7 @@ from nnac.control.controllers import (
     NeuralGains,
     TaskSignals,
 )
+from nnac.control.gain_schedule import FLOOR_SLACK
 from nnac.control.stability import MARGINAL
 from nnac.exceptions import ConfigurationError, NnacWarning, SignalError
 from nnac.model.collection import random_arm_urdf
@@ -120,9 +121,13 @@ def test_h_rows_stiffened_along_one_motion_share_one_limit(backend):
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
-def test_where_the_robust_term_alone_passes_the_limit_the_h_rows_keep_no_kv(backend):
-    # Row 3's robust term alone damps at r·a = 1 × 25 = 25 1/s, past L = 20 1/s: no K_v on any h row
-    # can bring the block within L, and none is added; row 2 alone (5 1/s) would have kept its 9.
+def test_where_the_robust_term_alone_passes_the_limit_a_row_it_does_not_stiffen_keeps_its_kv(
+    backend,
+):
+    # Row 3's robust term alone damps at r·a = 1 × 25 = 25 1/s, past L = 20 1/s: that row keeps no
+    # K_v, and no K_v can bring the block within L. Row 2 (5 1/s) does not couple with row 3
+    # (M⁻¹ diagonal, rows along different joints): its K_v adds nothing to the block's rate, and it
+    # keeps its 9.
     gains = NeuralGains(h_kv=9.0, h_mobility=np.diag([2.0, 1.5, 4.0]), h_rate_limit=0.02)
     controller = NeuralAdaptiveController(
         gains.with_gamma(0.0), NetworkShape(init_range=0.0), backend
@@ -132,8 +137,33 @@ def test_where_the_robust_term_alone_passes_the_limit_the_h_rows_keep_no_kv(back
         [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, np.sqrt(1 / 3), 0.0], [0.0, 0.0, 2.5]]
     )
     controller.compute(_signals(jacobian))
-    np.testing.assert_array_equal(controller.kv, [20.0, 20.0, 0.0, 0.0])
-    np.testing.assert_array_equal(controller.diagnostic_vector[-2:], [0.0, 0.0])
+    np.testing.assert_allclose(controller.kv, [20.0, 20.0, 9.0, 0.0], rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_where_the_robust_term_alone_passes_the_limit_coupled_rows_add_at_most_the_slack(backend):
+    # Three nearly parallel h rows, each within L on its robust term alone, together past it on
+    # that term (λ₀ > L): their K_v may raise the block's rate to (1 + FLOOR_SLACK) λ₀ and no
+    # further (numpy's eigvalsh, against the schedule's Jacobi). With K_v = 9 on every row they
+    # would reach several times λ₀.
+    gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
+                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
+    motion = 2.0 * np.array([1.0, 0.3, 0.2])
+    jacobian = np.vstack([[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], motion, motion + np.array([0.0, 0.1, 0.0]),
+                          0.9 * motion - np.array([0.0, 0.0, 0.1])])  # fmt: skip
+    robust = gains.k_theta * gains.theta_max
+    limit = 0.02 / PERIOD
+    alone = robust * np.einsum("ij,jk,ik->i", jacobian[2:], MOBILITY, jacobian[2:])
+    kv = np.array([900.0, 800.0, 9.0, 9.0, 9.0])
+    floor = _block_rate(kv * [1, 1, 0, 0, 0], jacobian, 2, MOBILITY, robust)
+    assert np.all(alone < limit) and floor > limit
+    assert _block_rate(kv, jacobian, 2, MOBILITY, robust) > 3 * floor
+    controller = NeuralAdaptiveController(gains, NetworkShape(init_range=0.0), backend)
+    controller.reset(controller_task(3, 5, 2), PERIOD)
+    controller.compute(_signals(jacobian))
+    rate = _block_rate(controller.kv, jacobian, 2, MOBILITY, robust)
+    np.testing.assert_allclose(rate, (1 + FLOOR_SLACK) * floor, rtol=1e-12)
+    assert np.all(controller.kv[2:] > 0) and np.all(controller.kv[2:] < 9.0)
 
 
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])

@@ -31,11 +31,14 @@ with the barrier at κ = 100, diverged so). So the h rows' K_v, as each row alon
 then multiplied by one factor c ∈ [0, 1], the largest that keeps the h rows' block within the
 limit,
 
-    λ_max(D_c^½ A_hh D_c^½) ≤ L,   D_c = c K_v,h + r,   A_hh = J_h M₀⁻¹ J_hᵀ,
+    λ_max(D_c^½ A_hh D_c^½) ≤ max(L, (1 + s) λ₀),   D_c = c K_v,h + r,   A_hh = J_h M₀⁻¹ J_hᵀ,
 
-and c = 0 where the robust term alone passes L, λ_max(r A_hh) ≥ L (as a single row then keeps
-K_v = 0). λ_max is convex in c, so Newton's method from c = 1, with dλ/dc = λ Σᵢ K_v,i wᵢ² / D_c,i
-(w the unit eigenvector), descends onto the largest such c from above. The tool rows are the
+with λ₀ = λ_max(r A_hh) the robust term's own rate and s = :data:`FLOOR_SLACK`: where the robust
+term alone comes near L or passes it (which K_v cannot undo), the rows' K_v may add at most that
+share to its rate, so that a row the stiff motion does not involve keeps its K_v, and c moves
+continuously as λ₀ crosses L. λ_max is convex in c, so Newton's method from c = 1, with dλ/dc = λ
+Σᵢ K_v,i wᵢ² / D_c,i (w the unit eigenvector), descends onto the largest such c from above, to
+within :data:`NEWTON_TOLERANCE` of the bound. The tool rows are the
 tuning's and are not in the block: the whole loop's nominal λ is then at most the tool rows' own
 plus the block's limit (Weyl's inequality).
 
@@ -53,10 +56,14 @@ import numpy as np
 from numba import njit
 
 #: Newton's method for the common factor: at most this many steps, and done once λ_max is within
-#: this share of its limit (it converges from above, quadratically: at most 5 steps on 3000
+#: this share of its bound (it converges from above, quadratically: at most 7 steps on 6000
 #: random blocks).
 NEWTON_STEPS = 50
 NEWTON_TOLERANCE = 1e-14
+#: s [-]: where the robust term alone gives the h rows a rate λ₀ near L or past it, their K_v may
+#: raise it to (1 + s) λ₀. A share, not 0: at 0 the largest c would jump to 0 wherever K_v raises
+#: λ at all, and would hang on rounding where it hardly does.
+FLOOR_SLACK = 0.01
 
 
 def scheduled_kv(
@@ -84,7 +91,7 @@ def scheduled_kv(
     rows = jacobian[tool_rows:]
     h_kv = kv[tool_rows:]
     block = rows @ mobility @ rows.T  # A_hh = J_h M₀⁻¹ J_hᵀ
-    if not np.all(np.isfinite(block)):
+    if h_kv.size == 0 or not np.all(np.isfinite(block)):
         return kv.copy(), np.ones_like(h_kv)
     inverse_inertia = np.diag(block)
     over = (h_kv + robust) * inverse_inertia > rate_limit  # then a_i > 0
@@ -95,8 +102,8 @@ def scheduled_kv(
 
 
 def common_factor(h_kv: np.ndarray, block: np.ndarray, rate_limit: float, robust: float) -> float:
-    """The largest c ∈ [0, 1] with λ_max(D^½ A_hh D^½) ≤ L, D = c K_v,h + r; 0 where D = r alone
-    passes L.
+    """The largest c ∈ [0, 1] with λ_max(D^½ A_hh D^½) ≤ max(L, (1 + s) λ₀), D = c K_v,h + r, λ₀
+    the same with D = r (s = :data:`FLOOR_SLACK`).
 
     Args:
         h_kv: The h rows' K_v as each row alone allows it, (k,) [N·s/m].
@@ -114,14 +121,15 @@ def common_factor(h_kv: np.ndarray, block: np.ndarray, rate_limit: float, robust
     rate, vector, damping = top(c)
     if rate <= rate_limit:
         return c
-    if top(0.0)[0] >= rate_limit:
-        return 0.0
-    for _ in range(NEWTON_STEPS):  # λ(0) < L < λ(c): the slope is positive
+    bound = max(rate_limit, (1.0 + FLOOR_SLACK) * top(0.0)[0])
+    if rate <= bound:
+        return c
+    for _ in range(NEWTON_STEPS):  # λ(0) < bound < λ(c): the slope is positive
         shares = np.divide(h_kv, damping, out=np.zeros_like(damping), where=damping > 0)
         slope = rate * float(np.sum(shares * vector**2))  # dλ/dc
-        c = max(0.0, c - (rate - rate_limit) / slope)
+        c = max(0.0, c - (rate - bound) / slope)
         rate, vector, damping = top(c)
-        if rate <= rate_limit * (1.0 + NEWTON_TOLERANCE):
+        if rate <= bound * (1.0 + NEWTON_TOLERANCE):
             break
     return c
 
@@ -139,16 +147,18 @@ def _common_factor(h_kv, block, rate_limit, robust):
     rate = _top_rate(h_kv, block, robust, c, damping, vector)
     if rate <= rate_limit:
         return c
-    if _top_rate(h_kv, block, robust, 0.0, np.empty(k), np.empty(k)) >= rate_limit:
-        return 0.0
+    floor = _top_rate(h_kv, block, robust, 0.0, np.empty(k), np.empty(k))
+    bound = max(rate_limit, (1.0 + FLOOR_SLACK) * floor)
+    if rate <= bound:
+        return c
     for _ in range(NEWTON_STEPS):
         slope = 0.0
         for i in range(k):
             if damping[i] > 0:
                 slope += h_kv[i] / damping[i] * vector[i] ** 2
-        c = max(0.0, c - (rate - rate_limit) / (rate * slope))
+        c = max(0.0, c - (rate - bound) / (rate * slope))
         rate = _top_rate(h_kv, block, robust, c, damping, vector)
-        if rate <= rate_limit * (1.0 + NEWTON_TOLERANCE):
+        if rate <= bound * (1.0 + NEWTON_TOLERANCE):
             break
     return c
 
@@ -220,6 +230,8 @@ def scheduled_kv_into(kv, jacobian, tool_rows, mobility, rate_limit, robust, out
     k = m - tool_rows
     for i in range(tool_rows):
         out[i] = kv[i]
+    if k <= 0:
+        return
     block = np.empty((k, k))
     columns = np.empty(n)
     finite = True
