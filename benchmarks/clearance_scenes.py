@@ -21,7 +21,10 @@ each run (its gains are derived at the start), and the cost of a control step
 p99) with rest_posture alone and with the clearance.
 
     python benchmarks/clearance_scenes.py [--arms panda ur5 xarm7] [--per-arm 3] [--radius 0.05]
-        [--clearance '{"safety": 0.15, "weight": 2}']
+        [--clearance '{"safety": 0.15, "weight": 2}'] [--random SEED]
+
+``--random SEED`` places the spheres at random on the default run instead (:func:`random_scenes`:
+no leverage filter, the radius drawn), scenes the picker above would not choose.
 """
 
 from __future__ import annotations
@@ -57,6 +60,9 @@ LEVERAGE = 0.05
 OFFSETS = (0.06, 0.08, 0.10, 0.12, 0.15)
 #: Scenes of one arm are at least this far apart [m].
 APART = 0.15
+#: ``--random``: the radii drawn [m], and how many placements are tried per arm at most.
+RANDOM_RADII = (0.03, 0.05, 0.08)
+RANDOM_TRIES = 2000
 #: What the criterion run must show.
 REQUIRED_CLEARANCE = 0.02
 REQUIRED_RMS = 5e-3
@@ -150,6 +156,36 @@ def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
         if len(chosen) == count:
             break
     return chosen, left_out
+
+
+def random_scenes(arm: str, robot, qs: np.ndarray, count: int, seed: int):
+    """``count`` spheres placed at random on the default run (postures ``qs``), not by the picker:
+    a random point of the arm (:func:`arm_points`) at a random posture, a radius of
+    :data:`RANDOM_RADII`, the surface a random −1 to +2 cm from the point in a random direction;
+    kept where the run passes through or within 5 mm of it, the start 3 cm clear and the tool's
+    body 5 cm away, whatever the self-motion's leverage (it is printed)."""
+    rng = np.random.default_rng(seed)
+    paths = arm_points(robot, qs)
+    names = list(paths)
+    chosen: list[dict] = []
+    for _ in range(RANDOM_TRIES):
+        name, k = names[rng.integers(len(names))], rng.integers(len(qs))
+        radius = float(rng.choice(RANDOM_RADII))
+        unit = rng.normal(size=3)
+        centre = paths[name][k] + unit / np.linalg.norm(unit) * (radius + rng.uniform(-0.01, 0.02))
+        obstacle = Obstacle("sphere", tuple(float(c) for c in np.round(centre, 3)),
+                            radius=radius, name="obstacle 1")  # fmt: skip
+        along = clearances(robot, (obstacle,), qs)
+        if along[0] < START_CLEAR or along.min() > PASSES:
+            continue
+        if tool_body_clearance(robot, obstacle, qs) < TOOL_CLEAR:
+            continue
+        lever = leverage(robot, obstacle, qs)
+        chosen.append({"arm": arm, "where": f"{name} (‖Nᵀ∇d‖ {lever:.3f} m/rad)",
+                       "obstacle": obstacle, "default_min": along.min(), "leverage": lever})  # fmt: skip
+        if len(chosen) == count:
+            break
+    return chosen, {"tool body": 0, "leverage": 0}
 
 
 def capsule_clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
@@ -304,6 +340,8 @@ def main() -> None:
     parser.add_argument("--per-arm", type=int, default=3)
     parser.add_argument("--radius", type=float, default=0.05, help="sphere radius [m]")
     parser.add_argument("--every", type=int, default=1, help="check every k-th logged posture")
+    parser.add_argument("--random", type=int, metavar="SEED",
+                        help="place --per-arm spheres at random on each default run instead")  # fmt: skip
     parser.add_argument("--clearance", default="{}",
                         help='the clearance term\'s table as JSON, e.g. \'{"safety": 0.15, "weight": 2}\'')  # fmt: skip
     arguments = parser.parse_args()
@@ -320,7 +358,12 @@ def main() -> None:
     for arm in arguments.arms:
         prepared, default = run(arm, "rest_posture")
         qs = default.q[::20]
-        scenes, left_out = find_scenes(arm, prepared.robot, qs, arguments.radius, arguments.per_arm)
+        if arguments.random is None:
+            scenes, left_out = find_scenes(arm, prepared.robot, qs, arguments.radius,
+                                           arguments.per_arm)  # fmt: skip
+        else:
+            scenes, left_out = random_scenes(arm, prepared.robot, qs, arguments.per_arm,
+                                             arguments.random)  # fmt: skip
         notes.append(f"{arm}: {len(scenes)} scene(s); left out {left_out['tool body']} with the "
                      f"tool's body within {TOOL_CLEAR * 100:g} cm, {left_out['leverage']} with "
                      f"|Nᵀ∇d| < {LEVERAGE:g} m/rad")  # fmt: skip
