@@ -11,7 +11,7 @@ self-motion can move the nearest link off the sphere: |Nᵀ∇d| ≥ 0.05 m/rad 
 closest approach (below that the path itself drives the link there, and no criterion of the
 redundant joints can keep it off); the deepest scenes first, a few per arm, 15 cm apart.
 
-Each scene is then run with ``rest_posture+clearance`` (or the clearance table given), and the
+Each scene is then run with ``rest_posture+clearance`` (or with the tables given), and the
 clearance of every logged posture of both runs is computed again, independently of nnac's
 collision model: coal's ``pin.computeDistances`` on the URDF's own collision geometry (meshes as
 meshes, not their hulls; the base left out). Printed as a markdown table: the clearance of both
@@ -21,7 +21,7 @@ each run (its gains are derived at the start), and the cost of a control step
 p99) with rest_posture alone and with the clearance.
 
     python benchmarks/clearance_scenes.py [--arms panda ur5 xarm7] [--per-arm 3] [--radius 0.05]
-        [--clearance '{"safety": 0.15, "weight": 2}'] [--random SEED]
+        [--clearance '{"safety": 0.15, "weight": 2}'] [--rest '{"weight": 0.2}'] [--random SEED]
 
 ``--random SEED`` places the spheres at random on the default run instead (:func:`random_scenes`:
 no leverage filter, the radius drawn), scenes the picker above would not choose.
@@ -344,11 +344,11 @@ def main() -> None:
                         help="place --per-arm spheres at random on each default run instead")  # fmt: skip
     parser.add_argument("--clearance", default="{}",
                         help='the clearance term\'s table as JSON, e.g. \'{"safety": 0.15, "weight": 2}\'')  # fmt: skip
+    parser.add_argument("--rest", default="{}",
+                        help="the rest posture's table as JSON, e.g. '{\"weight\": 0.2}'")  # fmt: skip
     arguments = parser.parse_args()
-    table = json.loads(arguments.clearance)
-    criterion = (
-        ["rest_posture", {"name": "clearance", **table}] if table else "rest_posture+clearance"
-    )
+    table, rest = json.loads(arguments.clearance), json.loads(arguments.rest)
+    criterion = [{"name": "rest_posture", **rest}, {"name": "clearance", **table}]
     print(f"criterion: {json.dumps(criterion)}\n")
     print("| arm | sphere beside | centre [m], radius | default run: min clearance [mm] | "
           "with clearance: min clearance [mm] | RMS last 5 s [mm] | status | "

@@ -11,9 +11,10 @@ arm's reach [m], :func:`nnac.model.reach.reach`):
 J_h stays continuous as a pair enters the zone. Its curvature is bounded, φ'' ≤ C everywhere,
 inside an obstacle too: along its own direction the barrier's curvature in joint space, φ''(∇d·u)²
 for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
-radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5,
-whose redundant joints are its wrist (|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held
-14 mm against the rest posture's pull and κ = 50 holds 22 mm. The barrier's curvature raises J_h
+radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5
+(|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held 14 mm against the rest posture's
+pull and κ = 50 holds 22 mm; where it moves the link slower still, a lighter rest posture beside
+the barrier is the lever (docs/strategies.md). The barrier's curvature raises J_h
 along a run, and with it the h rows' λ·dt; the h rows' K_v schedule
 (:mod:`nnac.control.gain_schedule`) holds the rows' rate there, and a heavier barrier costs
 the Panda's tracking and torque instead (``benchmarks/clearance_scenes.py``; the figures are in
