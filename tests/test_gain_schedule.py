@@ -84,20 +84,26 @@ def test_an_h_row_past_the_limit_takes_the_kv_that_puts_its_damping_there(backen
     )  # what the stability diagnostics read
 
 
+def _parallel_h_rows(size: float, shift_y: float, shift_z: float):
+    """Gains (L·dt = 0.02, frozen weights), a 5-row J with two tool rows and three h rows along one
+    joint motion of length ``size`` (the second shifted by ``shift_y`` in y, the third scaled by 0.9
+    and shifted by −``shift_z`` in z), its K_v, the robust damping r and L [1/s]."""
+    gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
+                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
+    motion = size * np.array([1.0, 0.3, 0.2])
+    jacobian = np.vstack([[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], motion, motion + np.array([0.0, shift_y, 0.0]),
+                          0.9 * motion - np.array([0.0, 0.0, shift_z])])  # fmt: skip
+    kv = np.array([900.0, 800.0, 9.0, 9.0, 9.0])
+    return gains, jacobian, kv, gains.k_theta * gains.theta_max, 0.02 / PERIOD
+
+
 @pytest.mark.parametrize("backend", ["compiled", "numpy"])
 def test_h_rows_stiffened_along_one_motion_share_one_limit(backend):
     # A barrier's curvature stiffens every h row along the same joint motion: here three h rows
     # whose J_h rows are nearly parallel, each alone at 13–17 1/s, within L = 20 1/s, together far
     # past it. Their K_v is cut by one factor c, the largest that keeps the block's λ_max at L: found
     # here by bisection on numpy's eigvalsh, against the schedule's Newton steps on Jacobi's method.
-    gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
-                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
-    motion = 0.78 * np.array([1.0, 0.3, 0.2])
-    jacobian = np.vstack([[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], motion, motion + np.array([0.0, 0.05, 0.0]),
-                          0.9 * motion - np.array([0.0, 0.0, 0.04])])  # fmt: skip
-    robust = gains.k_theta * gains.theta_max
-    limit = 0.02 / PERIOD
-    kv = np.array([900.0, 800.0, 9.0, 9.0, 9.0])
+    gains, jacobian, kv, robust, limit = _parallel_h_rows(0.78, 0.05, 0.04)
     alone = (9.0 + robust) * np.einsum("ij,jk,ik->i", jacobian[2:], MOBILITY, jacobian[2:])
     assert np.all(alone < limit) and _block_rate(kv, jacobian, 2, MOBILITY, robust) > 2 * limit
     low, high = 0.0, 1.0
@@ -146,15 +152,8 @@ def test_where_the_robust_term_alone_passes_the_limit_coupled_rows_add_at_most_t
     # that term (λ₀ > L): their K_v may raise the block's rate to (1 + FLOOR_SLACK) λ₀ and no
     # further (numpy's eigvalsh, against the schedule's Jacobi). With K_v = 9 on every row they
     # would reach several times λ₀.
-    gains = NeuralGains(kv=(900.0, 800.0), lam=(10.0, 8.0), h_kv=9.0, h_lam=7.0,
-                        h_mobility=MOBILITY, h_rate_limit=0.02).with_gamma(0.0)  # fmt: skip
-    motion = 2.0 * np.array([1.0, 0.3, 0.2])
-    jacobian = np.vstack([[3.0, 1.0, 0.0], [0.0, 2.0, 1.0], motion, motion + np.array([0.0, 0.1, 0.0]),
-                          0.9 * motion - np.array([0.0, 0.0, 0.1])])  # fmt: skip
-    robust = gains.k_theta * gains.theta_max
-    limit = 0.02 / PERIOD
+    gains, jacobian, kv, robust, limit = _parallel_h_rows(2.0, 0.1, 0.1)
     alone = robust * np.einsum("ij,jk,ik->i", jacobian[2:], MOBILITY, jacobian[2:])
-    kv = np.array([900.0, 800.0, 9.0, 9.0, 9.0])
     floor = _block_rate(kv * [1, 1, 0, 0, 0], jacobian, 2, MOBILITY, robust)
     assert np.all(alone < limit) and floor > limit
     assert _block_rate(kv, jacobian, 2, MOBILITY, robust) > 3 * floor
