@@ -167,7 +167,7 @@ def random_scenes(arm: str, robot, qs: np.ndarray, count: int, seed: int):
     rng = np.random.default_rng(seed)
     paths = arm_points(robot, qs)
     names = list(paths)
-    chosen: list[dict] = []
+    chosen, left_out = [], {"tool body": 0, "leverage": 0}  # no leverage filter here
     for _ in range(RANDOM_TRIES):
         name, k = names[rng.integers(len(names))], rng.integers(len(qs))
         radius = float(rng.choice(RANDOM_RADII))
@@ -179,13 +179,14 @@ def random_scenes(arm: str, robot, qs: np.ndarray, count: int, seed: int):
         if along[0] < START_CLEAR or along.min() > PASSES:
             continue
         if tool_body_clearance(robot, obstacle, qs) < TOOL_CLEAR:
+            left_out["tool body"] += 1
             continue
         lever = leverage(robot, obstacle, qs)
         chosen.append({"arm": arm, "where": f"{name} (‖Nᵀ∇d‖ {lever:.3f} m/rad)",
                        "obstacle": obstacle, "default_min": along.min(), "leverage": lever})  # fmt: skip
         if len(chosen) == count:
             break
-    return chosen, {"tool body": 0, "leverage": 0}
+    return chosen, left_out
 
 
 def capsule_clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
