@@ -27,9 +27,9 @@ from nnac.model.obstacles import (
 from nnac.setup.scenario import default_scenario
 from nnac.setup.scenario_file import load_scenario
 
-SPHERE = {"shape": "sphere", "center": [0.4, 0.0, 0.5], "radius": 0.05}
-BOX = {"shape": "box", "center": [0.1, 0.0, 0.1], "size": [0.1, 0.2, 0.3]}
-CAPSULE = {"shape": "capsule", "center": [0.2, 0.0, 0.3], "radius": 0.03, "length": 0.2,
+SPHERE = {"shape": "sphere", "center": [0.4, 0.6, 0.5], "radius": 0.05}
+BOX = {"shape": "box", "center": [0.1, 0.6, 0.1], "size": [0.1, 0.2, 0.3]}
+CAPSULE = {"shape": "capsule", "center": [0.2, 0.6, 0.3], "radius": 0.03, "length": 0.2,
            "axis": [2.0, 0.0, 0.0]}  # fmt: skip
 #: A scenario file's tables for a short run with one obstacle of each shape.
 FILE = """
@@ -38,22 +38,22 @@ duration = 0.2
 
 [[obstacles]]
 shape = "sphere"
-center = [0.4, 0.0, 0.5]
+center = [0.4, 0.6, 0.5]
 radius = 0.05
 
 [[obstacles]]
 shape = "box"
-center = [0.1, 0.0, 0.1]
+center = [0.1, 0.6, 0.1]
 size = [0.1, 0.2, 0.3]
 
 [[obstacles]]
 shape = "capsule"
-center = [0.2, 0.0, 0.3]
+center = [0.2, 0.6, 0.3]
 radius = 0.03
 length = 0.2
 axis = [2.0, 0.0, 0.0]
 """
-SPHERE_TEXT = "sphere:0.4,0,0.5,0.05"
+SPHERE_TEXT = "sphere:0.4,0.6,0.5,0.05"
 #: The longest message a refusal may print: a line, with at most ~200 characters of the input.
 LONGEST = 260
 
@@ -71,14 +71,14 @@ def test_each_shape_from_its_table_and_its_text():
     sphere, box, capsule = (
         obstacle_from_table(t, k) for k, t in enumerate((SPHERE, BOX, CAPSULE), 1)
     )
-    assert sphere == Obstacle("sphere", (0.4, 0.0, 0.5), radius=0.05, name="obstacle 1")
-    assert box == Obstacle("box", (0.1, 0.0, 0.1), size=(0.1, 0.2, 0.3), name="obstacle 2")
+    assert sphere == Obstacle("sphere", (0.4, 0.6, 0.5), radius=0.05, name="obstacle 1")
+    assert box == Obstacle("box", (0.1, 0.6, 0.1), size=(0.1, 0.2, 0.3), name="obstacle 2")
     assert (
         capsule.axis == (1.0, 0.0, 0.0) and capsule.length == 0.2 and capsule.name == "obstacle 3"
     )
-    assert obstacle_from_text("sphere:0.4,0,0.5,0.05") == sphere
-    assert obstacle_from_text("box:0.1,0,0.1,0.1,0.2,0.3", 2) == box
-    assert obstacle_from_text("capsule:0.2,0,0.3,0.03,0.2,2,0,0", 3) == capsule
+    assert obstacle_from_text(SPHERE_TEXT) == sphere
+    assert obstacle_from_text("box:0.1,0.6,0.1,0.1,0.2,0.3", 2) == box
+    assert obstacle_from_text("capsule:0.2,0.6,0.3,0.03,0.2,2,0,0", 3) == capsule
     assert obstacle_from_text("capsule:0,0,0,0.1,0.5").axis == (0.0, 0.0, 1.0)  # z by default
     # what to_dict writes reads back as the same obstacle
     for k, obstacle in enumerate((sphere, box, capsule), 1):
@@ -282,7 +282,7 @@ def test_a_sweep_takes_obstacles_for_every_case_and_runs(tmp_path):
     for case in spec.cases:
         assert scenario_from_table(case.table).obstacles == expected
     # the obstacles are part of what a case is: another obstacle, another case key
-    moved = path.read_text().replace("center = [0.4, 0.0, 0.5]", "center = [0.4, 0.0, 0.6]")
+    moved = path.read_text().replace("center = [0.4, 0.6, 0.5]", "center = [0.4, 0.6, 0.6]")
     path.write_text(moved, encoding="utf-8")
     assert {c.key for c in load_spec(path).cases}.isdisjoint(c.key for c in spec.cases)
     result = run_sweep(spec, tmp_path / "out", workers=1, keep_logs=True, progress=False)
@@ -365,9 +365,9 @@ def test_an_exported_run_holds_its_obstacles_and_a_replay_of_its_folder_too(tmp_
                 assert material["color"] == COLOUR
                 assert material["opacity"] == pytest.approx(OPACITY, rel=single)
                 assert material["transparent"] is True
-        np.testing.assert_allclose(moves[root + "obstacle_1"][:3, 3], [0.4, 0.0, 0.5], rtol=single)
+        np.testing.assert_allclose(moves[root + "obstacle_1"][:3, 3], [0.4, 0.6, 0.5], rtol=single)
         capsule = moves[root + "obstacle_3"]
-        np.testing.assert_allclose(capsule[:3, 3], [0.2, 0.0, 0.3], rtol=single)
+        np.testing.assert_allclose(capsule[:3, 3], [0.2, 0.6, 0.3], rtol=single)
         np.testing.assert_allclose(capsule[:3, 1], [1.0, 0.0, 0.0], atol=single)  # y onto its axis
         np.testing.assert_allclose(
             moves[root + "obstacle_3/end_a"][:3, 3], [0.0, 0.1, 0.0], atol=single

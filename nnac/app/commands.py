@@ -106,13 +106,16 @@ def _finish_viewer(viewer, log, args, outputs: Outputs) -> None:
 
 
 def _report(log: SimulationLog, folder: Path, args: argparse.Namespace, label: str = "") -> None:
-    """Say how the run ended (an interruption, a degraded run's reasons on stderr) and, unless
-    --json gathers the summaries for the end, print its table."""
+    """Say how the run ended (an interruption; on stderr a degraded run's reasons and why a run came
+    near an obstacle) and, unless --json gathers the summaries for the end, print its table."""
     if log.status == "interrupted":
         print(f"nnac: interrupted ({signal_name()}) at t = {log.t[-1]:.3f} s; the log keeps what "
               "was simulated")  # fmt: skip
     for reason in log.metadata.get("verdict", []):
         print(f"nnac: degraded run: {reason}", file=sys.stderr)
+    note = (log.metadata.get("closest_approach") or {}).get("note")
+    if note:
+        print(f"nnac: clearance: {note}", file=sys.stderr)
     if not args.json:
         title = f"strategy {1 if label == 'cartesian' else 2} ({label})" if label else "run"
         print(summary_table(log, folder, title))

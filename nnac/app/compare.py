@@ -24,8 +24,8 @@ from nnac.control.controllers.pd import CartesianPD
 from nnac.control.controllers.pd_gravity import PDGravity
 from nnac.control.controllers.slotine_li import SlotineLi
 from nnac.output.plots import save_figure
-from nnac.setup.preparation import attach_clearance
 from nnac.setup.scenario import Scenario
+from nnac.sim.closest_approach import attach_clearance
 from nnac.sim.log import SimulationLog, window_words
 from nnac.sim.plants import make_plant
 from nnac.sim.sensors import Sensor, VelocityNoise
@@ -95,7 +95,7 @@ def run_entry(
         snapshot_every=snapshot_every, metadata={"controller_name": entry.name},
     )  # fmt: skip
     wall = time.perf_counter() - start
-    attach_clearance(log, robot, scenario.obstacles)
+    attach_clearance(log, robot, scenario.obstacles, getattr(prepared.task, "criterion", None))
     return log, controller, prepared.task, wall
 
 

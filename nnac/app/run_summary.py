@@ -70,7 +70,7 @@ def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "
             ("mean manipulability", f"{summary['mean_manipulability']:.3g} (Yoshikawa's w)")
         )
     if "min_clearance_m" in summary:
-        rows.append(("min clearance", f"{_mm(summary['min_clearance_m'])} mm"))
+        rows.append(("min clearance", _clearance(summary)))
     if "wall_time_s" in summary:
         wall = summary["wall_time_s"]
         per = f" ({wall / log.duration:.3g} s per simulated s)" if log.duration > 0 else ""
@@ -79,6 +79,15 @@ def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "
         rows.append(("results", f"{folder}/"))
     width = max(len(label) for label, _ in rows) + 2
     return "\n".join([f"nnac: {title}:"] + [f"  {label:<{width}}{value}" for label, value in rows])
+
+
+def _clearance(summary: dict) -> str:
+    """``14.5 mm at t = 3.21 s ('panda_link5', 'obstacle 1')``: where the run came nearest."""
+    text = f"{_mm(summary['min_clearance_m'])} mm"
+    approach = summary.get("closest_approach")
+    if approach:
+        text += f" at t = {approach['t_s']:.2f} s ({approach['link']!r}, {approach['obstacle']!r})"
+    return text
 
 
 def _status(summary: dict) -> str:

@@ -33,7 +33,6 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
-from nnac.model.collision import clearances
 from nnac.model.obstacles import check_obstacles
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
@@ -47,6 +46,7 @@ from nnac.setup.preparation_warnings import (
 )
 from nnac.setup.row_wording import KV_UNITS, per_row
 from nnac.setup.tuning import Tuning, tune
+from nnac.sim.closest_approach import attach_clearance
 from nnac.sim.log import SimulationLog
 from nnac.sim.observer import Observer
 from nnac.sim.plant import Plant
@@ -145,6 +145,7 @@ class PreparedRun:
         """
         scenario = self.scenario
         criterion = scenario.criterion(self.robot, self.q0)
+        acting = getattr(self.task, "criterion", None)  # strategy 2's; strategy 1 acts on none
         try:
             log = simulate(
                 self.task, self.controller, self.q0, duration=scenario.duration,
@@ -155,23 +156,11 @@ class PreparedRun:
             )  # fmt: skip
         except (SimulationDivergedError, ViewerStoppedError) as error:
             error.log.attach_criterion(criterion)
-            attach_clearance(error.log, self.robot, scenario.obstacles)
+            attach_clearance(error.log, self.robot, scenario.obstacles, acting)
             raise
         log.attach_criterion(criterion)
-        attach_clearance(log, self.robot, scenario.obstacles)
+        attach_clearance(log, self.robot, scenario.obstacles, acting)
         return log
-
-
-def attach_clearance(log, robot: Robot, obstacles) -> None:
-    """Give ``log`` the arm's clearance from ``obstacles`` at each logged q [m]
-    (:func:`nnac.model.collision.clearances`, computed after the run: a diagnostic of the
-    ground-truth geometry, not something the controller saw); nothing without obstacles or where
-    no shape of the arm can move near them."""
-    if not obstacles:
-        return
-    values = clearances(robot, obstacles, log.q)
-    if np.all(np.isfinite(values)):
-        log.clearance = values
 
 
 def check_run_size(scenario, robot: Robot) -> None:

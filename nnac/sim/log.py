@@ -215,7 +215,8 @@ class SimulationLog:
             )
         if self.clearance is not None:
             summary["min_clearance_m"] = float(self.clearance.min())
-        taken = ("mean_manipulability", "wall_time_s")  # simulate's: from the logged q, the clock
+        # from the logged q after the run (the last: the clock)
+        taken = ("mean_manipulability", "closest_approach", "wall_time_s")
         summary.update({k: self.metadata[k] for k in taken if k in self.metadata})
         return summary
 

@@ -1,0 +1,200 @@
+"""Where a run with obstacles came nearest to one, and why it came that near: a diagnostic of the
+logged q against the ground-truth geometry, after the run (the controller never sees it).
+
+At the logged posture of least clearance (:func:`nnac.model.collision.clearances`) it finds the
+nearest link and obstacle, how fast the self-motion can move that link away (the leverage
+‖Nᵀ∇d‖ [m/rad], N an orthonormal basis of the null space of the tool's J, d the pair's signed
+distance) and, for a criterion with a ``clearance`` term, the barrier's push along the
+self-motion against the other terms' pull back along it (‖Nᵀ∇Ω_clearance‖ and the share of
+Nᵀ∇Ω_others opposing it, [1/rad] in Ω's units). At equilibrium the two meet (h = 0): a link the
+self-motion barely moves needs a barrier that pushes hard, so a lighter rest posture beside the
+barrier, not a stiffer loop, is the lever (docs/strategies.md).
+
+A run that went into an obstacle (clearance < 0) is ``degraded``: the plant does not model
+contact, so what followed is not a motion the arm could make.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from nnac.model.collision import CollisionModel, clearances
+from nnac.model.distance_derivatives import pair_derivatives
+from nnac.model.self_motion import null_basis
+from nnac.tasks.criteria import Clearance, LimitGuard, WeightedSum
+from nnac.tasks.criteria.distance_barrier import SAFETY
+
+#: A run whose clearance falls below this share of the barrier's safety distance gets a note on
+#: why (2 cm at the default 0.1 m, pink's d_min).
+SHORT_SHARE = 0.2
+#: A joint this near a position limit [rad] at the closest approach counts as held there.
+AT_LIMIT = 1e-3
+#: The lever the note names: the rest posture lightened beside the barrier (a scenario file's
+#: ``[strategy]`` line; the command line's ``+`` gives every term weight 1).
+LIGHTER_REST = (
+    'in a scenario file, criterion = [{ name = "rest_posture", weight = 0.2 }, "clearance"]'
+)
+
+
+@dataclass(frozen=True)
+class ClosestApproach:
+    """The run's closest approach to an obstacle.
+
+    Attributes:
+        t: Its time [s].  row: its log row.
+        clearance: The least signed distance there [m] (< 0 inside the obstacle).
+        link: The nearest link's name.  obstacle: the obstacle's name.
+        leverage: ‖Nᵀ∇d‖ [m/rad]: how fast the self-motion moves the link away.
+        push: ‖Nᵀ∇Ω‖ of the criterion's ``clearance`` terms (weights included); None where the
+            acting criterion has none (strategy 1, or a criterion that does not see obstacles).
+        pull: The other terms' Nᵀ∇Ω component against the push (≥ 0); None with ``push``.
+        at_limit: The joints held at a position limit there.
+        safety: The barrier's safety distance s [m] (its default where no barrier acts).
+        strategy2: Whether the run's task acted on a criterion (strategy 2).
+        redundancy: n − m, the self-motion's dimension for the task (0: the arm has none).
+    """
+
+    t: float
+    row: int
+    clearance: float
+    link: str
+    obstacle: str
+    leverage: float
+    push: float | None
+    pull: float | None
+    at_limit: tuple[str, ...]
+    safety: float
+    strategy2: bool
+    redundancy: int
+
+    @property
+    def short(self) -> bool:
+        """Whether the clearance fell below :data:`SHORT_SHARE` of the safety distance."""
+        return self.clearance < SHORT_SHARE * self.safety
+
+    def note(self) -> str | None:
+        """One line on why the run came this near, and the lever; None where it kept clear."""
+        if not self.short:
+            return None
+        depth = f"{abs(self.clearance) * 1e3:.1f} mm"
+        near = f"went {depth} into" if self.clearance < 0 else f"came within {depth} of"
+        where = f"{self.link!r} {near} {self.obstacle!r} at t = {self.t:.2f} s"
+        if not self.redundancy:
+            return (f"{where}: the arm has no self-motion for this task (n = m), so no criterion "
+                    "can move it away; a path or a start farther off can")  # fmt: skip
+        if not self.strategy2:
+            return (f"{where}: strategy 1 (τ = Jᵀu) acts on no criterion; strategy 2 is the one "
+                    "that can keep clear (--strategy augmented --criterion "
+                    "rest_posture+clearance)")  # fmt: skip
+        if self.push is None:
+            return (f"{where}: the criterion does not see the obstacles; add clearance to it "
+                    "(--criterion rest_posture+clearance)")  # fmt: skip
+        limits = f"; held at a limit there: {', '.join(self.at_limit)}" if self.at_limit else ""
+        return (
+            f"{where}: the self-motion moves it away at |Nᵀ∇d| = {self.leverage:.3g} m/rad "
+            f"there, and the barrier's push along it ({self.push:.3g}) met the other terms' pull "
+            f"back ({self.pull:.3g}){limits}; weighing the other terms less lets the barrier "
+            f"push farther ({LIGHTER_REST})"
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-friendly figures for ``log.json``, with the :meth:`note`."""
+        return {
+            "t_s": self.t, "clearance_m": self.clearance, "link": self.link,
+            "obstacle": self.obstacle, "leverage_m_per_rad": self.leverage,
+            "barrier_push": self.push, "other_pull": self.pull,
+            "joints_at_limit": list(self.at_limit), "note": self.note(),
+        }  # fmt: skip
+
+
+def barrier_terms(criterion) -> list[tuple[float, Clearance]]:
+    """The ``clearance`` terms of a criterion with their weights in it, through limit guards and
+    (nested) weighted sums; empty for None or a criterion that has none."""
+    if isinstance(criterion, Clearance):
+        return [(1.0, criterion)]
+    if isinstance(criterion, LimitGuard):
+        return barrier_terms(criterion.base)
+    if isinstance(criterion, WeightedSum):
+        return [(weight * inner, term) for weight, part in zip(criterion.term_weights,
+                criterion.terms) for inner, term in barrier_terms(part)]  # fmt: skip
+    return []
+
+
+def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: np.ndarray,
+                     criterion=None) -> ClosestApproach:  # fmt: skip
+    """The closest approach of a run.
+
+    Args:
+        robot: The arm (:class:`~nnac.model.robot.Robot`).
+        obstacles: The run's :class:`~nnac.model.obstacles.Obstacle` tuple, at least one.
+        q: The logged postures [rad], (N, n).  clearance: the logged clearance [m], (N,).
+        t: The logged times [s], (N,).
+        criterion: The criterion the task acted on (strategy 2's), or None (strategy 1).
+    """
+    row = int(np.argmin(clearance))
+    posture = np.asarray(q[row], dtype=float)
+    model = CollisionModel(robot, tuple(obstacles))
+    collision, kinematics = model.data(), robot.task_kinematics
+    arm = kinematics.arm_state(posture, kinematics.model.createData())
+    contact = model.nearest(arm.data, collision, model.obstacle_pairs)
+    model.place(arm.data, collision)
+    _, gradient, _ = pair_derivatives(arm, model, collision, contact.pair)
+    basis = null_basis(robot.jacobian(posture))
+    terms = barrier_terms(criterion)
+    push = pull = None
+    if terms:
+        barrier = basis.T @ sum(weight * term.gradient_at(arm) for weight, term in terms)
+        others = basis.T @ criterion.gradient_at(arm) - barrier
+        push = float(np.linalg.norm(barrier))
+        pull = max(0.0, -float(others @ barrier) / push) if push > 0 else 0.0
+    first, second = contact.shapes
+    return ClosestApproach(
+        t=float(t[row]), row=row, clearance=float(clearance[row]),
+        link=model.link_names[first], obstacle=model.link_names[second],
+        leverage=float(np.linalg.norm(basis.T @ gradient)), push=push, pull=pull,
+        at_limit=_held(robot, posture),
+        safety=min((term.safety for _, term in terms), default=SAFETY),
+        strategy2=criterion is not None, redundancy=int(basis.shape[1]),
+    )  # fmt: skip
+
+
+def _held(robot, q: np.ndarray) -> tuple[str, ...]:
+    """The joints within :data:`AT_LIMIT` of a position limit at q (or past it)."""
+    near = np.minimum(q - robot.lower_limits, robot.upper_limits - q) < AT_LIMIT
+    return tuple(repr(name) for name, held in zip(robot.joint_names, near) if held)
+
+
+def contact_reason(approach: ClosestApproach) -> str | None:
+    """The verdict's phrase for a run that went into an obstacle; None where it did not."""
+    if approach.clearance >= 0.0:
+        return None
+    return (
+        f"{approach.link!r} went {-approach.clearance * 1e3:.1f} mm into {approach.obstacle!r} "
+        f"at t = {approach.t:.2f} s (the plant does not model contact)"
+    )
+
+
+def attach_clearance(log, robot, obstacles, criterion=None) -> None:
+    """Give ``log`` the arm's clearance from ``obstacles`` at each logged q [m], its closest
+    approach (``log.metadata["closest_approach"]``, :meth:`ClosestApproach.to_dict`) and, for a
+    run that went into an obstacle, the verdict ``degraded`` with the reason (a complete or
+    degraded run; a diverged or interrupted one keeps its status). Nothing without obstacles or
+    where no shape of the arm can move near them.
+
+    Args:
+        criterion: The criterion the task acted on (strategy 2's), or None (strategy 1).
+    """
+    if not obstacles:
+        return
+    values = clearances(robot, obstacles, log.q)
+    if not np.all(np.isfinite(values)):
+        return
+    log.clearance = values
+    approach = closest_approach(robot, obstacles, log.q, values, log.t, criterion)
+    log.metadata["closest_approach"] = approach.to_dict()
+    reason = contact_reason(approach)
+    if reason is not None and log.status in ("complete", "degraded"):
+        log.status = "degraded"
+        log.metadata["verdict"] = [*log.metadata.get("verdict", ()), reason]

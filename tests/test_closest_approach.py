@@ -1,0 +1,150 @@
+"""The closest approach of a run with obstacles: its leverage and the barrier's push against the
+other terms' pull, each against central differences of coal's distances and of the criterion's
+values along the self-motion; a run that went into an obstacle is degraded; a run that came near
+one says why, on the command line too."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from nnac import scenario_for
+from nnac.app.cli import main
+from nnac.model.collision import clearances
+from nnac.model.obstacles import Obstacle
+from nnac.model.self_motion import null_basis
+from nnac.sim.closest_approach import (
+    ClosestApproach,
+    barrier_terms,
+    closest_approach,
+    contact_reason,
+)
+
+#: examples/obstacle_panda.toml's sphere: 38 mm from 'panda_link3' at the start, inside the
+#: barrier's 0.1 m; the default strategy-2 run goes into it at t ≈ 1.4 s.
+SPHERE = Obstacle("sphere", (-0.282, 0.0, 0.42), radius=0.05, name="obstacle 1")
+STEP = 1e-6
+
+
+def _panda(criterion: str):
+    scenario = replace(scenario_for("panda"), obstacles=(SPHERE,))
+    strategy = {**scenario.strategy, "kind": "augmented", "criterion": criterion}
+    return replace(scenario, strategy=strategy).prepare()
+
+
+def _along_null_space(function, q: np.ndarray, basis: np.ndarray) -> np.ndarray:
+    """Central differences of a scalar function of q along each column of N, (r,)."""
+    return np.array(
+        [(function(q + STEP * u) - function(q - STEP * u)) / (2 * STEP) for u in basis.T]
+    )
+
+
+def _distance(robot, q: np.ndarray) -> float:
+    return float(clearances(robot, (SPHERE,), q[None])[0])
+
+
+#: The criteria the push and pull are checked under: the sum's clearance weighs 1, then 2.
+CRITERIA = {"rest_posture+clearance": 1.0,
+            '[{"name": "rest_posture"}, {"name": "clearance", "weight": 2.0}]': 2.0}  # fmt: skip
+
+
+@pytest.fixture(scope="module", params=list(CRITERIA))
+def guarded(request):
+    """The closest approach of two postures moved from the start (the rest posture) along the
+    self-motion away from the sphere: there the rest posture pulls back against the barrier."""
+    prepared = _panda(json.loads(request.param) if "[" in request.param else request.param)
+    robot, q0 = prepared.robot, prepared.q0
+    basis = null_basis(robot.jacobian(q0))
+    away = basis @ _along_null_space(lambda p: _distance(robot, p), q0, basis)
+    away /= np.linalg.norm(away)
+    q = np.array([q0 + 0.3 * away, q0 + 0.1 * away])
+    approach = closest_approach(robot, (SPHERE,), q, clearances(robot, (SPHERE,), q),
+                                np.array([0.0, 0.5]), prepared.task.criterion)  # fmt: skip
+    return prepared, q[1], approach, CRITERIA[request.param]
+
+
+def test_the_leverage_is_the_null_space_rate_of_coals_distance(guarded):
+    prepared, q, approach, _ = guarded
+    robot = prepared.robot
+    basis = null_basis(robot.jacobian(q))
+    rates = _along_null_space(lambda p: _distance(robot, p), q, basis)
+    assert approach.link == "panda_link3" and approach.obstacle == "obstacle 1"
+    assert approach.row == 1 and approach.t == 0.5 and approach.redundancy == 4
+    assert 0.04 < approach.clearance < 0.1  # inside the barrier's zone, so it pushes
+    assert approach.leverage == pytest.approx(np.linalg.norm(rates), rel=1e-4)
+
+
+def test_the_push_and_the_pull_are_the_criterions_own_rates(guarded):
+    prepared, q, approach, weight = guarded
+    criterion = prepared.task.criterion
+    basis = null_basis(prepared.robot.jacobian(q))
+    terms = barrier_terms(criterion)
+    assert [term_weight for term_weight, _ in terms] == [weight]
+
+    def barrier(p):
+        return sum(weight * term.values(p[None])[0] for weight, term in terms)
+
+    push = _along_null_space(barrier, q, basis)
+    others = _along_null_space(lambda p: criterion.values(p[None])[0], q, basis) - push
+    assert approach.push == pytest.approx(np.linalg.norm(push), rel=1e-4)
+    expected = max(0.0, -others @ push / np.linalg.norm(push))
+    assert approach.pull == pytest.approx(expected, rel=1e-4, abs=1e-9)
+    assert approach.push > 0 and approach.pull > 0  # the rest posture pulls back toward the sphere
+
+
+def test_a_criterion_that_does_not_see_the_obstacles_has_no_push():
+    prepared = _panda("rest_posture")
+    q = prepared.q0[None, :]
+    approach = closest_approach(prepared.robot, (SPHERE,), q, clearances(prepared.robot,
+                                (SPHERE,), q), np.zeros(1), prepared.task.criterion)  # fmt: skip
+    assert barrier_terms(prepared.task.criterion) == []
+    assert approach.push is None and approach.pull is None and approach.strategy2
+
+
+def _approach(clearance: float, **changes) -> ClosestApproach:
+    figures = dict(t=1.25, row=1250, clearance=clearance, link="link4", obstacle="obstacle 1",
+                   leverage=0.012, push=0.39, pull=0.33, at_limit=(), safety=0.1,
+                   strategy2=True, redundancy=4)  # fmt: skip
+    return ClosestApproach(**{**figures, **changes})
+
+
+def test_a_short_approach_says_why_and_names_the_lever():
+    assert _approach(0.021).note() is None  # beyond a fifth of the safety distance
+    note = _approach(0.019).note()
+    assert "came within 19.0 mm of 'obstacle 1' at t = 1.25 s" in note
+    assert "|Nᵀ∇d| = 0.012 m/rad" in note and "(0.39)" in note and "(0.33)" in note
+    assert '{ name = "rest_posture", weight = 0.2 }' in note
+    held = _approach(0.019, at_limit=("'joint4'",)).note()
+    assert "held at a limit there: 'joint4'" in held
+    assert "add clearance" in _approach(-0.005, push=None, pull=None).note()
+    assert "went 5.0 mm into" in _approach(-0.005).note()
+    assert "strategy 1" in _approach(0.0, strategy2=False, push=None, pull=None).note()
+    square = _approach(0.0, strategy2=False, push=None, pull=None, redundancy=0).note()
+    assert "no self-motion" in square and "strategy" not in square
+    assert _approach(0.019, safety=0.05).note() is None  # 2 cm is clear of a 5 cm barrier
+
+
+def test_only_a_run_inside_an_obstacle_is_degraded_for_it():
+    assert contact_reason(_approach(0.0)) is None
+    reason = contact_reason(_approach(-0.0125))
+    assert "'link4' went 12.5 mm into 'obstacle 1' at t = 1.25 s" in reason
+
+
+def test_a_run_into_an_obstacle_is_degraded_and_says_why(tmp_path, capsys):
+    out = tmp_path / "out"
+    argv = ["run", "--robot", "panda", "--obstacle", "sphere:-0.282,0,0.42,0.05", "--duration",
+            "2", "--no-figures", "--quiet", "--out", str(out)]  # fmt: skip
+    assert main(argv) == 3
+    err = capsys.readouterr().err
+    assert "nnac: degraded run: 'panda_link3' went" in err and "into 'obstacle 1'" in err
+    assert "nnac: clearance: " in err and "--criterion rest_posture+clearance" in err
+    summary = json.loads((out / "log.json").read_text())["summary"]
+    approach = summary["closest_approach"]
+    assert summary["status"] == "degraded"
+    assert approach["clearance_m"] == summary["min_clearance_m"] < 0
+    with np.load(out / "log.npz") as arrays:
+        row = int(np.argmin(arrays["clearance"]))
+        assert approach["t_s"] == pytest.approx(float(arrays["t"][row]))
