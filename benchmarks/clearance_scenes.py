@@ -42,11 +42,10 @@ import nnac
 from nnac.control.stability import loop_stiffness
 from nnac.model.collision import CollisionModel, clearances, posture_data
 from nnac.model.collision_geometry import CAPSULE_SHARE
-from nnac.model.distance_derivatives import pair_derivatives
 from nnac.model.obstacles import Obstacle
 from nnac.model.pinocchio_model import build_geometry
 from nnac.model.reach import reach
-from nnac.tasks.augmented import NullSpace
+from nnac.sim.closest_approach import closest_approach
 
 #: The default run's clearance a scene must reach [m] (the arm passes through the sphere, or within
 #: 5 mm of it), the start's clearance it must keep [m], and the tool body's distance [m].
@@ -108,16 +107,9 @@ def tool_body_clearance(robot, obstacle, qs: np.ndarray) -> float:
 
 def leverage(robot, obstacle, qs: np.ndarray) -> float:
     """|Nᵀ∇d| [m/rad] at the default run's closest approach: how fast the self-motion can move the
-    nearest link away from ``obstacle`` (N the null space of the tool's J, d that link's distance)."""
-    model = CollisionModel(robot, (obstacle,))
-    collision, kinematics = model.data(), robot.task_kinematics
+    nearest link away from ``obstacle`` (:mod:`nnac.sim.closest_approach`)."""
     along = clearances(robot, (obstacle,), qs)
-    q = qs[int(np.argmin(along))]
-    arm = kinematics.arm_state(q, kinematics.model.createData())
-    pair = model.nearest(arm.data, collision, model.obstacle_pairs).pair
-    model.place(arm.data, collision)
-    _, gradient, _ = pair_derivatives(arm, model, collision, pair)
-    return float(np.linalg.norm(NullSpace(robot.jacobian(q)).basis.T @ gradient))
+    return closest_approach(robot, (obstacle,), qs, along, np.zeros(len(qs))).leverage
 
 
 def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
@@ -289,39 +281,21 @@ def worst_loop_rate(prepared, log, every: int = 100) -> float:
     return worst
 
 
-def null_space_pulls(prepared, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Nᵀ of each term's gradient at q [1/rad], each (n − m,): the sum's first term (the rest
-    posture) and the rest (the clearance), the limit guard left out."""
-    criterion = prepared.task.criterion
-    criterion = getattr(criterion, "base", criterion)  # inside the limit guard
-    kinematics = prepared.robot.task_kinematics
-    arm = kinematics.arm_state(q, kinematics.model.createData())
-    basis = NullSpace(prepared.robot.jacobian(q)).basis
-    pulls = []
-    for weight, term in zip(criterion.term_weights, criterion.terms):
-        gradient = term.gradient_at(arm) if term.reads_arm else term.gradient(q)
-        pulls.append(weight * basis.T @ gradient)
-    return pulls[0], np.sum(pulls[1:], axis=0)
-
-
-def shortfall(prepared, log, obstacle) -> str:
-    """Why a scene falls short, read at its closest approach: whether h had settled (|h| against
-    the rest posture's pull along the null space), how far the self-motion moves the nearest link
-    (|Nᵀ∇d|), the joints held at a limit and the share of clipped steps; then the verdict's
-    reasons for a degraded run (:mod:`nnac.sim.verdict`)."""
-    k = int(np.argmin(log.clearance))
-    q = log.q[k]
-    rest, barrier = null_space_pulls(prepared, q)
-    lever = leverage(prepared.robot, obstacle, log.q[k : k + 1])
-    held = [name for name, low, high, value in zip(prepared.robot.joint_names,
-            prepared.robot.lower_limits, prepared.robot.upper_limits, q)
-            if min(value - low, high - value) < 1e-3]  # fmt: skip
-    h = np.linalg.norm(log.h[k]) if log.h is not None else float("nan")
+def shortfall(prepared, log) -> str:
+    """Why a scene falls short, read at its closest approach (:mod:`nnac.sim.closest_approach`:
+    the leverage |Nᵀ∇d|, the barrier's push against the other terms' pull, the joints held at a
+    limit), |h| there and the share of clipped steps; then the verdict's reasons."""
+    approach = log.metadata.get("closest_approach")
+    if approach is None:  # a run that diverged to non-finite postures
+        return f"{log.status}" + "".join(f"; {r}" for r in log.metadata.get("verdict", ()))
+    h = np.linalg.norm(log.h[int(np.argmin(log.clearance))]) if log.h is not None else np.nan
+    clipped = np.any(log.saturated, axis=-1) if log.saturated.ndim > 1 else log.saturated
     return (
-        f"at t = {log.t[k]:.2f} s: |h| = {h:.3g} against the rest posture's pull "
-        f"|Nᵀ∇Ω_rest| = {np.linalg.norm(rest):.3g} (the barrier's {np.linalg.norm(barrier):.3g}), "
-        f"|Nᵀ∇d| = {lever:.3g} m/rad, at a limit: {', '.join(held) or 'none'}, "
-        f"clipped {100 * np.mean(np.any(log.saturated, axis=-1) if log.saturated.ndim > 1 else log.saturated):.1f} % of the steps"
+        f"at t = {approach['t_s']:.2f} s: |h| = {h:.3g}, push {approach['barrier_push']:.3g} "
+        f"against pull {approach['other_pull']:.3g}, |Nᵀ∇d| = "
+        f"{approach['leverage_m_per_rad']:.3g} m/rad, at a limit: "
+        f"{', '.join(approach['joints_at_limit']) or 'none'}, clipped "
+        f"{100 * np.mean(clipped):.1f} % of the steps"
         + "".join(f"; {reason}" for reason in log.metadata.get("verdict", ()))
     )
 
@@ -384,7 +358,7 @@ def main() -> None:
                   flush=True)  # fmt: skip
             if not (independent.min() >= REQUIRED_CLEARANCE and rms <= REQUIRED_RMS
                     and log.status == "complete"):  # fmt: skip
-                failures.append(f"{arm} {scene['where']}: {shortfall(chosen, log, obstacle)}")
+                failures.append(f"{arm} {scene['where']}: {shortfall(chosen, log)}")
     print()
     for note in notes:
         print(f"- {note}")
