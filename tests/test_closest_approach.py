@@ -10,10 +10,12 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+from conftest import load_robot
 
 from nnac import scenario_for
 from nnac.app.cli import main
-from nnac.model.collision import clearances
+from nnac.exceptions import StartCollisionError
+from nnac.model.collision import clearances, posture_data
 from nnac.model.obstacles import Obstacle
 from nnac.model.self_motion import null_basis
 from nnac.sim.closest_approach import (
@@ -148,3 +150,22 @@ def test_a_run_into_an_obstacle_is_degraded_and_says_why(tmp_path, capsys):
     with np.load(out / "log.npz") as arrays:
         row = int(np.argmin(arrays["clearance"]))
         assert approach["t_s"] == pytest.approx(float(arrays["t"][row]))
+
+
+@pytest.mark.parametrize(("kind", "criterion"), [("cartesian", None), ("augmented", "rest_posture"),
+                                                  ("augmented", "rest_posture+clearance")])  # fmt: skip
+def test_a_start_inside_an_obstacle_is_refused_whatever_the_criterion(kind, criterion, capsys):
+    """Not only where a clearance term would refuse it: a run from inside an obstacle is no
+    motion the arm could make, and the plant would run it as if the obstacle were not there."""
+    base = scenario_for("panda")
+    elbow = posture_data(load_robot("panda"), base.prepare().q0).oMi[4].translation
+    inside = Obstacle("sphere", tuple(float(c) for c in elbow), radius=0.05, name="ball")
+    strategy = {"kind": kind} if criterion is None else {"kind": kind, "criterion": criterion}
+    with pytest.raises(StartCollisionError, match=r"panda_link.* inside 'ball'"):
+        replace(base, strategy=strategy, obstacles=(inside,)).prepare()
+    text = "sphere:" + ",".join(f"{c:.4f}" for c in elbow) + ",0.05"
+    argv = ["run", "--robot", "panda", "--strategy", kind, "--obstacle", text, "--no-figures",
+            "--quiet", "--duration", "0.1"]  # fmt: skip
+    assert main(argv + ([] if criterion is None else ["--criterion", criterion])) == 2
+    err = capsys.readouterr().err.strip()
+    assert "inside 'obstacle 1'" in err and "Traceback" not in err and "\n" not in err

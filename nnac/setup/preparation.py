@@ -33,6 +33,7 @@ from nnac.exceptions import (
     SimulationDivergedError,
     ViewerStoppedError,
 )
+from nnac.model.collision import CollisionModel, check_start_clear
 from nnac.model.obstacles import check_obstacles
 from nnac.model.posture import StartPosture, describe_posture
 from nnac.model.robot import Robot
@@ -250,7 +251,8 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     Raises:
         ConfigurationError, TrajectoryError: for what cannot work, before any simulation; among
             them JointLimitError, EffortLimitError, SingularConfigurationError (a start where J
-            is singular) and PathOutOfReachError.
+            is singular), StartCollisionError (a start touching an obstacle, whatever the
+            criterion) and PathOutOfReachError.
     """
     if not isinstance(robot, Robot):
         raise ConfigurationError("robot", f"must be a nnac.Robot, got {shown(robot)}")
@@ -263,6 +265,8 @@ def prepare(scenario, robot: Robot) -> PreparedRun:
     check_obstacles(scenario.obstacles)
     warn_about_limits(robot)
     q0 = scenario.initial_configuration(robot)
+    if scenario.obstacles:  # whatever the criterion: a run from inside one is no motion at all
+        check_start_clear(CollisionModel(robot, scenario.obstacles), q0)
     own_start = scenario.q0 is None and scenario.path_start(robot) is None
     start = robot.start_report() if own_start else describe_posture(robot, q0)
     check_gravity(robot, start.gravity_share, "at the start posture")
