@@ -14,16 +14,19 @@ from conftest import load_robot
 
 from nnac import scenario_for
 from nnac.app.cli import main
+from nnac.app.run_summary import summary_table
 from nnac.exceptions import StartCollisionError
 from nnac.model.collision import clearances, posture_data
 from nnac.model.obstacles import Obstacle
 from nnac.model.self_motion import null_basis
 from nnac.sim.closest_approach import (
     ClosestApproach,
+    attach_clearance,
     barrier_terms,
     closest_approach,
     contact_reason,
 )
+from nnac.tasks.criteria import RestPosture, WeightedSum
 
 #: examples/obstacle_panda.toml's sphere: 38 mm from 'panda_link3' at the start, inside the
 #: barrier's 0.1 m; the default strategy-2 run goes into it at t ≈ 1.4 s.
@@ -119,14 +122,30 @@ def test_a_short_approach_says_why_and_names_the_lever():
     assert "came within 19.0 mm of 'obstacle 1' at t = 1.25 s" in note
     assert "|Nᵀ∇d| = 0.012 m/rad" in note and "(0.39)" in note and "(0.33)" in note
     assert '{ name = "rest_posture", weight = 0.2 }' in note
-    held = _approach(0.019, at_limit=("'joint4'",)).note()
+    held = _approach(0.019, at_limit=("joint4",)).note()
     assert "held at a limit there: 'joint4'" in held
-    assert "add clearance" in _approach(-0.005, push=None, pull=None).note()
+    assert "add a clearance term" in _approach(-0.005, push=None, pull=None).note()
     assert "went 5.0 mm into" in _approach(-0.005).note()
     assert "strategy 1" in _approach(0.0, strategy2=False, push=None, pull=None).note()
     square = _approach(0.0, strategy2=False, push=None, pull=None, redundancy=0).note()
     assert "no self-motion" in square and "strategy" not in square
     assert _approach(0.019, safety=0.05).note() is None  # 2 cm is clear of a 5 cm barrier
+
+
+def test_the_note_reads_the_figures_before_it_names_a_lever():
+    """Each case its own reading: the start, a link the self-motion does not move, a push not yet
+    met, a criterion without a rest posture, a criterion whose gradient failed."""
+    start = _approach(0.01, row=0, t=0.0).note()
+    assert "at the start" in start and "--q0" in start and "weight = 0.2" not in start
+    still = _approach(0.01, leverage=0.0004, push=0.0, pull=0.0).note()
+    assert "does not move it away there (|Nᵀ∇d| = 0.0004 m/rad)" in still and "met" not in still
+    lagging = _approach(0.01, push=0.39, pull=0.1).note()
+    assert "pulling back only 0.1" in lagging and "not caught up" in lagging
+    assert "weight = 0.2" not in lagging
+    own = _approach(0.01, rest=False).note()
+    assert '{ name = "clearance", weight = 5 }' in own and "rest_posture" not in own
+    failed = _approach(0.01, push=None, pull=None, failure="RuntimeError: boom").note()
+    assert "could not be read there: RuntimeError: boom" in failed and "add" not in failed
 
 
 def test_only_a_run_inside_an_obstacle_is_degraded_for_it():
@@ -169,3 +188,37 @@ def test_a_start_inside_an_obstacle_is_refused_whatever_the_criterion(kind, crit
     assert main(argv + ([] if criterion is None else ["--criterion", criterion])) == 2
     err = capsys.readouterr().err.strip()
     assert "inside 'obstacle 1'" in err and "Traceback" not in err and "\n" not in err
+
+
+class _Raising(RestPosture):
+    """A user's criterion whose gradient raises after the run (the diagnostic must survive it)."""
+
+    def gradient(self, q):
+        raise RuntimeError("boom")
+
+
+def test_a_criterion_that_raises_leaves_the_approach_and_says_so(guarded):
+    prepared, q, _, _ = guarded
+    robot = prepared.robot
+    barrier = barrier_terms(prepared.task.criterion)[0][1]
+    criterion = WeightedSum([_Raising(prepared.q0), barrier])
+    approach = closest_approach(robot, (SPHERE,), q[None], clearances(robot, (SPHERE,), q[None]),
+                                np.ones(1), criterion)  # fmt: skip
+    assert approach.push is None and approach.failure == "RuntimeError: boom"
+    assert approach.leverage > 0 and approach.rest  # the geometry is read all the same
+
+
+def test_a_stopped_run_keeps_its_status_and_gets_no_note():
+    """A run into the sphere, then the same log as if it had been interrupted: the contact degrades
+    only a run that went to its end, and the note reads only such a run."""
+    scenario = replace(scenario_for("panda"), duration=2.0, obstacles=(SPHERE,))
+    prepared = scenario.prepare()
+    log = prepared.run()
+    assert log.status == "degraded" and log.metadata["closest_approach"]["note"]
+    table = summary_table(log)
+    assert "min clearance" in table and "at t = 1.3" in table and "'panda_link3'" in table
+    log.status, log.metadata["verdict"] = "interrupted", []
+    attach_clearance(log, prepared.robot, (SPHERE,), prepared.task.criterion)
+    assert log.status == "interrupted" and log.metadata["verdict"] == []
+    assert log.metadata["closest_approach"]["note"] is None
+    assert log.metadata["closest_approach"]["clearance_m"] < 0

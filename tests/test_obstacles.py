@@ -425,7 +425,8 @@ def test_the_obstacles_purple_is_in_the_exported_pages_picture(tmp_path):
     robot = load_robot("planar3r")
     bare = replace(default_scenario(), duration=0.3)
     shots = {}
-    sphere = obstacles_from_tables([{**SPHERE, "radius": 0.1}])  # some 1500 pixels
+    # in the arm's plane, where the camera looks (SPHERE sits off it): some 1200 pixels
+    sphere = obstacles_from_tables([{**SPHERE, "center": [0.4, 0.0, 0.5], "radius": 0.1}])
     for name, obstacles in (("with", sphere), ("without", ())):
         log = replace(bare, obstacles=obstacles).run()
         with Viewer(robot) as viewer:

@@ -20,10 +20,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnac.checks import SHOWN_CHARS, one_line
 from nnac.model.collision import CollisionModel, clearances
 from nnac.model.distance_derivatives import pair_derivatives
 from nnac.model.self_motion import null_basis
-from nnac.tasks.criteria import Clearance, LimitGuard, WeightedSum
+from nnac.tasks.criteria import Clearance, LimitGuard, RestPosture, WeightedSum
 from nnac.tasks.criteria.distance_barrier import SAFETY
 
 #: A run whose clearance falls below this share of the barrier's safety distance gets a note on
@@ -31,10 +32,19 @@ from nnac.tasks.criteria.distance_barrier import SAFETY
 SHORT_SHARE = 0.2
 #: A joint this near a position limit [rad] at the closest approach counts as held there.
 AT_LIMIT = 1e-3
-#: The lever the note names: the rest posture lightened beside the barrier (a scenario file's
-#: ``[strategy]`` line; the command line's ``+`` gives every term weight 1).
+#: Below this leverage [m/rad] the self-motion does not move the link at all there.
+NO_LEVERAGE = 1e-3
+#: The other terms' pull, as a share of the barrier's push, below which the two had not met (the
+#: self-motion still catching up with the path, h not at rest).
+MET_SHARE = 0.5
+#: The levers the note names (a scenario file's ``[strategy]`` line; the command line's ``+``
+#: gives every term weight 1): the rest posture lightened beside the barrier, as measured in
+#: docs/strategies.md, or, without a rest posture, the barrier weighed more.
 LIGHTER_REST = (
     'in a scenario file, criterion = [{ name = "rest_posture", weight = 0.2 }, "clearance"]'
+)
+HEAVIER_BARRIER = (
+    'in a scenario file, the clearance term\'s weight, { name = "clearance", weight = 5 }'
 )
 
 
@@ -44,16 +54,21 @@ class ClosestApproach:
 
     Attributes:
         t: Its time [s].  row: its log row.
-        clearance: The least signed distance there [m] (< 0 inside the obstacle).
+        clearance: The least signed distance there [m] (< 0 inside the obstacle), between the
+            criterion's shapes (:mod:`nnac.model.collision`: meshes as their convex hulls).
         link: The nearest link's name.  obstacle: the obstacle's name.
         leverage: ‖Nᵀ∇d‖ [m/rad]: how fast the self-motion moves the link away.
         push: ‖Nᵀ∇Ω‖ of the criterion's ``clearance`` terms (weights included); None where the
-            acting criterion has none (strategy 1, or a criterion that does not see obstacles).
+            acting criterion has none (strategy 1, or a criterion that does not see obstacles)
+            or its gradient failed there.
         pull: The other terms' Nᵀ∇Ω component against the push (≥ 0); None with ``push``.
-        at_limit: The joints held at a position limit there.
+        at_limit: The joints held at a position limit there, by name.
         safety: The barrier's safety distance s [m] (its default where no barrier acts).
         strategy2: Whether the run's task acted on a criterion (strategy 2).
         redundancy: n − m, the self-motion's dimension for the task (0: the arm has none).
+        rest: Whether the criterion has a ``rest_posture`` term (the lever the note names).
+        failure: Why the criterion's gradient could not be read there (a user's criterion that
+            raised or gave a non-finite value), else None.
     """
 
     t: float
@@ -68,6 +83,8 @@ class ClosestApproach:
     safety: float
     strategy2: bool
     redundancy: int
+    rest: bool = True
+    failure: str | None = None
 
     @property
     def short(self) -> bool:
@@ -81,6 +98,8 @@ class ClosestApproach:
         depth = f"{abs(self.clearance) * 1e3:.1f} mm"
         near = f"went {depth} into" if self.clearance < 0 else f"came within {depth} of"
         where = f"{self.link!r} {near} {self.obstacle!r} at t = {self.t:.2f} s"
+        if self.row == 0:
+            return f"{where}, at the start: a start posture (--q0) or an obstacle farther off"
         if not self.redundancy:
             return (f"{where}: the arm has no self-motion for this task (n = m), so no criterion "
                     "can move it away; a path or a start farther off can")  # fmt: skip
@@ -88,38 +107,65 @@ class ClosestApproach:
             return (f"{where}: strategy 1 (τ = Jᵀu) acts on no criterion; strategy 2 is the one "
                     "that can keep clear (--strategy augmented --criterion "
                     "rest_posture+clearance)")  # fmt: skip
+        if self.failure is not None:
+            return f"{where}; the criterion's gradient could not be read there: {self.failure}"
         if self.push is None:
-            return (f"{where}: the criterion does not see the obstacles; add clearance to it "
-                    "(--criterion rest_posture+clearance)")  # fmt: skip
-        limits = f"; held at a limit there: {', '.join(self.at_limit)}" if self.at_limit else ""
+            return (f"{where}: the criterion does not see the obstacles; add a clearance term "
+                    "to it (--criterion rest_posture+clearance)")  # fmt: skip
+        return f"{where}: {self._balance()}"
+
+    def _balance(self) -> str:
+        """The note's reading of the leverage and of the push against the pull, with the lever."""
+        lever = LIGHTER_REST if self.rest else HEAVIER_BARRIER
+        limits = (f"; held at a limit there: {', '.join(map(repr, self.at_limit))}"
+                  if self.at_limit else "")  # fmt: skip
+        moves = f"|Nᵀ∇d| = {self.leverage:.3g} m/rad"
+        if self.leverage < NO_LEVERAGE:
+            return (
+                f"the self-motion does not move it away there ({moves}): the path puts the "
+                f"link there from this posture{limits}; a lighter posture term lets the "
+                f"self-motion leave the posture before ({lever}), or a path farther off"
+            )
+        if self.pull < MET_SHARE * self.push:
+            return (
+                f"the self-motion moves it away at {moves} there, and the barrier pushed "
+                f"({self.push:.3g}) with the other terms pulling back only {self.pull:.3g}: "
+                f"the self-motion had not caught up with the path{limits}"
+            )
         return (
-            f"{where}: the self-motion moves it away at |Nᵀ∇d| = {self.leverage:.3g} m/rad "
-            f"there, and the barrier's push along it ({self.push:.3g}) met the other terms' pull "
-            f"back ({self.pull:.3g}){limits}; weighing the other terms less lets the barrier "
-            f"push farther ({LIGHTER_REST})"
+            f"the self-motion moves it away at {moves} there, and the barrier's push along it "
+            f"({self.push:.3g}) met the other terms' pull back ({self.pull:.3g}){limits}; "
+            f"weighing the other terms less lets the barrier push farther ({lever})"
         )
 
-    def to_dict(self) -> dict:
-        """JSON-friendly figures for ``log.json``, with the :meth:`note`."""
+    def to_dict(self, explain: bool = True) -> dict:
+        """JSON-friendly figures for ``log.json``, with the :meth:`note` where ``explain`` (a
+        complete or degraded run: the note reads an arm that followed its path)."""
         return {
             "t_s": self.t, "clearance_m": self.clearance, "link": self.link,
             "obstacle": self.obstacle, "leverage_m_per_rad": self.leverage,
             "barrier_push": self.push, "other_pull": self.pull,
-            "joints_at_limit": list(self.at_limit), "note": self.note(),
+            "joints_at_limit": list(self.at_limit),
+            "note": self.note() if explain else None,
         }  # fmt: skip
 
 
-def barrier_terms(criterion) -> list[tuple[float, Clearance]]:
-    """The ``clearance`` terms of a criterion with their weights in it, through limit guards and
-    (nested) weighted sums; empty for None or a criterion that has none."""
-    if isinstance(criterion, Clearance):
-        return [(1.0, criterion)]
+def criterion_terms(criterion) -> list[tuple[float, object]]:
+    """The leaves of a criterion with their weights in it, through limit guards and (nested)
+    weighted sums (the guard's own term is not a leaf); empty for None."""
+    if criterion is None:
+        return []
     if isinstance(criterion, LimitGuard):
-        return barrier_terms(criterion.base)
+        return criterion_terms(criterion.base)
     if isinstance(criterion, WeightedSum):
         return [(weight * inner, term) for weight, part in zip(criterion.term_weights,
-                criterion.terms) for inner, term in barrier_terms(part)]  # fmt: skip
-    return []
+                criterion.terms) for inner, term in criterion_terms(part)]  # fmt: skip
+    return [(1.0, criterion)]
+
+
+def barrier_terms(criterion) -> list[tuple[float, Clearance]]:
+    """The ``clearance`` terms of a criterion with their weights in it (:func:`criterion_terms`)."""
+    return [(w, term) for w, term in criterion_terms(criterion) if isinstance(term, Clearance)]
 
 
 def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: np.ndarray,
@@ -143,12 +189,7 @@ def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: 
     _, gradient, _ = pair_derivatives(arm, model, collision, contact.pair)
     basis = null_basis(robot.jacobian(posture))
     terms = barrier_terms(criterion)
-    push = pull = None
-    if terms:
-        barrier = basis.T @ sum(weight * term.gradient_at(arm) for weight, term in terms)
-        others = basis.T @ criterion.gradient_at(arm) - barrier
-        push = float(np.linalg.norm(barrier))
-        pull = max(0.0, -float(others @ barrier) / push) if push > 0 else 0.0
+    push, pull, failure = _push_and_pull(criterion, terms, arm, basis)
     first, second = contact.shapes
     return ClosestApproach(
         t=float(t[row]), row=row, clearance=float(clearance[row]),
@@ -157,13 +198,34 @@ def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: 
         at_limit=_held(robot, posture),
         safety=min((term.safety for _, term in terms), default=SAFETY),
         strategy2=criterion is not None, redundancy=int(basis.shape[1]),
+        rest=any(isinstance(term, RestPosture) for _, term in criterion_terms(criterion)),
+        failure=failure,
     )  # fmt: skip
 
 
+def _push_and_pull(criterion, terms, arm, basis: np.ndarray):
+    """The barrier's ‖Nᵀ∇Ω‖ and the other terms' component against it, or (None, None) without a
+    barrier term; and why the gradient could not be read (a user's code may raise here, after
+    the run: the diagnostic must not replace the run's outcome), else None."""
+    if not terms:
+        return None, None, None
+    try:
+        barrier = basis.T @ sum(weight * term.gradient_at(arm) for weight, term in terms)
+        others = basis.T @ np.asarray(criterion.gradient_at(arm), dtype=float) - barrier
+    except Exception as error:  # any error of a user's criterion
+        text = one_line(" ".join(str(error).split()), SHOWN_CHARS)
+        return None, None, f"{type(error).__name__}: {text}" if text else type(error).__name__
+    if not (np.all(np.isfinite(barrier)) and np.all(np.isfinite(others))):
+        return None, None, "its gradient is not finite there"
+    push = float(np.linalg.norm(barrier))
+    pull = max(0.0, -float(others @ barrier) / push) if push > 0 else 0.0
+    return push, pull, None
+
+
 def _held(robot, q: np.ndarray) -> tuple[str, ...]:
-    """The joints within :data:`AT_LIMIT` of a position limit at q (or past it)."""
+    """The joints within :data:`AT_LIMIT` of a position limit at q (or past it), by name."""
     near = np.minimum(q - robot.lower_limits, robot.upper_limits - q) < AT_LIMIT
-    return tuple(repr(name) for name, held in zip(robot.joint_names, near) if held)
+    return tuple(name for name, held in zip(robot.joint_names, near) if held)
 
 
 def contact_reason(approach: ClosestApproach) -> str | None:
@@ -177,13 +239,19 @@ def contact_reason(approach: ClosestApproach) -> str | None:
 
 
 def attach_clearance(log, robot, obstacles, criterion=None) -> None:
-    """Give ``log`` the arm's clearance from ``obstacles`` at each logged q [m], its closest
-    approach (``log.metadata["closest_approach"]``, :meth:`ClosestApproach.to_dict`) and, for a
-    run that went into an obstacle, the verdict ``degraded`` with the reason (a complete or
-    degraded run; a diverged or interrupted one keeps its status). Nothing without obstacles or
-    where no shape of the arm can move near them.
+    """Give the run's log its clearance and closest approach, and its verdict for contact.
+
+    ``log.clearance`` [m], (N,), is the arm's clearance from ``obstacles`` at each logged q
+    (:func:`nnac.model.collision.clearances`); ``log.metadata["closest_approach"]`` is
+    :meth:`ClosestApproach.to_dict`, its note only for a complete or degraded run; a complete
+    or degraded run that went into an obstacle is ``degraded`` with the reason, while a diverged
+    or interrupted one keeps its status. Nothing without obstacles or where no shape of the arm
+    can move near them, or where a logged q is not finite.
 
     Args:
+        log: The run's :class:`~nnac.sim.log.SimulationLog` (q (N, n) [rad], t (N,) [s]).
+        robot: The arm (:class:`~nnac.model.robot.Robot`).
+        obstacles: The run's :class:`~nnac.model.obstacles.Obstacle` tuple (may be empty).
         criterion: The criterion the task acted on (strategy 2's), or None (strategy 1).
     """
     if not obstacles:
@@ -193,8 +261,9 @@ def attach_clearance(log, robot, obstacles, criterion=None) -> None:
         return
     log.clearance = values
     approach = closest_approach(robot, obstacles, log.q, values, log.t, criterion)
-    log.metadata["closest_approach"] = approach.to_dict()
+    settled = log.status in ("complete", "degraded")
     reason = contact_reason(approach)
-    if reason is not None and log.status in ("complete", "degraded"):
+    if reason is not None and settled:
         log.status = "degraded"
         log.metadata["verdict"] = [*log.metadata.get("verdict", ()), reason]
+    log.metadata["closest_approach"] = approach.to_dict(explain=settled)
