@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 from conftest import load_robot
 
-from nnac.exceptions import ConfigurationError, StartCollisionError
+from nnac.exceptions import ConfigurationError, StartCollisionError, UrdfError
 from nnac.model.collision import CollisionModel, check_start_clear, clearances, posture_data
-from nnac.model.collision_geometry import CAPSULE_SHARE
+from nnac.model.collision_geometry import CAPSULE_SHARE, mesh_hull
 from nnac.model.obstacles import Obstacle
 from nnac.model.pinocchio_model import build_geometry
 from nnac.model.reach import reach
@@ -239,3 +239,57 @@ def test_self_pairs_are_of_different_bodies_that_are_not_parent_and_child():
         if abs(int(joints[a]) - int(joints[b])) > 1  # a serial chain: parent and child differ by 1
     )
     assert len(model.self_pairs) == expected == 75
+
+
+def _cone(sides: int):
+    """A cone's mesh, its apex shared by ``sides`` facets: past 255 coal's hull cannot store the
+    apex's neighbours."""
+    points = coal.StdVec_Vec3s()
+    for angle in 2 * np.pi * np.arange(sides) / sides:
+        points.append(np.array([0.1 * np.cos(angle), 0.1 * np.sin(angle), 0.0]))
+    points.append(np.array([0.0, 0.0, 0.2]))
+    points.append(np.zeros(3))
+    triangles = coal.StdVec_Triangle()
+    for k in range(sides):
+        triangles.append(coal.Triangle(k, (k + 1) % sides, sides))
+        triangles.append(coal.Triangle(k, (k + 1) % sides, sides + 1))
+    mesh = coal.BVHModelOBBRSS()
+    mesh.beginModel(0, 0)
+    mesh.addSubModel(points, triangles)
+    mesh.endModel()
+    return mesh
+
+
+def test_a_polygonal_hull_measures_what_the_triangulated_one_does():
+    """The fallback of mesh_hull (Qhull's merged facets) against the triangulated hull, on a mesh
+    where both can be built: coal's distance to random spheres around it agrees."""
+    triangulated = _cone(100)
+    triangulated.buildConvexHull(True, "Qt")
+    polygonal = _cone(100)
+    polygonal.buildConvexHull(False, "")
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        direction = rng.normal(size=3)
+        centre = 0.15 * direction / np.linalg.norm(direction) + np.array([0.0, 0.0, 0.1])
+        sphere, where = coal.Sphere(0.01), coal.Transform3s(np.eye(3), centre)
+        distances = []
+        for hull in (triangulated.convex, polygonal.convex):
+            result = coal.DistanceResult()
+            coal.distance(hull, coal.Transform3s(), sphere, where, coal.DistanceRequest(), result)
+            distances.append(result.min_distance)
+        assert distances[1] == pytest.approx(distances[0], abs=1e-7)
+
+
+def test_a_mesh_whose_hull_coal_cannot_hold_is_one_line_naming_it():
+    assert isinstance(mesh_hull(_cone(100), "cone"), coal.ConvexBase)
+    with pytest.raises(UrdfError, match=r"collision mesh 'cone': coal cannot build its convex hull "
+                       r"\(Too many neighbors.\); simplify the mesh") as caught:  # fmt: skip
+        mesh_hull(_cone(300), "cone")
+    assert "\n" not in str(caught.value)
+
+
+def test_an_arm_whose_mesh_coal_triangulates_too_finely_still_gets_its_hull():
+    """centauro_arm's pelvis: its triangulated hull has a vertex of more than 255 neighbours."""
+    model = CollisionModel(load_robot("centauro_arm"))
+    names = [item.name for item in model.geometry.geometryObjects]
+    assert isinstance(model.shapes[names.index("pelvis_0")], coal.ConvexBase)

@@ -67,13 +67,13 @@ def measurable(shape, name: str, path=None):
     as they are, a mesh as its convex hull, a cylinder as its circumscribed prism.
 
     Raises:
-        UrdfError: for any other shape (a cone, an ellipsoid, a height field).
+        UrdfError: for any other shape (a cone, an ellipsoid, a height field), and for a mesh whose
+            hull coal cannot hold (:func:`mesh_hull`).
     """
     if isinstance(shape, (coal.Sphere, coal.Capsule, coal.Box, coal.ConvexBase)):
         return shape
     if isinstance(shape, coal.BVHModelBase):
-        shape.buildConvexHull(True, QHULL)
-        return shape.convex
+        return mesh_hull(shape, name, path)
     if isinstance(shape, coal.Cylinder):
         angles = 2 * np.pi * np.arange(PRISM_SIDES) / PRISM_SIDES
         radius = shape.radius / np.cos(np.pi / PRISM_SIDES)  # circumscribed
@@ -87,6 +87,30 @@ def measurable(shape, name: str, path=None):
         "(it measures boxes, spheres, cylinders, capsules and meshes)",
         path,
     )
+
+
+def mesh_hull(mesh, name: str, path=None):
+    """A mesh's convex hull, triangulated; where coal cannot hold that (a vertex of more
+    neighbours than it stores, 255: a smooth dome whose facets all meet at few points), with
+    Qhull's merged, polygonal facets instead. The distances are the hull's either way (GJK reads
+    the vertices; the distance derivatives read the vertices too).
+
+    Raises:
+        UrdfError: naming the mesh, where neither hull can be built.
+    """
+    try:
+        mesh.buildConvexHull(True, QHULL)
+    except RuntimeError:
+        try:
+            mesh.buildConvexHull(False, "")
+        except RuntimeError as error:
+            reason = str(error).strip().splitlines()[-1].removeprefix("message: ")
+            raise UrdfError(
+                f"collision mesh {shown(name)}: coal cannot build its convex hull ({reason}); "
+                "simplify the mesh or give the link a box, sphere, cylinder or capsule",
+                path,
+            ) from None
+    return mesh.convex
 
 
 def link_capsules(robot) -> pin.GeometryModel:
