@@ -95,12 +95,16 @@ def arm_points(robot, qs: np.ndarray) -> dict[str, np.ndarray]:
 
 
 def tool_body_clearance(robot, obstacle, qs: np.ndarray) -> float:
-    """The least distance [m] between the last joint's shapes (the tool's body) and ``obstacle``."""
+    """The least distance [m] between the last joint's shapes (the tool's body) and ``obstacle``;
+    +inf where the last joint carries no shape."""
     model = CollisionModel(robot, (obstacle,))
     last = model.model.njoints - 1
     pairs = np.array(
-        [p for p in model.obstacle_pairs if model.joints[model.pair_shapes[p][0]] == last]
+        [p for p in model.obstacle_pairs if model.joints[model.pair_shapes[p][0]] == last],
+        dtype=np.int64,
     )
+    if not pairs.size:
+        return np.inf
     collision, data = model.data(), model.model.createData()
     return min(model.nearest(posture_data(robot, q, data), collision, pairs).distance for q in qs)
 
@@ -160,7 +164,7 @@ def random_scenes(arm: str, robot, qs: np.ndarray, count: int, seed: int):
     paths = arm_points(robot, qs)
     names = list(paths)
     chosen, left_out = [], {"tool body": 0, "leverage": 0}  # no leverage filter here
-    for _ in range(RANDOM_TRIES):
+    for _ in range(RANDOM_TRIES if names else 0):  # a two-joint arm has no point but the tool's
         name, k = names[rng.integers(len(names))], rng.integers(len(qs))
         radius = float(rng.choice(RANDOM_RADII))
         unit = rng.normal(size=3)
