@@ -90,9 +90,9 @@ def measurable(shape, name: str, path=None):
 
 
 def mesh_hull(mesh, name: str, path=None):
-    """A mesh's convex hull, triangulated; where coal cannot hold that (a vertex of more
-    neighbours than it stores, 255: a smooth dome whose facets all meet at few points), with
-    Qhull's merged, polygonal facets instead. The distances are the hull's either way (GJK reads
+    """A mesh's convex hull, triangulated; where coal cannot hold that (a hull vertex with more
+    neighbours than the 255 it stores, as at the apex of a fine cone), with Qhull's merged,
+    polygonal facets instead. The distances are the hull's either way (GJK reads
     the vertices; the distance derivatives read the vertices too).
 
     Raises:
