@@ -291,12 +291,14 @@ def posture_data(robot, q: np.ndarray, data: pin.Data | None = None) -> pin.Data
     return data
 
 
-def clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
+def clearances(robot, obstacles, qs: np.ndarray, model: CollisionModel | None = None) -> np.ndarray:
     """The arm's clearance at each posture: the least signed distance [m] over the arm–obstacle
     pairs (the base's shapes left out), (N,) for ``qs`` (N, n) [rad]; +inf without obstacles.
 
     Every arm–obstacle pair goes to coal, in one ``pin.computeDistances`` a posture with the self
-    pairs switched off (about 35 µs a posture on the Panda against one sphere).
+    pairs switched off (about 35 µs a posture on the Panda against one sphere). ``model``: the
+    :class:`CollisionModel` of ``robot`` and ``obstacles`` where the caller has one (building it
+    reads and hulls the meshes), else built here.
 
     Raises:
         UrdfError: for collision geometry that cannot be read or measured.
@@ -304,7 +306,7 @@ def clearances(robot, obstacles, qs: np.ndarray) -> np.ndarray:
     qs = np.atleast_2d(np.asarray(qs, dtype=float))
     if not len(obstacles):
         return np.full(len(qs), np.inf)
-    model = CollisionModel(robot, tuple(obstacles))
+    model = CollisionModel(robot, tuple(obstacles)) if model is None else model
     if not model.obstacle_pairs.size:
         return np.full(len(qs), np.inf)
     geometry = model.data().geometry

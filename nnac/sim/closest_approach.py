@@ -169,7 +169,7 @@ def barrier_terms(criterion) -> list[tuple[float, Clearance]]:
 
 
 def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: np.ndarray,
-                     criterion=None) -> ClosestApproach:  # fmt: skip
+                     criterion=None, model: CollisionModel | None = None) -> ClosestApproach:  # fmt: skip
     """The closest approach of a run.
 
     Args:
@@ -178,10 +178,12 @@ def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: 
         q: The logged postures [rad], (N, n).  clearance: the logged clearance [m], (N,).
         t: The logged times [s], (N,).
         criterion: The criterion the task acted on (strategy 2's), or None (strategy 1).
+        model: The :class:`~nnac.model.collision.CollisionModel` of ``robot`` and ``obstacles``
+            where the caller has one, else built here.
     """
     row = int(np.argmin(clearance))
     posture = np.asarray(q[row], dtype=float)
-    model = CollisionModel(robot, tuple(obstacles))
+    model = CollisionModel(robot, tuple(obstacles)) if model is None else model
     collision, kinematics = model.data(), robot.task_kinematics
     arm = kinematics.arm_state(posture, kinematics.model.createData())
     contact = model.nearest(arm.data, collision, model.obstacle_pairs)
@@ -256,11 +258,12 @@ def attach_clearance(log, robot, obstacles, criterion=None) -> None:
     """
     if not obstacles:
         return
-    values = clearances(robot, obstacles, log.q)
+    model = CollisionModel(robot, tuple(obstacles))  # one for both: building it hulls the meshes
+    values = clearances(robot, obstacles, log.q, model)
     if not np.all(np.isfinite(values)):
         return
     log.clearance = values
-    approach = closest_approach(robot, obstacles, log.q, values, log.t, criterion)
+    approach = closest_approach(robot, obstacles, log.q, values, log.t, criterion, model)
     settled = log.status in ("complete", "degraded")
     reason = contact_reason(approach)
     if reason is not None and settled:
