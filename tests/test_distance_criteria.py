@@ -15,6 +15,7 @@ from nnac.model.distance_derivatives import pair_derivatives
 from nnac.model.obstacles import Obstacle
 from nnac.setup.criterion_choice import criterion_for, criterion_notes
 from nnac.tasks.criteria import Clearance, SelfCollision
+from nnac.tasks.criteria.distance_barrier import INNER, RAMP, RISE
 
 STEP = 1e-6
 #: |exact − difference| allowed on ∇d and ∇²d (the largest seen is 1e-9; a wrong term is O(0.1)).
@@ -121,18 +122,46 @@ def test_the_barrier_is_twice_continuously_differentiable_and_bounded():
         robot, (Obstacle("sphere", tuple(elbow + np.array([0.0, 0.4, 0.0])), 0.05),)
     )
     s = criterion.safety
-    stiffest = criterion.stiffness / criterion.length**2
-    for d in np.concatenate([np.linspace(-0.05, 0.15, 41), [s, s / 2, 0.0]]):
+    outer = criterion.stiffness / criterion.length**2
+    inner = INNER * outer
+    steepest = max(outer / (RAMP * s), (inner - outer) / (RISE * s))  # max |φ‴|
+    for d in np.concatenate([np.linspace(-0.05, 0.15, 41), [s, s / 2, 0.3 * s, 0.0]]):
         _, slope, curvature = criterion.barrier(d)
         h = 1e-6
         up, down = criterion.barrier(d + h), criterion.barrier(d - h)
         assert slope == pytest.approx((up[0] - down[0]) / (2 * h), abs=1e-6)
-        # a central difference of φ' is off by at most h·max|φ‴| = h·C/a (the ramp's φ‴)
-        assert curvature == pytest.approx((up[1] - down[1]) / (2 * h), abs=h * stiffest / (s / 2))
-        assert 0.0 <= curvature <= stiffest + 1e-12  # bounded, inside the obstacle too
-        assert abs(up[2] - down[2]) < 1e-3 * stiffest  # φ'' continuous (C²)
+        # a central difference of φ' is off by at most h·max|φ‴|
+        assert curvature == pytest.approx((up[1] - down[1]) / (2 * h), abs=h * steepest)
+        assert 0.0 <= curvature <= inner + 1e-9  # bounded, inside the obstacle too
+        assert abs(up[2] - down[2]) < 1e-3 * inner  # φ'' continuous (C²)
     assert criterion.barrier(s) == (0.0, 0.0, 0.0)
     assert criterion.barrier(s + 0.01) == (0.0, 0.0, 0.0)
+
+
+def test_the_barrier_curvature_rises_to_its_inner_value_and_its_integrals_start_at_the_safety():
+    """The documented profile: φ'' from 0 at d = s to C at s/2, on to C_in = 6C at 0.3·s, flat
+    past contact; φ' and φ its integrals from zero at d = s (trapezoids, independent of the
+    closed forms)."""
+    robot = load_robot("ur5")
+    start = robot.start_posture
+    centre = joint_origin(robot, 3, start) + np.array([0.0, 0.5, 0.0])
+    criterion = Clearance(robot, (Obstacle("sphere", tuple(centre), 0.05),))
+    s = criterion.safety
+    outer = criterion.stiffness / criterion.length**2
+    curvature = {d: criterion.barrier(d)[2] for d in (s, 0.75 * s, s / 2, 0.4 * s, 0.3 * s, -s)}
+    assert curvature[s] == 0.0
+    assert curvature[0.75 * s] == pytest.approx(outer / 2)
+    assert curvature[s / 2] == pytest.approx(outer)
+    assert curvature[0.4 * s] == pytest.approx(3.5 * outer)
+    assert curvature[0.3 * s] == pytest.approx(6.0 * outer)
+    assert curvature[-s] == pytest.approx(6.0 * outer)
+    distances = np.linspace(s, -0.02, 60001)  # from the safety inward
+    step = distances[0] - distances[1]
+    terms = np.array([criterion.barrier(d) for d in distances])
+    push = np.concatenate([[0.0], np.cumsum(0.5 * (terms[1:, 2] + terms[:-1, 2]) * step)])
+    assert -terms[:, 1] == pytest.approx(push, abs=1e-6 * outer)
+    value = np.concatenate([[0.0], np.cumsum(0.5 * (push[1:] + push[:-1]) * step)])
+    assert terms[:, 0] == pytest.approx(value, abs=1e-8 * outer)
 
 
 def test_the_criteria_agree_with_differences_of_their_own_value():
@@ -198,6 +227,28 @@ def test_built_in_parameters_and_notes():
     with pytest.raises(ConfigurationError, match="takes no parameter"):
         criterion_for({"criterion": {"name": "clearance", "margin": 1.0}}, False, arm,
                       arm.start_posture, (ball,))  # fmt: skip
+
+
+def test_a_table_sets_the_inner_curvature_and_a_bad_one_is_refused():
+    """``inner`` = 1 is the barrier before its rise: flat at C from s/2 on; the default rises to
+    6C; the table's value reaches both barriers and their descriptions."""
+    arm = load_robot("planar3r")
+    ball = Obstacle("sphere", (0.7, 0.0, 0.9), radius=0.1)
+    for name in ("clearance", "self_collision"):
+        flat = criterion_for({"criterion": {"name": name, "inner": 1}}, False, arm,
+                             arm.start_posture, (ball,))  # fmt: skip
+        default = criterion_for({"criterion": name}, False, arm, arm.start_posture, (ball,))
+        outer = flat.stiffness / flat.length**2
+        s = flat.safety
+        assert flat.barrier(0.3 * s)[2] == pytest.approx(outer)
+        assert flat.barrier(-s)[2] == pytest.approx(outer)
+        assert default.barrier(0.3 * s)[2] == pytest.approx(6.0 * outer)
+        assert flat.barrier(0.6 * s) == default.barrier(0.6 * s)  # the same outside s/2
+        assert flat.to_dict()["inner"] == 1.0 and default.to_dict()["inner"] == 6.0
+        for bad in (0.5, float("nan"), "8", True):
+            with pytest.raises(ConfigurationError, match=f"{name}.*inner must be a number ≥ 1"):
+                criterion_for({"criterion": {"name": name, "inner": bad}}, False, arm,
+                              arm.start_posture, (ball,))  # fmt: skip
 
 
 def test_self_collision_leaves_out_adjacent_links_and_pairs_close_at_the_start():

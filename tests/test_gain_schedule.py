@@ -294,16 +294,17 @@ def test_a_run_that_diverged_with_the_start_gains_holds_its_tool_and_clearance(t
 
 
 def test_rows_that_each_hold_their_rate_hold_it_together_where_the_barrier_stiffens_them(tmp_path):
-    # Random arm 304 with a barrier twice the default's stiffness (κ = 100): its curvature stiffens
-    # the four h rows along one joint motion. Each row held to L alone, the loop diverged (238.6 mm
-    # RMS, docs/strategies.md); the rows' common factor holds the block, and the run completes.
+    # Random arm 304 with a barrier twice the default's stiffness (κ = 100), its curvature flat
+    # from s/2 on (inner = 1, the barrier before its rise): it stiffens the four h rows along one
+    # joint motion. Each row held to L alone, the loop diverged (238.6 mm RMS,
+    # docs/strategies.md); the rows' common factor holds the block, and the run completes.
     urdf = tmp_path / "random304.urdf"
     urdf.write_text(random_arm_urdf(304, 7), encoding="utf-8")
     ball = Obstacle("sphere", (0.365, 0.411, 0.321), radius=0.05, name="ball")
     base = nnac.scenario_for(str(urdf))
     strategy = {**base.strategy, "kind": "augmented", "criterion": "rest_posture"}
     start = replace(base, strategy=strategy).prepare()
-    barrier = Clearance(start.robot, (ball,), start=start.q0, stiffness=100.0)
+    barrier = Clearance(start.robot, (ball,), start=start.q0, stiffness=100.0, inner=1.0)
     strategy = {**strategy, "criterion": ["rest_posture", barrier]}
     prepared = replace(base, strategy=strategy, obstacles=(ball,)).prepare()
     log = prepared.run()

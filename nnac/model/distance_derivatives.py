@@ -123,12 +123,13 @@ def gather(model, collision, pairs, within: float, contacts: Contacts) -> int:
 
 def add_contacts(arm: ArmState, model, collision, contacts: Contacts, gradient: np.ndarray,
                  hessian: np.ndarray, floor: float = RHO_FLOOR,
-                 barrier: tuple[float, float, float] = (0.0, 0.0, 0.0),
+                 barrier: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0),
                  plane: bool = False) -> float:  # fmt: skip
     """Σ φ(d) over the gathered contacts, adding Σ φ'(d)∇d to ``gradient`` (n,) and
     Σ φ''(d)∇d∇dᵀ + φ'(d)∇²d to ``hessian`` (n, n), φ the barrier of
-    :mod:`nnac.tasks.criteria.distance_barrier` given as ``barrier`` = (s [m], a [m], C [1/m²]);
-    with C = 0, the raw Σ d, Σ ∇d and Σ ∇²d (see the module docstring for ∇d and ∇²d).
+    :mod:`nnac.tasks.criteria.distance_barrier` given as ``barrier`` = (s [m], a [m], C [1/m²],
+    b [m], C_in [1/m²]) (:func:`~nnac.model.distance_kernel.barrier`); with C = 0, the raw Σ d,
+    Σ ∇d and Σ ∇²d (see the module docstring for ∇d and ∇²d).
 
     Args:
         model, collision: The :class:`~nnac.model.collision.CollisionModel` and its data, its

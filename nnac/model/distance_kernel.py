@@ -180,14 +180,25 @@ def distance_terms(
 
 
 @njit(cache=True)
-def barrier(distance: float, safety: float, ramp: float, stiffest: float):
+def barrier(distance: float, safety: float, ramp: float, outer: float, rise: float,
+            inner: float):  # fmt: skip
     """φ(d), φ'(d) and φ''(d) of the distance barrier (:mod:`nnac.tasks.criteria.distance_barrier`):
-    with z = max(0, s − d), φ'' = C z / a up to z = a (the ramp), then C, on past contact."""
+    with z = max(0, s − d), φ'' = C z / a up to z = a (the ramp, C = ``outer``), then from C up
+    to C_in = ``inner`` linearly over the next ``rise`` b, then C_in, on past contact."""
     z = max(safety - distance, 0.0)
     if z <= ramp:
-        return stiffest * z**3 / (6.0 * ramp), -0.5 * stiffest * z * z / ramp, stiffest * z / ramp
-    return (stiffest * (ramp * ramp / 6.0 + 0.5 * (z * z - ramp * z)),
-            -stiffest * (z - 0.5 * ramp), stiffest)  # fmt: skip
+        return outer * z**3 / (6.0 * ramp), -0.5 * outer * z * z / ramp, outer * z / ramp
+    # φ, its slope along z and φ'' are continuous at each joint of the pieces
+    value, slope = outer * ramp * ramp / 6.0, 0.5 * outer * ramp
+    climb = (inner - outer) / rise  # dφ''/dz over the rise [1/m³]
+    u = z - ramp
+    if u <= rise:
+        return (value + slope * u + 0.5 * outer * u * u + climb * u**3 / 6.0,
+                -(slope + outer * u + 0.5 * climb * u * u), outer + climb * u)  # fmt: skip
+    value += slope * rise + 0.5 * outer * rise * rise + climb * rise**3 / 6.0
+    slope += outer * rise + 0.5 * climb * rise * rise
+    v = u - rise
+    return value + slope * v + 0.5 * inner * v * v, -(slope + inner * v), inner
 
 
 @njit(cache=True)
@@ -214,13 +225,15 @@ def contact_terms(
     rho_floor: float,
     safety: float,
     ramp: float,
-    stiffest: float,
+    outer: float,
+    rise: float,
+    inner: float,
     plane: bool,
     gradient: np.ndarray,
     hessian: np.ndarray,
 ) -> float:
     """Σ φ(d) over ``count`` contacts, adding Σ φ'(d) ∇d to ``gradient`` (n,) and
-    Σ φ''(d) ∇d∇dᵀ + φ'(d) ∇²d to ``hessian`` (n, n); with ``stiffest`` = 0 the raw sums, Σ d,
+    Σ φ''(d) ∇d∇dᵀ + φ'(d) ∇²d to ``hessian`` (n, n); with ``outer`` = 0 the raw sums, Σ d,
     Σ ∇d and Σ ∇²d, instead.
 
     Args:
@@ -239,8 +252,9 @@ def contact_terms(
             body (J, n).
         axes, linear, ancestry: The state's joint axes (3, n), its joint Jacobians' linear rows
             (3, n) and the strict ancestry (n, n) (:func:`distance_terms`).
-        rho_floor: The least ρ [m] the 1/ρ term divides by.  safety, ramp, stiffest: the
-            barrier's s [m], its ramp a [m] and its largest curvature C [1/m²] (:func:`barrier`).
+        rho_floor: The least ρ [m] the 1/ρ term divides by.  safety, ramp, outer, rise, inner:
+            the barrier's s [m], its ramp a [m], its curvature C [1/m²] at the ramp's end, the
+            rise b [m] over which the curvature climbs to ``inner`` C_in [1/m²] (:func:`barrier`).
         plane: Whether ∇²d is the witness plane's, n·W at the witness points (the Hessian of
             n·(p₂ − p₁) with n fixed in the world and both witness points on their bodies), instead of
             the exact one of the nearest features: it leaves out the curvature across the normal
@@ -278,10 +292,10 @@ def contact_terms(
             distance_terms(axes, linear, ancestry, moved[joints[a]], moved[joints[b]],
                            core_first, core_second, normal, kind_first, kind_second,
                            direction_first, direction_second, rho_floor, g, h)  # fmt: skip
-        if stiffest == 0.0:
+        if outer == 0.0:
             value, slope, curvature = distances[c], 1.0, 0.0
         else:
-            value, slope, curvature = barrier(distances[c], safety, ramp, stiffest)
+            value, slope, curvature = barrier(distances[c], safety, ramp, outer, rise, inner)
         total += value
         for j in range(n):
             gradient[j] += slope * g[j]

@@ -27,7 +27,7 @@ from nnac.tasks.criteria import (
     SelfCollision,
     WeightedSum,
 )
-from nnac.tasks.criteria.distance_barrier import SAFETY
+from nnac.tasks.criteria.distance_barrier import INNER, SAFETY
 
 AUTO = "auto"
 #: The rest posture's weight beside −log w in the ``manipulability`` built-in
@@ -106,12 +106,14 @@ def _clearance(context: CriterionContext, parameters: dict) -> RedundancyCriteri
     """Refuses a start inside an obstacle here, before the run."""
     safety = parameters.get("safety", SAFETY)
     return Clearance(context.robot, context.obstacles, safety, start=context.q0,
-                     hessian=parameters.get("hessian", "plane"))  # fmt: skip
+                     hessian=parameters.get("hessian", "plane"),
+                     inner=parameters.get("inner", INNER))  # fmt: skip
 
 
 def _self_collision(context: CriterionContext, parameters: dict) -> RedundancyCriterion:
     return SelfCollision(context.robot, parameters.get("safety", SAFETY), start=context.q0,
-                         hessian=parameters.get("hessian", "plane"))  # fmt: skip
+                         hessian=parameters.get("hessian", "plane"),
+                         inner=parameters.get("inner", INNER))  # fmt: skip
 
 
 #: Every built-in criterion by the name a scenario gives it.
@@ -120,6 +122,6 @@ BUILT_INS: dict[str, BuiltIn] = {
     "rest_posture": BuiltIn(("rest", "weights"), _rest_posture),
     "joint_limits": BuiltIn((), _joint_limits),
     "manipulability": BuiltIn(("posture_weight", "rest", "weights"), _manipulability),
-    "clearance": BuiltIn(("safety", "hessian"), _clearance),
-    "self_collision": BuiltIn(("safety", "hessian"), _self_collision),
+    "clearance": BuiltIn(("safety", "hessian", "inner"), _clearance),
+    "self_collision": BuiltIn(("safety", "hessian", "inner"), _self_collision),
 }

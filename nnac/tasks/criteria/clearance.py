@@ -6,10 +6,12 @@ from nnac.exceptions import ConfigurationError
 from nnac.model.collision import CollisionModel, check_start_clear
 from nnac.model.collision_geometry import CAPSULE_SHARE
 from nnac.tasks.criteria.distance_barrier import (
+    INNER,
     SAFETY,
     STIFFNESS,
     DistanceBarrier,
     check_hessian,
+    check_inner,
     check_safety,
 )
 
@@ -37,25 +39,29 @@ class Clearance(DistanceBarrier):
         stiffness: κ [-] (:data:`~nnac.tasks.criteria.distance_barrier.STIFFNESS`).
         hessian: What J_h is built from, ``"plane"`` or ``"exact"``
             (:class:`~nnac.tasks.criteria.distance_barrier.DistanceBarrier`).
+        inner: C_in / C [-], ≥ 1 (:data:`~nnac.tasks.criteria.distance_barrier.INNER`).
 
     Raises:
         ConfigurationError: no obstacle, a safety that is not a distance in (0, 1] m, an
-            unknown hessian.
+            unknown hessian, an inner below 1.
         StartCollisionError: a start at which a link touches or is inside an obstacle.
         UrdfError: collision geometry that cannot be read.
     """
 
     def __init__(self, robot, obstacles, safety: float = SAFETY, start=None,
-                 stiffness: float = STIFFNESS, hessian: str = "plane"):  # fmt: skip
+                 stiffness: float = STIFFNESS, hessian: str = "plane",
+                 inner: float = INNER):  # fmt: skip
         obstacles = tuple(obstacles)
         if not obstacles:
             raise ConfigurationError("clearance", NO_OBSTACLES)
         safety = check_safety(safety, "clearance")
         hessian = check_hessian(hessian, "clearance")
+        inner = check_inner(inner, "clearance")
         collision = CollisionModel(robot, obstacles)
         if start is not None:
             check_start_clear(collision, start)
-        super().__init__(robot, collision, collision.obstacle_pairs, safety, stiffness, hessian)
+        super().__init__(robot, collision, collision.obstacle_pairs, safety, stiffness, hessian,
+                         inner)  # fmt: skip
         self.obstacles = obstacles
         if collision.approximated:
             radius = CAPSULE_SHARE * self.length

@@ -1,26 +1,36 @@
 """The barrier on distances that ``clearance`` and ``self_collision`` share (one class, their base).
 
 Ω = Σ_pairs φ(d), d a pair's signed distance [m] (:mod:`nnac.model.collision`), with z = max(0, s − d),
-s the safety distance [m], a = :data:`RAMP`·s and C = κ / L² [1/m²] (κ = :data:`STIFFNESS`, L the
-arm's reach [m], :func:`nnac.model.reach.reach`):
+s the safety distance [m], a = :data:`RAMP`·s, b = :data:`RISE`·s, C = κ / L² [1/m²] (κ =
+:data:`STIFFNESS`, L the arm's reach [m], :func:`nnac.model.reach.reach`) and C_in = :data:`INNER`·C:
 
-    φ(d) = C z³ / (6a)                  for z ≤ a   (φ'' = C z / a rises from 0 at d = s),
-    φ(d) = C (a²/6 + (z² − a z) / 2)    for z > a   (φ'' = C, on to contact and past it).
+    φ''(d) = C z / a                     for z ≤ a          (from 0 at d = s to C at d = s/2),
+    φ''(d) = C + (C_in − C)(z − a) / b   for a < z ≤ a + b  (on to C_in at d = 0.3·s),
+    φ''(d) = C_in                        for z > a + b      (on to contact and past it),
 
-φ is zero from s on and twice continuously differentiable there (φ = φ' = φ'' = 0 at d = s), so
-J_h stays continuous as a pair enters the zone. Its curvature is bounded, φ'' ≤ C everywhere,
-inside an obstacle too: along its own direction the barrier's curvature in joint space, φ''(∇d·u)²
-for a unit joint motion u, is at most κ (|∇d| / L)², a point of the arm moving at most about L per
-radian. κ = 50 is what holds a link 2 cm off where the self-motion moves it slowly: on the UR5
-(|Nᵀ∇d| = 0.056 m/rad at the closest approach), κ = 20 held 14 mm against the rest posture's
-pull and κ = 50 holds 22 mm; where it moves the link slower still, a lighter rest posture beside
-the barrier is the lever (docs/strategies.md). The barrier's curvature raises J_h
-along a run, and with it the h rows' λ·dt; the h rows' K_v schedule
-(:mod:`nnac.control.gain_schedule`) holds the rows' rate there, and a heavier barrier costs
-the Panda's tracking and torque instead (``benchmarks/clearance_scenes.py``; the figures are in
-docs/strategies.md). The ramp a = s/2
-puts that curvature to work early: at d = 2 cm, with s = 0.1 m, the push |φ'| = C(z − a/2) is 1.7
-times a cubic's of the same largest curvature (which spends its whole zone reaching it).
+φ' and φ its integrals, zero at d = s (:func:`nnac.model.distance_kernel.barrier`). φ is zero from
+s on and twice continuously differentiable everywhere (φ = φ' = φ'' = 0 at d = s), so J_h stays
+continuous as a pair enters the zone or goes deeper. Its curvature is bounded, φ'' ≤ C_in
+everywhere, inside an obstacle too: along its own direction the barrier's curvature in joint
+space, φ''(∇d·u)² for a unit joint motion u, is at most INNER·κ (|∇d| / L)², a point of the arm
+moving at most about L per radian.
+
+**Why the curvature rises again inside s/2.** Where another term pulls a link back toward an
+obstacle (a rest posture), the link settles where the barrier's push along the self-motion,
+φ'(d) Nᵀ∇d, meets that pull, and where the self-motion moves the link slowly (small Nᵀ∇d) only a
+push that grows fast near the obstacle holds it off. With the curvature flat at C past s/2 (the
+barrier before the rise, κ = 50), |φ'| at 2 cm was C(s − d − a/2) = 0.055 C [1/m] at s = 0.1 m,
+and the UR5 kept none of its thirteen scenes 2 cm clear; raising κ stiffened the barrier through
+its whole zone and cost the Panda its tracking and torque while the UR5 still fell short. The
+rise leaves every pair farther than s/2 as it was, so a run whose links stay s/2 clear runs as
+before bit for bit, and makes the push 2.8 times larger at 2 cm (0.155 C) and 3.7 times at
+contact (0.275 C). INNER = 6 and RISE = 0.2 are the measured compromise: at INNER = 4 the UR5
+held 7 of its 13 scenes, at 6 11; at 8 a random arm's run whose link spent most of it within s/2
+of a sphere diverged (its networks' weights grew lap after lap); at 6 and 8 a Panda run that
+starts 4 cm from a sphere clips its torque while its tool converges, at 4 it does not
+(``benchmarks/clearance_scenes.py``; the figures are in docs/strategies.md). The barrier's
+curvature raises J_h along a run, and with it the h rows' λ·dt; the h rows' K_v schedule
+(:mod:`nnac.control.gain_schedule`) holds the rows' rate there.
 
 ∇Ω = Σ φ'(d) ∇d and ∇²Ω = Σ φ''(d) ∇d ∇dᵀ + φ'(d) ∇²d, with ∇d and ∇²d from the witness points
 and their features (:mod:`nnac.model.distance_derivatives`): exact where the nearest features of
@@ -63,11 +73,15 @@ from nnac.model.distance_kernel import barrier
 from nnac.model.reach import reach
 from nnac.tasks.criteria.arm_criterion import ArmCriterion
 
-#: κ [-]: the barrier's largest curvature is κ / L² [1/m²] (see the module docstring).
+#: κ [-]: the barrier's curvature at d = s/2 is C = κ / L² [1/m²], its largest INNER·C (see the
+#: module docstring).
 STIFFNESS = 50.0
-#: The barrier's ramp a, as a share of s [-]: its curvature rises from 0 at d = s to its largest
-#: at d = s − a, and stays there.
+#: The barrier's ramp a, as a share of s [-]: its curvature rises from 0 at d = s to C at d = s − a.
 RAMP = 0.5
+#: The rise b, as a share of s [-], over which the curvature climbs on from C to C_in (below).
+RISE = 0.2
+#: C_in / C [-]: the barrier's curvature from d = s − a − b on, inside an obstacle too.
+INNER = 6.0
 #: The least ρ the distance Hessian's curvature term divides by, as a share of s [-].
 FLOOR_SHARE = 0.1
 #: The default safety distance s [m], and the largest accepted.
@@ -93,6 +107,21 @@ def check_safety(value, where: str) -> float:
     return float(value)
 
 
+def check_inner(value, where: str) -> float:
+    """C_in / C [-], the barrier's inner curvature over its curvature at s/2: a number ≥ 1 (1 keeps
+    the curvature flat at C from s/2 on, the barrier before its rise).
+
+    Raises:
+        ConfigurationError: naming ``where`` and the value.
+    """
+    number = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(
+        value, bool
+    )
+    if not number or not (np.isfinite(value) and float(value) >= 1.0):
+        raise ConfigurationError(where, f"inner must be a number ≥ 1, got {value!r}")
+    return float(value)
+
+
 def check_hessian(value, where: str) -> str:
     """The Hessian J_h is built from: one of :data:`HESSIANS`.
 
@@ -115,13 +144,14 @@ class DistanceBarrier(ArmCriterion):
         safety: s [m].  stiffness: κ [-], > 0.
         hessian: What J_h is built from: ``"plane"``, the witness-plane Hessian (continuous where
             the nearest features change), or ``"exact"``, ∇²Ω (the module docstring).
+        inner: C_in / C [-], ≥ 1 (:data:`INNER`; :func:`check_inner`).
 
     Attributes:
         notes: One-line remarks for the run's notes (an approximated arm, pairs left out).
     """
 
     def __init__(self, robot, collision: CollisionModel, pairs, safety: float, stiffness: float,
-                 hessian: str = "plane"):  # fmt: skip
+                 hessian: str = "plane", inner: float = INNER):  # fmt: skip
         super().__init__(robot.task_kinematics)
         self.hessian_kind = check_hessian(hessian, type(self).__name__)
         self._plane = self.hessian_kind == "plane"
@@ -131,8 +161,11 @@ class DistanceBarrier(ArmCriterion):
         if not (np.isfinite(stiffness) and stiffness > 0):
             raise ConfigurationError(type(self).__name__, f"stiffness must be > 0, got {stiffness}")
         self.stiffness = float(stiffness)
+        self.inner = check_inner(inner, type(self).__name__)
         self.length = float(reach(robot)[1])
-        self._barrier = (self.safety, RAMP * self.safety, self.stiffness / self.length**2)
+        outer = self.stiffness / self.length**2
+        self._barrier = (self.safety, RAMP * self.safety, outer, RISE * self.safety,
+                         self.inner * outer)  # fmt: skip
         self._floor = FLOOR_SHARE * self.safety  # the least ρ the Hessian divides by
         self._collision_data = collision.data()
         self._contacts = Contacts(len(self.pairs))
@@ -203,8 +236,8 @@ class DistanceBarrier(ArmCriterion):
 
     def barrier_dict(self) -> dict:
         """The barrier's figures for a subclass's :meth:`to_dict`."""
-        return {"safety": self.safety, "stiffness": self.stiffness, "length_m": self.length,
-                "hessian": self.hessian_kind}  # fmt: skip
+        return {"safety": self.safety, "stiffness": self.stiffness, "inner": self.inner,
+                "length_m": self.length, "hessian": self.hessian_kind}  # fmt: skip
 
     @abstractmethod
     def to_dict(self) -> dict:

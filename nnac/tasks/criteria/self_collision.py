@@ -7,10 +7,12 @@ import numpy as np
 from nnac.model.collision import CollisionModel, posture_data
 from nnac.model.collision_geometry import CAPSULE_SHARE
 from nnac.tasks.criteria.distance_barrier import (
+    INNER,
     SAFETY,
     STIFFNESS,
     DistanceBarrier,
     check_hessian,
+    check_inner,
     check_safety,
 )
 
@@ -33,23 +35,26 @@ class SelfCollision(DistanceBarrier):
         stiffness: κ [-] (:data:`~nnac.tasks.criteria.distance_barrier.STIFFNESS`).
         hessian: What J_h is built from, ``"plane"`` or ``"exact"``
             (:class:`~nnac.tasks.criteria.distance_barrier.DistanceBarrier`).
+        inner: C_in / C [-], ≥ 1 (:data:`~nnac.tasks.criteria.distance_barrier.INNER`).
 
     Raises:
-        ConfigurationError: a safety that is not a distance in (0, 1] m, an unknown hessian.
+        ConfigurationError: a safety that is not a distance in (0, 1] m, an unknown hessian,
+            an inner below 1.
         UrdfError: collision geometry that cannot be read.
     """
 
     def __init__(self, robot, safety: float = SAFETY, start=None, stiffness: float = STIFFNESS,
-                 hessian: str = "plane"):  # fmt: skip
+                 hessian: str = "plane", inner: float = INNER):  # fmt: skip
         safety = check_safety(safety, "self_collision")
         hessian = check_hessian(hessian, "self_collision")
+        inner = check_inner(inner, "self_collision")
         collision = CollisionModel(robot)
         start = robot.start_posture if start is None else np.asarray(start, dtype=float)
         data = posture_data(robot, start)
         near = {c.pair for c in collision.contacts(data, collision.data(), collision.self_pairs,
                                                    safety)}  # fmt: skip
         pairs = [p for p in collision.self_pairs.tolist() if p not in near]
-        super().__init__(robot, collision, pairs, safety, stiffness, hessian)
+        super().__init__(robot, collision, pairs, safety, stiffness, hessian, inner)
         self.left_out = tuple(collision.describe_pair(p) for p in sorted(near))
         notes = []
         if near:
