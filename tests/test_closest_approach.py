@@ -116,6 +116,15 @@ def _approach(clearance: float, **changes) -> ClosestApproach:
     return ClosestApproach(**{**figures, **changes})
 
 
+def test_the_lever_lightens_the_rest_posture_from_the_weights_the_run_had(guarded):
+    """The rest posture weighs 1 against a clearance of 1, then 2: the lever is a fifth of that
+    share, 0.2 then 0.1, not a fixed weight the run may already have."""
+    _, _, approach, weight = guarded
+    assert approach.rest == pytest.approx(1.0 / weight)
+    met = replace(approach, clearance=0.01, row=1, pull=approach.push).note()
+    assert f'{{ name = "rest_posture", weight = {0.2 / weight:.3g} }}' in met
+
+
 def test_a_short_approach_says_why_and_names_the_lever():
     assert _approach(0.021).note() is None  # beyond a fifth of the safety distance
     note = _approach(0.019).note()
@@ -142,7 +151,7 @@ def test_the_note_reads_the_figures_before_it_names_a_lever():
     lagging = _approach(0.01, push=0.39, pull=0.1).note()
     assert "pulling back only 0.1" in lagging and "not caught up" in lagging
     assert "weight = 0.2" not in lagging
-    own = _approach(0.01, rest=False).note()
+    own = _approach(0.01, rest=None).note()
     assert '{ name = "clearance", weight = 5 }' in own and "rest_posture" not in own
     failed = _approach(0.01, push=None, pull=None, failure="RuntimeError: boom").note()
     assert "could not be read there: RuntimeError: boom" in failed and "add" not in failed

@@ -38,11 +38,10 @@ NO_LEVERAGE = 1e-3
 #: self-motion still catching up with the path, h not at rest).
 MET_SHARE = 0.5
 #: The levers the note names (a scenario file's ``[strategy]`` line; the command line's ``+``
-#: gives every term weight 1): the rest posture lightened beside the barrier, as measured in
-#: docs/strategies.md, or, without a rest posture, the barrier weighed more.
-LIGHTER_REST = (
-    'in a scenario file, criterion = [{ name = "rest_posture", weight = 0.2 }, "clearance"]'
-)
+#: gives every term weight 1): the rest posture lightened beside the barrier by this factor, its
+#: weight over the barrier's from 1 to 0.2 as measured in docs/strategies.md (from the weights the
+#: run had, :func:`lighter_rest`), or, without a rest posture, the barrier weighed more.
+LIGHTEN = 5.0
 HEAVIER_BARRIER = (
     'in a scenario file, the clearance term\'s weight, { name = "clearance", weight = 5 }'
 )
@@ -66,7 +65,8 @@ class ClosestApproach:
         safety: The barrier's safety distance s [m] (its default where no barrier acts).
         strategy2: Whether the run's task acted on a criterion (strategy 2).
         redundancy: n − m, the self-motion's dimension for the task (0: the arm has none).
-        rest: Whether the criterion has a ``rest_posture`` term (the lever the note names).
+        rest: The criterion's ``rest_posture`` terms' weight over its ``clearance`` terms' [-]
+            (the lever the note names lightens it), None without a ``rest_posture`` term.
         failure: Why the criterion's gradient could not be read there (a user's criterion that
             raised or gave a non-finite value), else None.
     """
@@ -83,7 +83,7 @@ class ClosestApproach:
     safety: float
     strategy2: bool
     redundancy: int
-    rest: bool = True
+    rest: float | None = 1.0
     failure: str | None = None
 
     @property
@@ -116,7 +116,7 @@ class ClosestApproach:
 
     def _balance(self) -> str:
         """The note's reading of the leverage and of the push against the pull, with the lever."""
-        lever = LIGHTER_REST if self.rest else HEAVIER_BARRIER
+        lever = HEAVIER_BARRIER if self.rest is None else lighter_rest(self.rest)
         limits = (f"; held at a limit there: {', '.join(map(repr, self.at_limit))}"
                   if self.at_limit else "")  # fmt: skip
         moves = f"|Nᵀ∇d| = {self.leverage:.3g} m/rad"
@@ -148,6 +148,13 @@ class ClosestApproach:
             "joints_at_limit": list(self.at_limit),
             "note": self.note() if explain else None,
         }  # fmt: skip
+
+
+def lighter_rest(share: float) -> str:
+    """The lever for a rest posture that weighs ``share`` [-] of the criterion's clearance terms:
+    a scenario file's criterion with that share divided by :data:`LIGHTEN`."""
+    return (f'in a scenario file, criterion = [{{ name = "rest_posture", weight = '
+            f'{share / LIGHTEN:.3g} }}, "clearance"]')  # fmt: skip
 
 
 def criterion_terms(criterion) -> list[tuple[float, object]]:
@@ -200,9 +207,17 @@ def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: 
         at_limit=_held(robot, posture),
         safety=min((term.safety for _, term in terms), default=SAFETY),
         strategy2=criterion is not None, redundancy=int(basis.shape[1]),
-        rest=any(isinstance(term, RestPosture) for _, term in criterion_terms(criterion)),
-        failure=failure,
+        rest=_rest_share(criterion, terms), failure=failure,
     )  # fmt: skip
+
+
+def _rest_share(criterion, terms) -> float | None:
+    """The rest posture terms' weight over the clearance terms' (1 without a clearance term),
+    None without a rest posture term."""
+    rest = [w for w, term in criterion_terms(criterion) if isinstance(term, RestPosture)]
+    if not rest:
+        return None
+    return sum(rest) / (sum(w for w, _ in terms) or 1.0)
 
 
 def _push_and_pull(criterion, terms, arm, basis: np.ndarray):
