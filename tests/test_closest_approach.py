@@ -26,7 +26,7 @@ from nnac.sim.closest_approach import (
     closest_approach,
     contact_reason,
 )
-from nnac.tasks.criteria import RestPosture, WeightedSum
+from nnac.tasks.criteria import LimitGuard, RestPosture, WeightedSum
 
 #: examples/obstacle_panda.toml's sphere: 38 mm from 'panda_link3' at the start, inside the
 #: barrier's 0.1 m; the default strategy-2 run goes into it at t ≈ 1.4 s.
@@ -119,10 +119,18 @@ def _approach(clearance: float, **changes) -> ClosestApproach:
 def test_the_lever_lightens_the_rest_posture_from_the_weights_the_run_had(guarded):
     """The rest posture weighs 1 against a clearance of 1, then 2: the lever is a fifth of that
     share, 0.2 then 0.1, not a fixed weight the run may already have."""
-    _, _, approach, weight = guarded
+    prepared, q, approach, weight = guarded
     assert approach.rest == pytest.approx(1.0 / weight)
     met = replace(approach, clearance=0.01, row=1, pull=approach.push).note()
     assert f'{{ name = "rest_posture", weight = {0.2 / weight:.3g} }}' in met
+    # a rest posture of its own weight, inside a guard: the share follows it too
+    robot = prepared.robot
+    barrier = barrier_terms(prepared.task.criterion)[0][1]
+    light = WeightedSum([RestPosture(prepared.q0), barrier], [0.3, weight])
+    guarded_light = LimitGuard(light, robot.lower_limits, robot.upper_limits, prepared.q0, 0.1)
+    lighter = closest_approach(robot, (SPHERE,), q[None], clearances(robot, (SPHERE,), q[None]),
+                               np.ones(1), guarded_light)  # fmt: skip
+    assert lighter.rest == pytest.approx(0.3 / weight)
 
 
 def test_a_short_approach_says_why_and_names_the_lever():

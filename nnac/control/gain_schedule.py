@@ -27,9 +27,9 @@ a run whose h rows stay within L, each alone and together, keeps its K_v bit for
 The rows share one limit too. A barrier's curvature is of rank one, φ''(d) Nᵀ∇d ∇dᵀ: it stiffens
 every h row along the same joint motion, so rows each within L alone damped that motion together
 at up to n − m times L (a scene of random arm 304, :func:`nnac.model.collection.random_arm_urdf`,
-with the barrier at κ = 100, diverged so). So the h rows' K_v, as each row alone allows it, is
-then multiplied by one factor c ∈ [0, 1], the largest that keeps the h rows' block within the
-limit,
+with the barrier at κ = 100 and its curvature flat from s/2 on, ``inner = 1``, diverged so). So
+the h rows' K_v, as each row alone allows it, is then multiplied by one factor c ∈ [0, 1], the
+largest that keeps the h rows' block within the limit,
 
     λ_max(D_c^½ A_hh D_c^½) ≤ max(L, (1 + s) λ₀),   D_c = c K_v,h + r,   A_hh = J_h M₀⁻¹ J_hᵀ,
 

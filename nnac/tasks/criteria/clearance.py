@@ -26,7 +26,8 @@ class Clearance(DistanceBarrier):
     """Ω = Σ φ(d) over every arm–obstacle pair of :class:`~nnac.model.collision.CollisionModel`
     (the base's shapes left out: no joint moves them), φ the barrier of
     :mod:`nnac.tasks.criteria.distance_barrier`: zero while every link is farther than ``safety``
-    from every obstacle, rising as a cubic, with a curvature bounded at contact.
+    from every obstacle, rising as a cubic to half of it and more steeply inside, with a
+    curvature bounded at contact.
 
     The arm's shapes are its URDF's collision geometry (meshes as their convex hulls), or capsules
     along its links where the URDF gives none (:attr:`notes` says so).

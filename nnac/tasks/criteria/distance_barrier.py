@@ -20,7 +20,7 @@ obstacle (a rest posture), the link settles where the barrier's push along the s
 φ'(d) Nᵀ∇d, meets that pull, and where the self-motion moves the link slowly (small Nᵀ∇d) only a
 push that grows fast near the obstacle holds it off. With the curvature flat at C past s/2 (the
 barrier before the rise, κ = 50), |φ'| at 2 cm was C(s − d − a/2) = 0.055 C [1/m] at s = 0.1 m,
-and the UR5 kept none of its thirteen scenes 2 cm clear; raising κ stiffened the barrier through
+and the UR5 kept none of its thirteen scenes 2 cm clear of the criterion's hulls; raising κ stiffened the barrier through
 its whole zone and cost the Panda its tracking and torque while the UR5 still fell short. The
 rise leaves every pair farther than s/2 as it was, so a run whose links stay s/2 clear runs as
 before bit for bit, and makes the push 2.8 times larger at 2 cm (0.155 C) and 3.7 times at
