@@ -130,7 +130,20 @@ def test_the_lever_lightens_the_rest_posture_from_the_weights_the_run_had(guarde
     guarded_light = LimitGuard(light, robot.lower_limits, robot.upper_limits, prepared.q0, 0.1)
     lighter = closest_approach(robot, (SPHERE,), q[None], clearances(robot, (SPHERE,), q[None]),
                                np.ones(1), guarded_light)  # fmt: skip
-    assert lighter.rest == pytest.approx(0.3 / weight)
+    assert lighter.rest == pytest.approx(0.3 / weight) and not lighter.others
+
+
+def test_beside_other_terms_the_lever_names_the_weights_not_a_criterion_that_drops_them():
+    """manipulability carries a rest posture of its own: a criterion line of rest_posture and
+    clearance alone would drop −log w."""
+    prepared = _panda("manipulability+clearance")
+    robot, q0 = prepared.robot, prepared.q0
+    approach = closest_approach(robot, (SPHERE,), q0[None], clearances(robot, (SPHERE,), q0[None]),
+                                np.ones(1), prepared.task.criterion)  # fmt: skip
+    assert approach.others and approach.rest == pytest.approx(1.0)
+    met = replace(approach, clearance=0.01, row=1, pull=approach.push).note()
+    assert "the rest posture's weight at 0.2 of the clearance terms' (it is 1)" in met
+    assert "criterion = [" not in met
 
 
 def test_a_short_approach_says_why_and_names_the_lever():

@@ -67,6 +67,9 @@ class ClosestApproach:
         redundancy: n − m, the self-motion's dimension for the task (0: the arm has none).
         rest: The criterion's ``rest_posture`` terms' weight over its ``clearance`` terms' [-]
             (the lever the note names lightens it), None without a ``rest_posture`` term.
+        others: Whether the criterion has terms besides rest postures and clearances (a
+            manipulability, a user's): the lever then names the weights, not a criterion line
+            that would drop those terms.
         failure: Why the criterion's gradient could not be read there (a user's criterion that
             raised or gave a non-finite value), else None.
     """
@@ -85,6 +88,7 @@ class ClosestApproach:
     redundancy: int
     rest: float | None = 1.0
     failure: str | None = None
+    others: bool = False
 
     @property
     def short(self) -> bool:
@@ -116,7 +120,7 @@ class ClosestApproach:
 
     def _balance(self) -> str:
         """The note's reading of the leverage and of the push against the pull, with the lever."""
-        lever = HEAVIER_BARRIER if self.rest is None else lighter_rest(self.rest)
+        lever = HEAVIER_BARRIER if self.rest is None else lighter_rest(self.rest, self.others)
         limits = (f"; held at a limit there: {', '.join(map(repr, self.at_limit))}"
                   if self.at_limit else "")  # fmt: skip
         moves = f"|Nᵀ∇d| = {self.leverage:.3g} m/rad"
@@ -150,11 +154,18 @@ class ClosestApproach:
         }  # fmt: skip
 
 
-def lighter_rest(share: float) -> str:
+def lighter_rest(share: float, others: bool = False) -> str:
     """The lever for a rest posture that weighs ``share`` [-] of the criterion's clearance terms:
-    a scenario file's criterion with that share divided by :data:`LIGHTEN`."""
-    return (f'in a scenario file, criterion = [{{ name = "rest_posture", weight = '
-            f'{share / LIGHTEN:.3g} }}, "clearance"]')  # fmt: skip
+    that share divided by :data:`LIGHTEN`, as a scenario file's criterion line, or, where the
+    criterion has ``others`` terms the line would drop, as the weights alone."""
+    lighter = f"{share / LIGHTEN:.3g}"
+    if others:
+        return (f"the rest posture's weight at {lighter} of the clearance terms' (it is "
+                f"{share:.3g}), the other terms kept")  # fmt: skip
+    return (
+        f'in a scenario file, criterion = [{{ name = "rest_posture", weight = {lighter} }}, '
+        '"clearance"]'
+    )
 
 
 def criterion_terms(criterion) -> list[tuple[float, object]]:
@@ -208,6 +219,8 @@ def closest_approach(robot, obstacles, q: np.ndarray, clearance: np.ndarray, t: 
         safety=min((term.safety for _, term in terms), default=SAFETY),
         strategy2=criterion is not None, redundancy=int(basis.shape[1]),
         rest=_rest_share(criterion, terms), failure=failure,
+        others=any(not isinstance(term, (RestPosture, Clearance))
+                   for _, term in criterion_terms(criterion)),
     )  # fmt: skip
 
 
