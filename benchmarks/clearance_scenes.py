@@ -94,10 +94,9 @@ def arm_points(robot, qs: np.ndarray) -> dict[str, np.ndarray]:
     return paths
 
 
-def tool_body_clearance(robot, obstacle, qs: np.ndarray) -> float:
-    """The least distance [m] between the last joint's shapes (the tool's body) and ``obstacle``;
-    +inf where the last joint carries no shape."""
-    model = CollisionModel(robot, (obstacle,))
+def tool_body_clearance(robot, obstacle, qs: np.ndarray, model: CollisionModel) -> float:
+    """The least distance [m] between the last joint's shapes (the tool's body) and ``obstacle``
+    (``model`` the collision model of both); +inf where the last joint carries no shape."""
     last = model.model.njoints - 1
     pairs = np.array(
         [p for p in model.obstacle_pairs if model.joints[model.pair_shapes[p][0]] == last],
@@ -109,11 +108,11 @@ def tool_body_clearance(robot, obstacle, qs: np.ndarray) -> float:
     return min(model.nearest(posture_data(robot, q, data), collision, pairs).distance for q in qs)
 
 
-def leverage(robot, obstacle, qs: np.ndarray) -> float:
-    """|Nᵀ∇d| [m/rad] at the default run's closest approach: how fast the self-motion can move the
-    nearest link away from ``obstacle`` (:mod:`nnac.sim.closest_approach`)."""
-    along = clearances(robot, (obstacle,), qs)
-    return closest_approach(robot, (obstacle,), qs, along, np.zeros(len(qs))).leverage
+def leverage(robot, obstacle, qs: np.ndarray, along: np.ndarray, model: CollisionModel) -> float:
+    """|Nᵀ∇d| [m/rad] at the default run's closest approach (``along`` its clearances at ``qs``,
+    ``model`` the collision model of the arm and ``obstacle``): how fast the self-motion can move
+    the nearest link away from ``obstacle`` (:mod:`nnac.sim.closest_approach`)."""
+    return closest_approach(robot, (obstacle,), qs, along, np.zeros(len(qs)), model=model).leverage
 
 
 def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
@@ -133,17 +132,18 @@ def find_scenes(arm: str, robot, qs: np.ndarray, radius: float, count: int):
                     along = clearances(robot, (obstacle,), qs)
                     if along[0] >= START_CLEAR and along.min() <= PASSES:
                         where = f"{'+-'[sign < 0]}{'xyz'[axis]} of {name}"
-                        candidates.append((along.min(), where, obstacle))
+                        candidates.append((along.min(), where, obstacle, along))
     chosen: list[dict] = []
     left_out = {"tool body": 0, "leverage": 0}
-    for depth, where, obstacle in sorted(candidates, key=lambda c: c[0]):
+    for depth, where, obstacle, along in sorted(candidates, key=lambda c: c[0]):
         centre = np.array(obstacle.center)
         if any(np.linalg.norm(centre - np.array(s["obstacle"].center)) < APART for s in chosen):
             continue
-        if tool_body_clearance(robot, obstacle, qs) < TOOL_CLEAR:
+        model = CollisionModel(robot, (obstacle,))  # one for both of the filters below
+        if tool_body_clearance(robot, obstacle, qs, model) < TOOL_CLEAR:
             left_out["tool body"] += 1
             continue
-        lever = leverage(robot, obstacle, qs)
+        lever = leverage(robot, obstacle, qs, along, model)
         if lever < LEVERAGE:
             left_out["leverage"] += 1
             continue
@@ -171,13 +171,14 @@ def random_scenes(arm: str, robot, qs: np.ndarray, count: int, seed: int):
         centre = paths[name][k] + unit / np.linalg.norm(unit) * (radius + rng.uniform(-0.01, 0.02))
         obstacle = Obstacle("sphere", tuple(float(c) for c in np.round(centre, 3)),
                             radius=radius, name="obstacle 1")  # fmt: skip
-        along = clearances(robot, (obstacle,), qs)
+        model = CollisionModel(robot, (obstacle,))
+        along = clearances(robot, (obstacle,), qs, model)
         if along[0] < START_CLEAR or along.min() > PASSES:
             continue
-        if tool_body_clearance(robot, obstacle, qs) < TOOL_CLEAR:
+        if tool_body_clearance(robot, obstacle, qs, model) < TOOL_CLEAR:
             left_out["tool body"] += 1
             continue
-        lever = leverage(robot, obstacle, qs)
+        lever = leverage(robot, obstacle, qs, along, model)
         chosen.append({"arm": arm, "where": f"{name} (‖Nᵀ∇d‖ {lever:.3f} m/rad)",
                        "obstacle": obstacle, "default_min": along.min(), "leverage": lever})  # fmt: skip
         if len(chosen) == count:
