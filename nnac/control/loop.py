@@ -21,6 +21,7 @@ from nnac.control.controllers.base import (
     Adaptive,
     Controller,
     Diagnosed,
+    EffortAware,
     TaskSignals,
     checked_state,
 )
@@ -59,7 +60,9 @@ class ClosedLoop:
             :class:`~nnac.tasks.augmented.AugmentedTask`) and its desired motion.
         controller: Any :class:`~nnac.control.controllers.Controller`.
         period: The control period dt [s].
-        limit_effort: Clip τ to the URDF's effort limits (:attr:`saturated` says when it did).
+        limit_effort: Clip τ to the URDF's effort limits (:attr:`saturated` says when it did),
+            and tell an :class:`~nnac.control.controllers.base.EffortAware` controller them at
+            each reset (None without the clip).
         sample_budget: The most memory a horizon's desired motion may take [bytes]
             (:data:`SAMPLE_BUDGET`).
 
@@ -126,6 +129,9 @@ class ClosedLoop:
         steps = self._horizon_steps(horizon)
         self.task.reset(q0)
         self.controller.reset(self.task, self.period)
+        if isinstance(self.controller, EffortAware):
+            limits = (self._lower, self._upper) if self.limit_effort else (None, None)
+            self.controller.set_effort_limits(*limits)
         # the compiled checks on scratch values: their compiling or loading happens here, not in
         # the first step of a real-time loop
         checked_state(q0.copy(), np.zeros(self.robot.n), self._shape)

@@ -88,6 +88,7 @@ number of ``[[obstacles]]`` (:mod:`nnac.model.obstacles`)::
     input_bias = "auto"        # true: a constant 1 ends each network input (thresholds); auto:
                                # on with auto gains, off with the paper's (its networks have none)
     backend = "compiled"       # or "numpy"
+    h_torque_share = true      # the h rows' τ yields to the tool's at the limits (paper: false)
 
     [[obstacles]]              # one table per obstacle, fixed, world axes [m]; none by default
     shape = "sphere"           # or "box": size = [sx, sy, sz] (full edges); or "capsule": radius,
@@ -151,8 +152,7 @@ class Scenario:
         trajectory: The ``[trajectory]`` table (see the module docstring).
         duration: Simulated time [s].  period: control period [s].
         integrator, substeps: How the plant is integrated (``"auto"``: see the module docstring).
-        joint_stops: The plant holds the joints inside the URDF's position limits (inelastic
-            stops, counted in the log); False lets them pass.
+        joint_stops: Inelastic stops at the URDF's position limits (counted in the log); False: none.
         plant: The engine and the plant's mismatch (:class:`~nnac.sim.plant_options.PlantOptions`).
         max_log_gb: The most memory the run's log may take [GiB]; a longer run is refused.
         payload_kg, payload_time: A point mass [kg] on the tool frame from ``payload_time`` [s]

@@ -39,11 +39,11 @@ SCHEMA: dict[str, dict[str, str]] = {
     "controller": {
         **{f.name: "numbers" if "tuple" in str(f.type) else "number"
            for f in fields(NeuralGains)
-           if f.name not in ("h_kv", "h_lam", "regressor_sign", *SCHEDULE_KEYS)},
+           if f.name not in ("h_kv", "h_lam", "regressor_sign", "h_torque_share", *SCHEDULE_KEYS)},
         **{f.name: "count" if f.type == "int" else "number" for f in fields(NetworkShape)
            if f.name != "input_bias"},
         "input_bias": "bool|auto", "regressor_sign": "text", "gamma": "number", "hidden": "count", "adaptation": "bool",
-        "backend": "text", "gains": "text",
+        "backend": "text", "gains": "text", "h_torque_share": "bool",
     },
 }  # fmt: skip
 _WHAT = {"number": "a number", "count": "a whole number", "numbers": "a number or a list of numbers",

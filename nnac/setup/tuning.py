@@ -315,5 +315,6 @@ def tune(
     if augmented_task is None:
         return tuning
     mobility = np.linalg.inv(robot.mass_matrix(q0))
-    gains = replace(tuning.gains, h_mobility=0.5 * (mobility + mobility.T), h_rate_limit=MARGINAL)
+    gains = replace(tuning.gains, h_mobility=0.5 * (mobility + mobility.T), h_rate_limit=MARGINAL,
+                    h_torque_share=True)  # fmt: skip
     return Tuning(gains, tuning.h_scale, tuning.report)

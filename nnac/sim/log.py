@@ -207,6 +207,9 @@ class SimulationLog:
                 if start
                 else 0.0,
             )
+        share = self.diagnostics.get("h_torque_share")
+        if share is not None:  # the steps whose h rows' torque yielded to the effort limits
+            summary["h_torque_shared_steps"] = int(np.count_nonzero(share < 1.0))
         if self.h is not None:
             h_norm = np.linalg.norm(self.h, axis=1)
             summary.update(

@@ -220,6 +220,17 @@ class JointDamped(Protocol):
 
 
 @runtime_checkable
+class EffortAware(Protocol):
+    """A controller that shapes its torque to the effort limits the loop clips τ to."""
+
+    def set_effort_limits(self, lower: np.ndarray | None, upper: np.ndarray | None) -> None:
+        """The limits τ is clipped to [N·m], (n,) each, or None where the loop does not clip.
+
+        The loop calls it after :meth:`Controller.reset`.
+        """
+
+
+@runtime_checkable
 class Adaptive(Protocol):
     """A controller that learns: its state can be read, restored, and frozen.
 

@@ -108,6 +108,10 @@ class NeuralGains:
             (:mod:`nnac.control.gain_schedule`).
         h_rate_limit: The largest λ·dt the h rows may have, alone and together, under that schedule
             [-], in (0, 2).
+        h_torque_share: Where τ would pass the effort limits the loop clips it to, send the tool
+            rows' torque and only the share α ∈ [0, 1] of the h rows' that fits
+            (:mod:`nnac.control.torque_share`). Paper: False (no limits; τ is clipped joint by
+            joint). Derived gains turn it on.
 
     A per-row ``kv`` or ``lam`` lists the tool rows only; the h rows take ``h_kv`` and ``h_lam``.
 
@@ -132,6 +136,7 @@ class NeuralGains:
     h_lam: float | tuple[float, ...] = 5.0
     h_mobility: tuple[tuple[float, ...], ...] | None = None
     h_rate_limit: float = _DEFAULT_RATE_LIMIT
+    h_torque_share: bool = False
 
     def __post_init__(self):
         for name, unit in (("kv", "N·s/m"), ("lam", "1/s"), ("h_kv", "N·s/m"), ("h_lam", "1/s")):
@@ -151,6 +156,11 @@ class NeuralGains:
         object.__setattr__(self, "h_rate_limit", limit)
         if self.h_mobility is not None:
             object.__setattr__(self, "h_mobility", _inverse_inertia(self.h_mobility))
+        if not isinstance(self.h_torque_share, (bool, np.bool_)):
+            raise ConfigurationError(
+                "h_torque_share", f"must be true or false, got {shown(self.h_torque_share)}"
+            )
+        object.__setattr__(self, "h_torque_share", bool(self.h_torque_share))
 
     @property
     def regressor_sign_value(self) -> float:
@@ -219,11 +229,14 @@ class NeuralGains:
 
     def to_dict(self) -> dict:
         """The gains as a JSON-serialisable dict; without the h rows' schedule where there is none,
-        as logs and weights files written before it existed describe the paper's gains."""
+        nor their torque share where it is off, as logs and weights files written before they
+        existed describe the paper's gains."""
         gains = asdict(self)
         if self.h_mobility is None and self.h_rate_limit == _DEFAULT_RATE_LIMIT:
             for key in SCHEDULE_KEYS:
                 del gains[key]
+        if not self.h_torque_share:
+            del gains["h_torque_share"]
         return gains
 
 

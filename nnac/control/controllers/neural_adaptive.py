@@ -17,6 +17,7 @@ from nnac.control.controllers.base import (
 )
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.gain_schedule import scheduled_kv, scheduled_kv_into
+from nnac.control.torque_share import share_h_torque
 from nnac.exceptions import (
     ConfigurationError,
     NotResetError,
@@ -38,8 +39,11 @@ class NeuralAdaptiveController(Controller):
     Nothing is inverted and no dynamic model is used: the controller sees only q, q̇, x, J and the
     desired trajectory (derived gains schedule the h rows' K_v with a constant M(q₀)⁻¹ fixed offline
     with them, :mod:`nnac.control.gain_schedule`). It is :class:`~nnac.control.controllers.base.Diagnosed`,
-    :class:`~nnac.control.controllers.base.TaskDamped` and :class:`~nnac.control.controllers.base.Adaptive`
-    (``adapting = False`` freezes the weights).
+    :class:`~nnac.control.controllers.base.TaskDamped`, :class:`~nnac.control.controllers.base.Adaptive`
+    (``adapting = False`` freezes the weights) and
+    :class:`~nnac.control.controllers.base.EffortAware`: with the gains' ``h_torque_share`` the h
+    rows' torque yields to the tool's where τ would pass the loop's effort limits
+    (:mod:`nnac.control.torque_share`).
 
     Args:
         gains: All gains; the paper's by default.
@@ -64,6 +68,8 @@ class NeuralAdaptiveController(Controller):
         self.backend = backend
         self.weights: networks.NetworkWeights | None = None
         self._schedule = None
+        self._effort: tuple[np.ndarray, np.ndarray] | None = None
+        self._share_at: int | None = None  # where α sits in the diagnostics, or None: no share
         self.adapting = True
 
     def reset(self, task: Task, period: float) -> None:
@@ -93,13 +99,23 @@ class NeuralAdaptiveController(Controller):
         self._sign = self.gains.regressor_sign_value
         self._shapes = signal_shapes(n, m)
         self._tau = np.zeros(n)
-        self._diag = np.zeros(3 * m + 1 + (m - task.tool_dimension if self._schedule else 0))
+        h_rows = m - task.tool_dimension
+        scheduled = h_rows if self._schedule else 0
+        shared = bool(h_rows and self.gains.h_torque_share)
+        self._tool_rows = task.tool_dimension
+        self._diag = np.zeros(3 * m + 1 + scheduled + shared)
         self._kernel_diag = self._diag[: 3 * m + 1]  # the kernel's part; the h rows' shares follow
+        self._u = self._diag[2 * m : 3 * m]
+        self._kv_shares = self._diag[3 * m + 1 : 3 * m + 1 + scheduled]
+        self._share_at = 3 * m + 1 + scheduled if shared else None
         if self.backend == "compiled":
             from nnac.control.neural_kernel import neural_step
 
             self._kernel = neural_step
             self._warm_up()
+        if self._share_at is not None:  # loaded here, not in a real-time loop's first step
+            share_h_torque(np.zeros(n), np.zeros((m, n)), np.zeros(m), self._tool_rows,
+                           -np.ones(n), np.ones(n))  # fmt: skip
 
     def _h_schedule(self, kv: np.ndarray, tool_rows: int, n: int, m: int, period: float):
         """What :mod:`nnac.control.gain_schedule` needs, or None without ``h_mobility`` or h rows:
@@ -159,7 +175,43 @@ class NeuralAdaptiveController(Controller):
             raise SignalError(
                 name, f"has a non-finite entry: {np.round(signals[bad - 1], 6).tolist()}"
             )
+        self._share_torque(signals.jacobian)
         return self._tau.copy()
+
+    def set_effort_limits(self, lower, upper) -> None:
+        """The effort limits the loop clips τ to [N·m], (n,) each, or None where it does not clip:
+        with the gains' ``h_torque_share`` the h rows' torque is fitted inside them
+        (:mod:`nnac.control.torque_share`). The loop calls it after :meth:`reset`.
+
+        Raises:
+            ConfigurationError: limits that are not two (n,) arrays of numbers (±inf allowed)
+                with lower ≤ upper, or only one of them None.
+        """
+        if lower is None and upper is None:
+            self._effort = None
+            return
+        try:
+            limits = np.array([lower, upper], dtype=np.float64)
+        except (TypeError, ValueError):
+            limits = None
+        n = self.n if self.weights is not None else None
+        if (limits is None or limits.ndim != 2 or (n is not None and limits.shape[1] != n)
+                or np.isnan(limits).any() or not np.all(limits[0] <= limits[1])):  # fmt: skip
+            raise ConfigurationError(
+                "effort limits", f"must be two arrays of {n or 'n'} numbers with lower ≤ upper "
+                                 f"[N·m], got {shown(lower)} and {shown(upper)}",
+            )  # fmt: skip
+        self._effort = (limits[0].copy(), limits[1].copy())
+
+    def _share_torque(self, jacobian: np.ndarray) -> None:
+        """Fit the h rows' torque inside the effort limits (:mod:`nnac.control.torque_share`), α
+        into the diagnostics; nothing without the share, the limits or h rows."""
+        if self._share_at is None:
+            return
+        alpha = 1.0
+        if self._effort is not None and self._effort[0].shape == self._tau.shape:
+            alpha = share_h_torque(self._tau, jacobian, self._u, self._tool_rows, *self._effort)
+        self._diag[self._share_at] = alpha
 
     def _step(self, signals: TaskSignals) -> int:
         """The kernel on ``signals``: its return code (0, −1 for a shape, 1 + a non-finite one)."""
@@ -178,7 +230,7 @@ class NeuralAdaptiveController(Controller):
         )  # fmt: skip
         if code == 0 and self._schedule:  # a refused step leaves K_v and its shares as they were
             self.kv[:] = kv
-            self._diag[3 * self.m + 1 :] = self._schedule[4]
+            self._kv_shares[:] = self._schedule[4]
         return code
 
     def _scheduled_step_kv(self, signals) -> np.ndarray | None:
@@ -202,7 +254,7 @@ class NeuralAdaptiveController(Controller):
             kv, tool_rows, mobility, limit, _ = self._schedule
             robust = self._robust_damping()
             self.kv, shares = scheduled_kv(kv, signals.jacobian, tool_rows, mobility, limit, robust)
-            self._diag[3 * self.m + 1 :] = shares
+            self._kv_shares[:] = shares
         x_dot = signals.jacobian @ signals.qd
         tracking = networks.tracking_signals(
             signals.x, x_dot, signals.xd, signals.xd_dot, signals.xd_ddot, self.lam
@@ -218,7 +270,9 @@ class NeuralAdaptiveController(Controller):
         m = self.m
         self._diag[:m], self._diag[m : 2 * m], self._diag[2 * m : 3 * m] = tracking.e, tracking.s, u
         self._diag[3 * m] = theta_norm
-        return signals.jacobian.T @ u
+        self._tau[:] = signals.jacobian.T @ u
+        self._share_torque(np.ascontiguousarray(signals.jacobian, dtype=np.float64))
+        return self._tau.copy()
 
     def state(self) -> np.ndarray:
         """A copy of θ̂, the flat weight vector, shape (N,)."""
@@ -260,10 +314,14 @@ class NeuralAdaptiveController(Controller):
 
     def diagnostic_fields(self) -> dict[str, int | None]:
         """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar); under the
-        h rows' schedule also ``h_kv_share``, each h row's K_v(t)/K_v [-] (m − tool rows)."""
+        h rows' schedule also ``h_kv_share``, each h row's K_v(t)/K_v [-] (m − tool rows); with the
+        h rows' torque share ``h_torque_share``, α [-] (a scalar, 1 where τ was within the limits;
+        :mod:`nnac.control.torque_share`)."""
         fields = {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
         if self._schedule:
             fields["h_kv_share"] = self.m - self._schedule[1]
+        if self._share_at is not None:
+            fields["h_torque_share"] = None
         return fields
 
     @property

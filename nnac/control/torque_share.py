@@ -1,0 +1,78 @@
+"""Strategy 2's redundancy yields its torque where the drives would clip: the h rows' share α.
+
+Under strategy 2 the controller's torque is τ = J_xᵀu_x + J_hᵀu_h = τ_x + τ_h, the tool rows' part
+and the h rows' part. The paper has no effort limits. A drive clips each joint on its own, and a
+clipped τ is neither τ_x nor τ_x plus a part of τ_h: it bends the tool's torque as much as the
+redundancy's. Near an obstacle the barrier's h rows ask for torques the wrist cannot give, and with
+τ clipped joint by joint on every step the tool lost its path (a Panda run 290 mm off it) while
+the networks, adapting on that error, grew their weights thirtyfold in half a second.
+
+So the tool comes first: where τ is past a limit the controller sends
+
+    τ = τ_x + α τ_h,   α the largest in [0, 1] with τ_lo ≤ τ_x + α τ_h ≤ τ_hi on every joint,
+
+and α = 0 where no α keeps every joint within its limits (τ_x alone past one: the drives then
+clip τ_x). Where τ is within the limits α = 1 and τ is the paper's τ = J_aᵀu, bit for bit. The
+h rows' u is scaled by the same α, so that the logged u still gives τ = J_aᵀu. The adaptation
+law reads s, not u, and is unchanged. This is the priority of "saturation in the null space"
+(Flacco, De Luca and Khatib) in its simplest form, one factor on the secondary task's torque.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def share_h_torque(
+    tau: np.ndarray,
+    jacobian: np.ndarray,
+    u: np.ndarray,
+    tool_rows: int,
+    lower: np.ndarray,
+    upper: np.ndarray,
+) -> float:
+    """Fit the h rows' torque inside the effort limits, in place (the module docstring).
+
+    Args:
+        tau: τ = J_aᵀu [N·m], (n,): replaced by τ_x + α τ_h.
+        jacobian: J_a, the tool rows then the h rows, (m, n).
+        u: The controller's u [N], (m,): its h rows scaled by α.
+        tool_rows: The tool rows' count t (the first t rows of J_a and u).
+        lower, upper: The effort limits [N·m], (n,) each, lower ≤ upper.
+
+    Returns:
+        α [-] in [0, 1]: 1 where τ was within the limits (τ and u untouched).
+    """
+    n, m = tau.size, u.size
+    within = True
+    for i in range(n):
+        if tau[i] > upper[i] or tau[i] < lower[i]:
+            within = False
+            break
+    if within:
+        return 1.0
+    low, high = 0.0, 1.0  # the α that keep every joint within its limits: an interval
+    tool = np.zeros(n)
+    for i in range(n):
+        for r in range(tool_rows):
+            tool[i] += jacobian[r, i] * u[r]
+        rest = tau[i] - tool[i]  # τ_h on joint i
+        if rest > 0.0:
+            high = min(high, (upper[i] - tool[i]) / rest)
+            low = max(low, (lower[i] - tool[i]) / rest)
+        elif rest < 0.0:
+            high = min(high, (lower[i] - tool[i]) / rest)
+            low = max(low, (upper[i] - tool[i]) / rest)
+        elif tool[i] > upper[i] or tool[i] < lower[i]:
+            high = -1.0  # no α brings this joint back: τ_h does not act on it
+    fits = high >= low
+    alpha = high if fits else 0.0
+    for i in range(n):
+        tau[i] = tool[i] + alpha * (tau[i] - tool[i])
+        if fits:  # within the limits but for rounding, which the drive would count as a clip
+            tau[i] = min(max(tau[i], lower[i]), upper[i])
+    for r in range(tool_rows, m):
+        u[r] *= alpha
+    return alpha

@@ -1,0 +1,210 @@
+"""The h rows' torque share (nnac.control.torque_share): where τ would pass the effort limits, the tool
+rows' torque is sent and only the share α of the h rows' that fits; the controller, the loop, the
+gains and a run that clipped without it."""
+
+from __future__ import annotations
+
+import re
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from conftest import controller_task
+
+import nnac
+from nnac.app.run_summary import summary_table
+from nnac.control.controllers import (
+    EffortAware,
+    NeuralAdaptiveController,
+    NeuralGains,
+    TaskSignals,
+)
+from nnac.control.loop import ClosedLoop
+from nnac.control.torque_share import share_h_torque
+from nnac.exceptions import ConfigurationError
+from nnac.model.obstacles import Obstacle
+from nnac.setup.overrides import apply_overrides
+
+GRID = np.linspace(0.0, 1.0, 20001)
+
+
+def _fits(tool, rest, alpha, lower, upper, slack=1e-12):
+    torque = tool + alpha * rest
+    return bool(np.all(torque <= upper + slack) and np.all(torque >= lower - slack))
+
+
+def _case(seed: int):
+    rng = np.random.default_rng(seed)
+    n, m, tool_rows = rng.integers(3, 8), None, rng.integers(1, 4)
+    m = tool_rows + rng.integers(1, 4)
+    jacobian = rng.normal(size=(m, n))
+    u = rng.normal(scale=rng.choice([0.5, 3.0, 20.0]), size=m)
+    upper = rng.uniform(1.0, 10.0, size=n)
+    lower = -upper * rng.uniform(0.5, 1.0, size=n)
+    return jacobian, u, tool_rows, lower, upper
+
+
+@pytest.mark.parametrize("seed", range(300))
+def test_alpha_is_the_largest_share_within_the_limits_and_the_tool_torque_is_kept(seed):
+    jacobian, u, tool_rows, lower, upper = _case(seed)
+    tool = jacobian[:tool_rows].T @ u[:tool_rows]
+    rest = jacobian[tool_rows:].T @ u[tool_rows:]
+    tau, shared_u = tool + rest, u.copy()
+    alpha = share_h_torque(tau, jacobian, shared_u, tool_rows, lower, upper)
+    feasible = [a for a in GRID if _fits(tool, rest, a, lower, upper)]
+    if _fits(tool, rest, 1.0, lower, upper, slack=0.0):
+        assert alpha == 1.0 and np.array_equal(shared_u, u)
+        np.testing.assert_array_equal(tau, tool + rest)
+        return
+    if feasible:  # the largest α on a fine grid that fits, and nothing fits just above α
+        assert max(feasible) <= alpha + 1e-12 <= max(feasible) + GRID[1] + 1e-12
+        assert alpha == 1.0 or not _fits(tool, rest, alpha + 1e-6, lower, upper, slack=0.0)
+        assert np.all(tau <= upper) and np.all(tau >= lower)  # exactly: no clip for the drive
+    else:
+        assert alpha == 0.0
+    np.testing.assert_allclose(tau, tool + alpha * rest, atol=1e-9)
+    np.testing.assert_array_equal(shared_u[:tool_rows], u[:tool_rows])
+    np.testing.assert_allclose(shared_u[tool_rows:], alpha * u[tool_rows:], rtol=1e-15)
+    np.testing.assert_allclose(jacobian.T @ shared_u, tau, atol=1e-9)  # the logged u gives τ
+
+
+def test_a_tool_torque_past_a_limit_that_the_h_rows_bring_back_takes_the_share_that_does():
+    # Joint 0: τ_x = 5 past the limit 4, τ_h = −2 on it: α ≥ 0.5 fits it; joint 1: τ_x = 0,
+    # τ_h = 6 against a limit of 4.5: α ≤ 0.75. α = 0.75, not 0 (which would leave joint 0 past).
+    jacobian = np.array([[5.0, 0.0], [-2.0, 6.0]])
+    u = np.array([1.0, 1.0])
+    tau = jacobian.T @ u
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]))
+    assert alpha == pytest.approx(0.75)
+    np.testing.assert_allclose(tau, [3.5, 4.5])
+
+
+def _controller(share: bool, backend: str) -> NeuralAdaptiveController:
+    gains = NeuralGains(h_torque_share=share).with_gamma(0.0)
+    controller = NeuralAdaptiveController(gains, backend=backend)
+    controller.reset(controller_task(3, 4, 2), 1e-3)
+    return controller
+
+
+def _signals() -> TaskSignals:
+    jacobian = np.array([[0.5, 0.2, 0.0], [0.0, 0.4, 0.3], [2.0, -1.0, 0.5], [0.3, 1.5, -2.0]])
+    return TaskSignals(
+        np.zeros(3), np.array([0.1, -0.2, 0.3]), np.array([0.3, -0.2, 0.8, -0.6]), jacobian,
+        np.zeros(4), np.zeros(4), np.zeros(4),
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_the_controller_sends_the_tool_torque_and_the_h_share_that_fits(backend):
+    plain = _controller(False, backend)
+    full = plain.compute(_signals())
+    u = plain.diagnostic_vector[8:12]
+    tool = _signals().jacobian[:2].T @ u[:2]
+    upper = np.abs(full).max() * np.array([0.5, 0.6, 0.7]) + np.abs(tool)
+    shared = _controller(True, backend)
+    shared.set_effort_limits(-upper, upper)
+    tau = shared.compute(_signals())
+    alpha = shared.diagnostic_vector[-1]
+    assert "h_torque_share" in shared.diagnostic_fields() and 0.0 < alpha < 1.0
+    np.testing.assert_allclose(tau, tool + alpha * (full - tool), atol=1e-12)
+    assert np.all(np.abs(tau) <= upper)
+    np.testing.assert_allclose(shared.diagnostic_vector[8:12], [*u[:2], *(alpha * u[2:])])
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_without_limits_or_h_rows_the_torque_is_the_papers(backend):
+    plain = _controller(False, backend).compute(_signals())
+    unlimited = _controller(True, backend)
+    np.testing.assert_array_equal(unlimited.compute(_signals()), plain)  # no limits set
+    assert unlimited.diagnostic_vector[-1] == 1.0
+    unlimited.set_effort_limits(None, None)
+    np.testing.assert_array_equal(unlimited.compute(_signals()), plain)
+    tool_only = NeuralAdaptiveController(NeuralGains(h_torque_share=True).with_gamma(0.0))
+    tool_only.reset(controller_task(3, 2, 2), 1e-3)
+    assert "h_torque_share" not in tool_only.diagnostic_fields()
+    tool_only.set_effort_limits(-np.full(3, 1e-3), np.full(3, 1e-3))
+    signals = _signals()
+    tool_signals = signals._replace(x=signals.x[:2], jacobian=signals.jacobian[:2],
+                                    xd=np.zeros(2), xd_dot=np.zeros(2), xd_ddot=np.zeros(2))  # fmt: skip
+    reference = NeuralAdaptiveController(NeuralGains().with_gamma(0.0))
+    reference.reset(controller_task(3, 2, 2), 1e-3)
+    np.testing.assert_array_equal(tool_only.compute(tool_signals), reference.compute(tool_signals))
+
+
+class _Recorder(NeuralAdaptiveController):
+    def set_effort_limits(self, lower, upper):
+        self.limits = (lower, upper)
+        super().set_effort_limits(lower, upper)
+
+
+@pytest.mark.parametrize("limit_effort", [True, False])
+def test_the_loop_gives_the_controller_the_limits_it_clips_to_and_none_where_it_does_not(
+    limit_effort,
+):
+    prepared = nnac.scenario_for("planar3r").prepare()
+    controller = _Recorder(prepared.controller.gains, prepared.controller.shape)
+    assert isinstance(controller, EffortAware)
+    loop = ClosedLoop(
+        prepared.task, controller, prepared.scenario.period, limit_effort=limit_effort
+    )
+    loop.reset(prepared.q0)
+    lower, upper = controller.limits
+    if limit_effort:
+        np.testing.assert_array_equal(upper, prepared.robot.effort_limits)
+        np.testing.assert_array_equal(lower, -prepared.robot.effort_limits)
+    else:
+        assert lower is None and upper is None
+
+
+def test_the_share_is_a_bool_kept_out_of_the_papers_gains_dict():
+    assert "h_torque_share" not in NeuralGains().to_dict()
+    assert NeuralGains(h_torque_share=True).to_dict()["h_torque_share"] is True
+    with pytest.raises(ConfigurationError, match="h_torque_share: must be true or false"):
+        NeuralGains(h_torque_share="yes")
+
+
+def test_derived_strategy_2_gains_share_the_h_torque_and_a_scenario_can_turn_it_off():
+    panda = nnac.scenario_for("panda")
+    assert panda.prepare().controller.gains.h_torque_share
+    cartesian = replace(panda, strategy={"kind": "cartesian"})
+    assert not cartesian.prepare().controller.gains.h_torque_share
+    off = apply_overrides(panda, {"controller": {"h_torque_share": False}})
+    assert not off.prepare().controller.gains.h_torque_share
+
+
+def test_a_panda_run_that_clipped_its_way_off_the_path_holds_it_and_the_sphere():
+    # Near the top of the Panda's circle the wrist passes 36 mm from an 8 cm sphere: the barrier's
+    # h rows ask for more torque than the wrist joints have. Clipped joint by joint, a fifth of the
+    # steps clip and the tool ends degraded; with the share it completes, 2 cm clear.
+    base = nnac.scenario_for("panda")
+    scenario = replace(
+        base,
+        obstacles=(Obstacle("sphere", (0.089, 0.02, 0.893), radius=0.08, name="ball"),),
+        strategy={**base.strategy, "criterion": "rest_posture+clearance"},
+    )
+    log = scenario.run()
+    assert log.status == "complete" and log.rms_error(5.0) < 5e-3
+    assert log.clearance.min() > 0.02
+    share = log.diagnostics["h_torque_share"]
+    assert share.min() < 0.5  # it was the share that held it
+    yielded = int(np.count_nonzero(share < 1.0))
+    assert log.summary()["h_torque_shared_steps"] == yielded > 0
+    assert re.search(rf"h torque yielded +{yielded} of {log.t.size - 1} steps", summary_table(log))
+    clipped = apply_overrides(scenario, {"controller": {"h_torque_share": False}}).run()
+    assert clipped.saturated.mean() > 0.05 and clipped.status != "complete"
+
+
+@pytest.mark.parametrize(
+    "lower, upper",
+    [
+        (np.full(3, -1.0), None),
+        (np.full(2, -1.0), np.full(2, 1.0)),
+        (np.full(3, 1.0), np.full(3, -1.0)),
+        (np.full(3, np.nan), np.full(3, 1.0)),
+        ("low", "high"),
+    ],
+)
+def test_bad_effort_limits_are_refused_in_one_line(lower, upper):
+    controller = _controller(True, "compiled")
+    with pytest.raises(ConfigurationError, match="effort limits: must be two arrays of 3 numbers"):
+        controller.set_effort_limits(lower, upper)
