@@ -60,12 +60,28 @@ def test_alpha_is_the_largest_share_within_the_limits_and_the_tool_torque_is_kep
         assert max(feasible) <= alpha + 1e-12 <= max(feasible) + GRID[1] + 1e-12
         assert alpha == 1.0 or not _fits(tool, rest, alpha + 1e-6, lower, upper, slack=0.0)
         assert np.all(tau <= upper) and np.all(tau >= lower)  # exactly: no clip for the drive
-    else:
-        assert alpha == 0.0
+    else:  # the largest α that keeps within the limits the joints whose tool torque is
+        inside = (tool >= lower) & (tool <= upper)
+        room = [
+            a for a in GRID if _fits(tool[inside], rest[inside], a, lower[inside], upper[inside])
+        ]
+        assert max(room) <= alpha + 1e-12 <= max(room) + GRID[1] + 1e-12
     np.testing.assert_allclose(tau, tool + alpha * rest, atol=1e-9)
     np.testing.assert_array_equal(shared_u[:tool_rows], u[:tool_rows])
     np.testing.assert_allclose(shared_u[tool_rows:], alpha * u[tool_rows:], rtol=1e-15)
     np.testing.assert_allclose(jacobian.T @ shared_u, tau, atol=1e-9)  # the logged u gives τ
+
+
+def test_where_no_share_fits_the_joints_with_room_bound_it_not_the_one_past_its_limit():
+    # Joint 0: τ_x = 5 past the limit 4 and τ_h = 2 pushing it further: no α brings it back, and
+    # the drive clips it whatever α is. Joint 1: τ_x = 0, τ_h = 6 against 4.5: α = 0.75, not 0
+    # (which would cut the h rows' torque on every joint for the one it cannot help).
+    jacobian = np.array([[5.0, 0.0], [2.0, 6.0]])
+    u = np.array([1.0, 1.0])
+    tau = jacobian.T @ u
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]))
+    assert alpha == pytest.approx(0.75)
+    np.testing.assert_allclose(tau, [6.5, 4.5])
 
 
 def test_a_tool_torque_past_a_limit_that_the_h_rows_bring_back_takes_the_share_that_does():
@@ -173,13 +189,13 @@ def test_derived_strategy_2_gains_share_the_h_torque_and_a_scenario_can_turn_it_
 
 
 def test_a_panda_run_that_clipped_its_way_off_the_path_holds_it_and_the_sphere():
-    # Near the top of the Panda's circle the wrist passes 36 mm from an 8 cm sphere: the barrier's
-    # h rows ask for more torque than the wrist joints have. Clipped joint by joint, a fifth of the
-    # steps clip and the tool ends degraded; with the share it completes, 2 cm clear.
+    # Near the top of the Panda's circle the wrist passes 36 mm from a 3 cm sphere at the start:
+    # the barrier's h rows ask for more torque than the wrist joints have. Clipped joint by joint,
+    # 6 % of the steps clip and the run ends degraded; with the share it completes, 2 cm clear.
     base = nnac.scenario_for("panda")
     scenario = replace(
         base,
-        obstacles=(Obstacle("sphere", (0.089, 0.02, 0.893), radius=0.08, name="ball"),),
+        obstacles=(Obstacle("sphere", (0.110, 0.012, 0.821), radius=0.03, name="ball"),),
         strategy={**base.strategy, "criterion": "rest_posture+clearance"},
     )
     log = scenario.run()

@@ -11,10 +11,13 @@ So the tool comes first: where τ is past a limit the controller sends
 
     τ = τ_x + α τ_h,   α the largest in [0, 1] with τ_lo ≤ τ_x + α τ_h ≤ τ_hi on every joint,
 
-and α = 0 where no α keeps every joint within its limits (τ_x alone past one: the drives then
-clip τ_x). Where τ is within the limits α = 1 and τ is the paper's τ = J_aᵀu, bit for bit. The
-h rows' u is scaled by the same α, so that the logged u still gives τ = J_aᵀu. The adaptation
-law reads s, not u, and is unchanged. This is the priority of "saturation in the null space"
+and where no α keeps every joint within its limits (τ_x alone is past one, and τ_h cannot bring it
+back) α is the largest that keeps within them the joints whose τ_x is: the drives clip the others
+as they would have, and the h rows keep acting wherever there is room. (α = 0 there instead cut
+the h rows' torque, a joint-limit guard's too, in one step wherever the tool's torque reached a
+limit, and sent a random arm's joint into its stop.) Where τ is within the limits α = 1 and τ is
+the paper's τ = J_aᵀu, bit for bit. The h rows' u is scaled by the same α, so that the logged u
+still gives τ = J_aᵀu. The adaptation law reads s, not u, and is unchanged. This is the priority of "saturation in the null space"
 (Flacco, De Luca and Khatib) in its simplest form, one factor on the secondary task's torque.
 """
 
@@ -54,21 +57,26 @@ def share_h_torque(
     if within:
         return 1.0
     low, high = 0.0, 1.0  # the α that keep every joint within its limits: an interval
+    headroom = 1.0  # the largest α that keeps within them the joints whose τ_x is
     tool = np.zeros(n)
     for i in range(n):
         for r in range(tool_rows):
             tool[i] += jacobian[r, i] * u[r]
         rest = tau[i] - tool[i]  # τ_h on joint i
+        inside = lower[i] <= tool[i] <= upper[i]
         if rest > 0.0:
-            high = min(high, (upper[i] - tool[i]) / rest)
-            low = max(low, (lower[i] - tool[i]) / rest)
+            top, bottom = (upper[i] - tool[i]) / rest, (lower[i] - tool[i]) / rest
         elif rest < 0.0:
-            high = min(high, (lower[i] - tool[i]) / rest)
-            low = max(low, (upper[i] - tool[i]) / rest)
-        elif tool[i] > upper[i] or tool[i] < lower[i]:
-            high = -1.0  # no α brings this joint back: τ_h does not act on it
+            top, bottom = (lower[i] - tool[i]) / rest, (upper[i] - tool[i]) / rest
+        elif inside:
+            continue  # τ_h does not act on this joint, which is within its limits
+        else:
+            top, bottom = -1.0, 1.0  # no α brings this joint back
+        high, low = min(high, top), max(low, bottom)
+        if inside:
+            headroom = min(headroom, top)
     fits = high >= low
-    alpha = high if fits else 0.0
+    alpha = high if fits else headroom
     for i in range(n):
         tau[i] = tool[i] + alpha * (tau[i] - tool[i])
         if fits:  # within the limits but for rounding, which the drive would count as a clip
