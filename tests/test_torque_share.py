@@ -147,6 +147,54 @@ def test_without_limits_or_h_rows_the_torque_is_the_papers(backend):
     np.testing.assert_array_equal(tool_only.compute(tool_signals), reference.compute(tool_signals))
 
 
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_limits_that_are_not_reached_leave_the_torque_and_u_bit_for_bit(backend):
+    plain = _controller(False, backend)
+    full = plain.compute(_signals())
+    shared = _controller(True, backend)
+    shared.set_effort_limits(-np.abs(full) - 1e-9, np.abs(full) + 1e-9)
+    np.testing.assert_array_equal(shared.compute(_signals()), full)
+    np.testing.assert_array_equal(shared.diagnostic_vector[:-1], plain.diagnostic_vector)
+    assert shared.diagnostic_vector[-1] == 1.0
+
+
+def test_both_backends_share_the_same_torque_under_the_kv_schedule():
+    # Derived strategy-2 gains carry both the h rows' K_v schedule and the share; α < 1 here.
+    gains = NeuralGains(
+        h_torque_share=True, h_mobility=np.diag([2.0, 1.5, 4.0]), h_rate_limit=0.02
+    ).with_gamma(0.0)
+    unlimited = NeuralAdaptiveController(gains)
+    unlimited.reset(controller_task(3, 4, 2), 1e-3)
+    full = unlimited.compute(_signals())
+    tool = _signals().jacobian[:2].T @ unlimited.diagnostic_vector[8:10]
+    limit = np.full(3, 1.05 * np.abs(tool).max())  # the tool's torque fits, all of τ does not
+    assert np.abs(full).max() > limit[0]
+    taus, diagnostics = [], []
+    for backend in ("compiled", "numpy"):
+        controller = NeuralAdaptiveController(gains, backend=backend)
+        controller.reset(controller_task(3, 4, 2), 1e-3)
+        controller.set_effort_limits(-limit, limit)
+        taus.append(controller.compute(_signals()))
+        diagnostics.append(controller.diagnostic_vector.copy())
+    assert set(controller.diagnostic_fields()) >= {"h_kv_share", "h_torque_share"}
+    assert 0.0 <= diagnostics[0][-1] < 1.0
+    np.testing.assert_allclose(taus[0], taus[1], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(diagnostics[0], diagnostics[1], rtol=0, atol=1e-12)
+
+
+def test_a_reset_forgets_the_limits_until_the_loop_sets_them_again():
+    plain = _controller(False, "compiled")
+    full = plain.compute(_signals())
+    tool = _signals().jacobian[:2].T @ plain.diagnostic_vector[8:10]
+    limit = np.full(3, 1.05 * np.abs(tool).max())  # the tool's torque fits, all of τ does not
+    controller = _controller(True, "compiled")
+    controller.set_effort_limits(-limit, limit)
+    assert not np.array_equal(controller.compute(_signals()), full)  # the limits act
+    controller.reset(controller_task(3, 4, 2), 1e-3)
+    np.testing.assert_array_equal(controller.compute(_signals()), full)
+    assert controller.diagnostic_vector[-1] == 1.0
+
+
 class _Recorder(NeuralAdaptiveController):
     def set_effort_limits(self, lower, upper):
         self.limits = (lower, upper)
@@ -189,8 +237,8 @@ def test_derived_strategy_2_gains_share_the_h_torque_and_a_scenario_can_turn_it_
 
 
 def test_a_panda_run_that_clipped_its_way_off_the_path_holds_it_and_the_sphere():
-    # Near the top of the Panda's circle the wrist passes 36 mm from a 3 cm sphere at the start:
-    # the barrier's h rows ask for more torque than the wrist joints have. Clipped joint by joint,
+    # Near the top of the Panda's circle the wrist starts inside the barrier's reach of a 3 cm
+    # sphere: its h rows ask for more torque than the wrist joints have. Clipped joint by joint,
     # 6 % of the steps clip and the run ends degraded; with the share it completes, 2 cm clear.
     base = nnac.scenario_for("panda")
     scenario = replace(

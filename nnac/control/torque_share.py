@@ -46,7 +46,8 @@ def share_h_torque(
         lower, upper: The effort limits [N·m], (n,) each, lower ≤ upper.
 
     Returns:
-        α [-] in [0, 1]: 1 where τ was within the limits (τ and u untouched).
+        α [-] in [0, 1]: 1 where τ was within the limits (τ and u then untouched); below 1 past
+        them, but for rounding.
     """
     n, m = tau.size, u.size
     within = True

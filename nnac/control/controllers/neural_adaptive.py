@@ -113,9 +113,13 @@ class NeuralAdaptiveController(Controller):
 
             self._kernel = neural_step
             self._warm_up()
+        self._effort = None  # the loop sets the limits after each reset (EffortAware)
         if self._share_at is not None:  # loaded here, not in a real-time loop's first step
-            share_h_torque(np.zeros(n), np.zeros((m, n)), np.zeros(m), self._tool_rows,
-                           -np.ones(n), np.ones(n))  # fmt: skip
+            read_only = np.zeros((m, n))
+            read_only.flags.writeable = False  # a converted Jacobian is read-only
+            for jacobian in (np.zeros((m, n)), read_only):
+                share_h_torque(np.zeros(n), jacobian, np.zeros(m), self._tool_rows, -np.ones(n),
+                               np.ones(n))  # fmt: skip
 
     def _h_schedule(self, kv: np.ndarray, tool_rows: int, n: int, m: int, period: float):
         """What :mod:`nnac.control.gain_schedule` needs, or None without ``h_mobility`` or h rows:
@@ -181,7 +185,8 @@ class NeuralAdaptiveController(Controller):
     def set_effort_limits(self, lower, upper) -> None:
         """The effort limits the loop clips τ to [N·m], (n,) each, or None where it does not clip:
         with the gains' ``h_torque_share`` the h rows' torque is fitted inside them
-        (:mod:`nnac.control.torque_share`). The loop calls it after :meth:`reset`.
+        (:mod:`nnac.control.torque_share`). The loop calls it after :meth:`reset`, which forgets
+        them.
 
         Raises:
             ConfigurationError: limits that are not two (n,) arrays of numbers (±inf allowed)
@@ -204,12 +209,13 @@ class NeuralAdaptiveController(Controller):
         self._effort = (limits[0].copy(), limits[1].copy())
 
     def _share_torque(self, jacobian: np.ndarray) -> None:
-        """Fit the h rows' torque inside the effort limits (:mod:`nnac.control.torque_share`), α
-        into the diagnostics; nothing without the share, the limits or h rows."""
+        """Fit the h rows' torque inside the effort limits given J_a (m, n)
+        (:mod:`nnac.control.torque_share`), α into the diagnostics; nothing without the share, the
+        limits or h rows."""
         if self._share_at is None:
             return
         alpha = 1.0
-        if self._effort is not None and self._effort[0].shape == self._tau.shape:
+        if self._effort is not None:  # (n,) each: set_effort_limits checks them after reset
             alpha = share_h_torque(self._tau, jacobian, self._u, self._tool_rows, *self._effort)
         self._diag[self._share_at] = alpha
 
