@@ -33,6 +33,13 @@ def _fits(tool, rest, alpha, lower, upper, slack=1e-12):
     return bool(np.all(torque <= upper + slack) and np.all(torque >= lower - slack))
 
 
+def _fitting(tool, rest, lower, upper, slack=1e-12):
+    """The shares of GRID under which τ_x + a τ_h stays within the limits, by brute force."""
+    torque = tool[None, :] + GRID[:, None] * rest[None, :]
+    within = np.all((torque <= upper + slack) & (torque >= lower - slack), axis=1)
+    return GRID[within]
+
+
 def _case(seed: int):
     rng = np.random.default_rng(seed)
     n, m, tool_rows = rng.integers(3, 8), None, rng.integers(1, 4)
@@ -51,20 +58,18 @@ def test_alpha_is_the_largest_share_within_the_limits_and_the_tool_torque_is_kep
     rest = jacobian[tool_rows:].T @ u[tool_rows:]
     tau, shared_u = tool + rest, u.copy()
     alpha = share_h_torque(tau, jacobian, shared_u, tool_rows, lower, upper)
-    feasible = [a for a in GRID if _fits(tool, rest, a, lower, upper)]
+    feasible = _fitting(tool, rest, lower, upper)
     if _fits(tool, rest, 1.0, lower, upper, slack=0.0):
         assert alpha == 1.0 and np.array_equal(shared_u, u)
         np.testing.assert_array_equal(tau, tool + rest)
         return
-    if feasible:  # the largest α on a fine grid that fits, and nothing fits just above α
+    if feasible.size:  # the largest α on a fine grid that fits, and nothing fits just above α
         assert max(feasible) <= alpha + 1e-12 <= max(feasible) + GRID[1] + 1e-12
         assert alpha == 1.0 or not _fits(tool, rest, alpha + 1e-6, lower, upper, slack=0.0)
         assert np.all(tau <= upper) and np.all(tau >= lower)  # exactly: no clip for the drive
     else:  # the largest α that keeps within the limits the joints whose tool torque is
         inside = (tool >= lower) & (tool <= upper)
-        room = [
-            a for a in GRID if _fits(tool[inside], rest[inside], a, lower[inside], upper[inside])
-        ]
+        room = _fitting(tool[inside], rest[inside], lower[inside], upper[inside])
         assert max(room) <= alpha + 1e-12 <= max(room) + GRID[1] + 1e-12
     np.testing.assert_allclose(tau, tool + alpha * rest, atol=1e-9)
     np.testing.assert_array_equal(shared_u[:tool_rows], u[:tool_rows])
