@@ -47,8 +47,9 @@ def _finite(value):
 def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "run") -> str:
     """The run's figures as an aligned table of ``label  value`` lines, under a ``nnac: <title>:``
     line: status, RMS error (and a pose task's orientation) with its window, peak error, clipped
-    steps, the steps whose h rows' torque yielded to the effort limits (if any), Ω where the run has a criterion, the mean manipulability, the min clearance where there
-    are obstacles, the wall time and the results folder."""
+    steps, the steps whose h rows' torque yielded to the effort limits (if any), Ω where the run
+    has a criterion, the mean manipulability, the min clearance where there are obstacles, the wall
+    time and the results folder."""
     summary = log.summary()
     rows = [("status", _status(summary))]
     window = window_words(log.duration)
@@ -65,8 +66,8 @@ def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "
     )
     if summary.get("h_torque_shared_steps"):
         shared = summary["h_torque_shared_steps"]
-        rows.append(("h torque yielded", f"{shared} of {summary['steps']} steps "
-                                          f"({100 * shared / steps:.3g} %), to the effort limits"))  # fmt: skip
+        share = f"{shared} of {summary['steps']} steps ({100 * shared / steps:.3g} %)"
+        rows.append(("h torque yielded", f"{share}, to the effort limits"))
     if log.omega is not None:
         rows.append(("criterion", _omega(log, summary)))  # ASCII labels: aligned transliterated
     if "mean_manipulability" in summary:

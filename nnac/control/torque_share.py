@@ -17,8 +17,9 @@ as they would have, and the h rows keep acting wherever there is room. (α = 0 t
 the h rows' torque, a joint-limit guard's too, in one step wherever the tool's torque reached a
 limit, and sent a random arm's joint into its stop.) Where τ is within the limits α = 1 and τ is
 the paper's τ = J_aᵀu, bit for bit. The h rows' u is scaled by the same α, so that the logged u
-still gives τ = J_aᵀu. The adaptation law reads s, not u, and is unchanged. This is the priority of "saturation in the null space"
-(Flacco, De Luca and Khatib) in its simplest form, one factor on the secondary task's torque.
+still gives τ = J_aᵀu. The adaptation law reads s, not u, and is unchanged. This is the priority
+of "saturation in the null space" (Flacco, De Luca and Khatib) in its simplest form, one factor on
+the secondary task's torque.
 """
 
 from __future__ import annotations

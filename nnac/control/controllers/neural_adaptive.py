@@ -39,8 +39,8 @@ class NeuralAdaptiveController(Controller):
     Nothing is inverted and no dynamic model is used: the controller sees only q, q̇, x, J and the
     desired trajectory (derived gains schedule the h rows' K_v with a constant M(q₀)⁻¹ fixed offline
     with them, :mod:`nnac.control.gain_schedule`). It is :class:`~nnac.control.controllers.base.Diagnosed`,
-    :class:`~nnac.control.controllers.base.TaskDamped`, :class:`~nnac.control.controllers.base.Adaptive`
-    (``adapting = False`` freezes the weights) and
+    :class:`~nnac.control.controllers.base.TaskDamped`,
+    :class:`~nnac.control.controllers.base.Adaptive` (``adapting = False`` freezes the weights) and
     :class:`~nnac.control.controllers.base.EffortAware`: with the gains' ``h_torque_share`` the h
     rows' torque yields to the tool's where τ would pass the loop's effort limits
     (:mod:`nnac.control.torque_share`).
