@@ -221,9 +221,10 @@ def test_built_in_parameters_and_notes():
     assert any("capsules" in note for note in notes)  # planar3r has no collision geometry
     clearance = criterion.terms[1]
     assert clearance.safety == 0.05 and clearance.to_dict()["kind"] == "clearance"
-    with pytest.raises(ConfigurationError, match="safety"):
-        criterion_for({"criterion": {"name": "clearance", "safety": -1.0}}, False, arm,
-                      arm.start_posture, (ball,))  # fmt: skip
+    for bad in (-1.0, 10**400):  # an int beyond any float is refused in the same line
+        with pytest.raises(ConfigurationError, match="safety must be a distance"):
+            criterion_for({"criterion": {"name": "clearance", "safety": bad}}, False, arm,
+                          arm.start_posture, (ball,))  # fmt: skip
     with pytest.raises(ConfigurationError, match="takes no parameter"):
         criterion_for({"criterion": {"name": "clearance", "margin": 1.0}}, False, arm,
                       arm.start_posture, (ball,))  # fmt: skip
@@ -245,7 +246,7 @@ def test_a_table_sets_the_inner_curvature_and_a_bad_one_is_refused():
         assert default.barrier(0.3 * s)[2] == pytest.approx(6.0 * outer)
         assert flat.barrier(0.6 * s) == default.barrier(0.6 * s)  # the same outside s/2
         assert flat.to_dict()["inner"] == 1.0 and default.to_dict()["inner"] == 6.0
-        for bad in (0.5, float("nan"), "8", True):
+        for bad in (0.5, float("nan"), "8", True, 10**400):  # an int beyond any float too
             with pytest.raises(ConfigurationError, match=f"{name}.*inner must be a number ≥ 1"):
                 criterion_for({"criterion": {"name": name, "inner": bad}}, False, arm,
                               arm.start_posture, (ball,))  # fmt: skip

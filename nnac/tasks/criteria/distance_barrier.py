@@ -91,20 +91,29 @@ LARGEST_SAFETY = 1.0
 HESSIANS = ("plane", "exact")
 
 
+def _real(value) -> float | None:
+    """``value`` as a float where it is a real number (an int, a float, a NumPy one; not a bool),
+    else None (an int beyond any float too)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        return None
+    try:
+        return float(value)
+    except OverflowError:
+        return None
+
+
 def check_safety(value, where: str) -> float:
     """A safety distance [m]: a number in (0, :data:`LARGEST_SAFETY`].
 
     Raises:
         ConfigurationError: naming ``where`` and the value.
     """
-    number = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(
-        value, bool
-    )
-    if not number or not 0.0 < float(value) <= LARGEST_SAFETY:
+    number = _real(value)
+    if number is None or not 0.0 < number <= LARGEST_SAFETY:
         raise ConfigurationError(
             where, f"safety must be a distance in (0, {LARGEST_SAFETY:g}] m, got {value!r}"
         )
-    return float(value)
+    return number
 
 
 def check_inner(value, where: str) -> float:
@@ -114,12 +123,10 @@ def check_inner(value, where: str) -> float:
     Raises:
         ConfigurationError: naming ``where`` and the value.
     """
-    number = isinstance(value, (int, float, np.floating, np.integer)) and not isinstance(
-        value, bool
-    )
-    if not number or not (np.isfinite(value) and float(value) >= 1.0):
+    number = _real(value)
+    if number is None or not (np.isfinite(number) and number >= 1.0):
         raise ConfigurationError(where, f"inner must be a number ≥ 1, got {value!r}")
-    return float(value)
+    return number
 
 
 def check_hessian(value, where: str) -> str:
