@@ -271,6 +271,8 @@ def test_a_panda_run_that_clipped_its_way_off_the_path_holds_it_and_the_sphere()
         (np.full(3, 1.0), np.full(3, -1.0)),
         (np.full(3, np.nan), np.full(3, 1.0)),
         ("low", "high"),
+        (["-1", "-1", "-1"], ["1", "1", "1"]),  # text that reads as numbers
+        (np.full(3, -1.0), np.array([True, True, True])),
     ],
 )
 def test_bad_effort_limits_are_refused_in_one_line(lower, upper):

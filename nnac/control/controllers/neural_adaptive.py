@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from nnac.checks import positive, shown
+from nnac.checks import positive, real_floats, shown
 from nnac.control import networks
 from nnac.control.controllers.base import (
     Controller,
@@ -195,9 +195,9 @@ class NeuralAdaptiveController(Controller):
         if lower is None and upper is None:
             self._effort = None
             return
-        try:
-            limits = np.array([lower, upper], dtype=np.float64)
-        except (TypeError, ValueError):
+        try:  # the project's real-number vetting: no text, bools or complex
+            limits = np.array([real_floats(lower, "lower"), real_floats(upper, "upper")])
+        except (ConfigurationError, ValueError):  # ValueError: two lengths
             limits = None
         n = self.n if self.weights is not None else None
         if (limits is None or limits.ndim != 2 or (n is not None and limits.shape[1] != n)
