@@ -20,7 +20,7 @@ from nnac.control.controllers import (
     TaskSignals,
 )
 from nnac.control.loop import ClosedLoop
-from nnac.control.torque_share import share_h_torque
+from nnac.control.torque_share import RELEASE_RATE, share_h_torque
 from nnac.exceptions import ConfigurationError
 from nnac.model.obstacles import Obstacle
 from nnac.setup.overrides import apply_overrides
@@ -57,7 +57,7 @@ def test_alpha_is_the_largest_share_within_the_limits_and_the_tool_torque_is_kep
     tool = jacobian[:tool_rows].T @ u[:tool_rows]
     rest = jacobian[tool_rows:].T @ u[tool_rows:]
     tau, shared_u = tool + rest, u.copy()
-    alpha = share_h_torque(tau, jacobian, shared_u, tool_rows, lower, upper)
+    alpha = share_h_torque(tau, jacobian, shared_u, tool_rows, lower, upper, 1.0)
     feasible = _fitting(tool, rest, lower, upper)
     if _fits(tool, rest, 1.0, lower, upper, slack=0.0):
         assert alpha == 1.0 and np.array_equal(shared_u, u)
@@ -84,7 +84,7 @@ def test_where_no_share_fits_the_joints_with_room_bound_it_not_the_one_past_its_
     jacobian = np.array([[5.0, 0.0], [2.0, 6.0]])
     u = np.array([1.0, 1.0])
     tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]))
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 1.0)
     assert alpha == pytest.approx(0.75)
     np.testing.assert_allclose(tau, [6.5, 4.5])
 
@@ -95,9 +95,57 @@ def test_a_tool_torque_past_a_limit_that_the_h_rows_bring_back_takes_the_share_t
     jacobian = np.array([[5.0, 0.0], [-2.0, 6.0]])
     u = np.array([1.0, 1.0])
     tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]))
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 1.0)
     assert alpha == pytest.approx(0.75)
     np.testing.assert_allclose(tau, [3.5, 4.5])
+
+
+@pytest.mark.parametrize("seed", range(100))
+def test_a_cap_below_the_share_that_fits_binds_unless_the_limits_need_more(seed):
+    # The same random cases under a random cap: where some share fits, α is the cap clipped into
+    # the fitting shares (the limits first); where none does, the smaller of the cap and the
+    # share that keeps the joints with room within their limits.
+    jacobian, u, tool_rows, lower, upper = _case(seed)
+    cap = np.random.default_rng(1000 + seed).uniform(0.0, 1.0)
+    tool = jacobian[:tool_rows].T @ u[:tool_rows]
+    rest = jacobian[tool_rows:].T @ u[tool_rows:]
+    tau, shared_u = tool + rest, u.copy()
+    alpha = share_h_torque(tau, jacobian, shared_u, tool_rows, lower, upper, cap)
+    feasible = _fitting(tool, rest, lower, upper)
+    if feasible.size:
+        expected = min(max(cap, feasible.min()), feasible.max())
+        assert np.all(tau <= upper) and np.all(tau >= lower)
+    else:
+        inside = (tool >= lower) & (tool <= upper)
+        expected = min(
+            cap, _fitting(tool[inside], rest[inside], lower[inside], upper[inside]).max()
+        )
+    assert abs(alpha - expected) <= GRID[1] + 1e-12
+    np.testing.assert_allclose(tau, tool + alpha * rest, atol=1e-9)
+    np.testing.assert_allclose(shared_u[tool_rows:], alpha * u[tool_rows:], rtol=1e-15)
+
+
+def test_within_the_limits_a_cap_below_one_still_binds_and_a_cap_of_one_changes_nothing():
+    jacobian = np.array([[1.0, 0.0], [0.5, 2.0]])
+    u = np.array([1.0, 1.0])
+    limits = np.array([-10.0, -10.0]), np.array([10.0, 10.0])
+    tau, shared_u = jacobian.T @ u, u.copy()
+    assert share_h_torque(tau, jacobian, shared_u, 1, *limits, 1.0) == 1.0
+    np.testing.assert_array_equal(tau, [1.5, 2.0])
+    assert share_h_torque(tau, jacobian, shared_u, 1, *limits, 0.25) == 0.25
+    np.testing.assert_allclose(tau, [1.0 + 0.25 * 0.5, 0.25 * 2.0])
+    np.testing.assert_allclose(shared_u, [1.0, 0.25])
+
+
+def test_a_cap_below_the_share_that_brings_a_joint_back_within_its_limit_yields_to_it():
+    # Joint 0: τ_x = 5 past the limit 4, τ_h = −2 on it: only α ≥ 0.5 keeps it within; a cap of
+    # 0.1 would leave it past (and the drive would clip it), so α = 0.5.
+    jacobian = np.array([[5.0, 0.0], [-2.0, 1.0]])
+    u = np.array([1.0, 1.0])
+    tau = jacobian.T @ u
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 0.1)
+    assert alpha == pytest.approx(0.5)
+    np.testing.assert_allclose(tau, [4.0, 0.5])
 
 
 def _controller(share: bool, backend: str) -> NeuralAdaptiveController:
@@ -198,6 +246,36 @@ def test_a_reset_forgets_the_limits_until_the_loop_sets_them_again():
     controller.reset(controller_task(3, 4, 2), 1e-3)
     np.testing.assert_array_equal(controller.compute(_signals()), full)
     assert controller.diagnostic_vector[-1] == 1.0
+
+
+@pytest.mark.parametrize("backend", ["compiled", "numpy"])
+def test_after_a_yield_alpha_rises_at_the_release_rate_and_a_reset_starts_it_at_one(backend):
+    plain = _controller(False, backend)
+    full = plain.compute(_signals())
+    tool = _signals().jacobian[:2].T @ plain.diagnostic_vector[8:10]
+    tight = np.full(3, 1.05 * np.abs(tool).max())  # the tool's torque fits, all of τ does not
+    controller = _controller(True, backend)
+    controller.set_effort_limits(-tight, tight)
+    controller.compute(_signals())
+    alpha = yielded = controller.diagnostic_vector[-1]
+    assert alpha < 0.5
+    controller.set_effort_limits(-10 * np.abs(full) - 1, 10 * np.abs(full) + 1)  # all of τ fits
+    step = RELEASE_RATE * 1e-3
+    shares = []
+    while alpha < 1.0 and len(shares) < 100:
+        tau = controller.compute(_signals())
+        shares.append(controller.diagnostic_vector[-1])
+        np.testing.assert_allclose(tau, tool + shares[-1] * (full - tool), atol=1e-12)
+        alpha = shares[-1]
+    expected = np.minimum(1.0, yielded + step * np.arange(1, len(shares) + 1))
+    np.testing.assert_allclose(shares, expected, rtol=1e-12)
+    assert shares[-1] == 1.0 and len(shares) <= int(np.ceil(1.0 / step))
+    np.testing.assert_array_equal(controller.compute(_signals()), full)  # and the paper's τ again
+    controller.set_effort_limits(-tight, tight)
+    controller.compute(_signals())
+    controller.reset(controller_task(3, 4, 2), 1e-3)
+    controller.set_effort_limits(-10 * np.abs(full) - 1, 10 * np.abs(full) + 1)
+    np.testing.assert_array_equal(controller.compute(_signals()), full)  # no cap left over
 
 
 class _Recorder(NeuralAdaptiveController):

@@ -15,17 +15,39 @@ and where no α keeps every joint within its limits (τ_x alone is past one, and
 back) α is the largest that keeps within them the joints whose τ_x is: the drives clip the others
 as they would have, and the h rows keep acting wherever there is room. (α = 0 there instead cut
 the h rows' torque, a joint-limit guard's too, in one step wherever the tool's torque reached a
-limit, and sent a random arm's joint into its stop.) Where τ is within the limits α = 1 and τ is
-the paper's τ = J_aᵀu, bit for bit. The h rows' u is scaled by the same α, so that the logged u
-still gives τ = J_aᵀu. The adaptation law reads s, not u, and is unchanged. This is the priority
-of "saturation in the null space" (Flacco, De Luca and Khatib) in its simplest form, one factor on
-the secondary task's torque.
+limit, and sent a random arm's joint into its stop.) Where τ is within the limits, and was over
+the last 1 / RELEASE_RATE seconds (below), α = 1 and τ is the paper's τ = J_aᵀu, bit for bit. The
+h rows' u is scaled by the same α, so that the logged u still gives τ = J_aᵀu. The adaptation law
+reads s, not u, and is unchanged. This is the priority of "saturation in the null space" (Flacco,
+De Luca and Khatib) in its simplest form, one factor on the secondary task's torque.
+
+**α falls at once and rises at a bounded rate.** Fitted afresh each step, α flipped between a
+small share and 1 from one 1 ms step to the next wherever the h rows' torque hovered at a limit:
+each cut let s_h grow, the next step's τ_h fitted again, and τ chattered. On a Panda run beside a
+3 cm sphere 2350 of 20 000 steps changed some joint's torque by more than 10 N·m, up to 174 N·m
+(libfranka limits a Panda's torque rate to 1000 N·m/s, 1 N·m per step). So α may fall to
+whatever fits within one step, as the limits require, but rise by at most
+:data:`RELEASE_RATE`·dt per step: the controller passes the cap α_prev + RELEASE_RATE·dt, and
+where τ_h must bring a joint back within its limit α is never below the share that does. That
+run then has 1493 such steps, its largest 117 N·m, and tracks to 6.60 mm against 14.42
+(``benchmarks/torque_steps.py``; the jumps left are the robust term's, docs/mathematics.md). A run
+that never yields keeps α = 1 and the paper's τ bit for bit; after a yield τ_h returns to its
+full share within 1 / RELEASE_RATE seconds.
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+#: How fast α may rise [1/s]: from 0 back to 1 in 20 ms at the least. Fast against the h rows'
+#: dynamics (the tuning gives them a bandwidth of at most 14 rad/s), so the redundancy gets its
+#: torque back long before its task moves; slow against the 1 ms step, so α cannot flip from step
+#: to step. On the Panda's five scenes that yield, at 20 and 50 1/s all complete at least 22 mm
+#: clear; at 10 1/s one scene's barrier came back too late and its link went into the sphere; at
+#: 100 1/s another clipped 1.1 % of its steps and a 3 cm sphere's run tracked to 14.0 mm (6.6 mm
+#: at 50).
+RELEASE_RATE = 50.0
 
 
 @njit(cache=True)
@@ -36,6 +58,7 @@ def share_h_torque(
     tool_rows: int,
     lower: np.ndarray,
     upper: np.ndarray,
+    cap: float,
 ) -> float:
     """Fit the h rows' torque inside the effort limits, in place (the module docstring).
 
@@ -45,10 +68,13 @@ def share_h_torque(
         u: The controller's u [N], (m,): its h rows scaled by α.
         tool_rows: The tool rows' count t (the first t rows of J_a and u).
         lower, upper: The effort limits [N·m], (n,) each, lower ≤ upper.
+        cap: The largest α this step may take [-] (α_prev + RELEASE_RATE·dt; 1 or more: no cap).
+            It yields to the limits: where τ_h must bring a joint back within them, α is at
+            least the share that does.
 
     Returns:
-        α [-] in [0, 1]: 1 where τ was within the limits (τ and u then untouched); below 1 past
-        them, but for rounding.
+        α [-] in [0, 1]: 1 where τ was within the limits and the cap is at least 1 (τ and u then
+        untouched); else the largest share within the limits (but for rounding) up to ``cap``.
     """
     n, m = tau.size, u.size
     within = True
@@ -56,7 +82,7 @@ def share_h_torque(
         if tau[i] > upper[i] or tau[i] < lower[i]:
             within = False
             break
-    if within:
+    if within and cap >= 1.0:
         return 1.0
     low, high = 0.0, 1.0  # the α that keep every joint within its limits: an interval
     headroom = 1.0  # the largest α that keeps within them the joints whose τ_x is
@@ -78,7 +104,8 @@ def share_h_torque(
         if inside:
             headroom = min(headroom, top)
     fits = high >= low
-    alpha = high if fits else headroom
+    # the cap yields to the limits: α is never below the least share that keeps them
+    alpha = min(high, max(low, cap)) if fits else min(headroom, max(cap, 0.0))
     for i in range(n):
         tau[i] = tool[i] + alpha * (tau[i] - tool[i])
         if fits:  # within the limits but for rounding, which the drive would count as a clip

@@ -17,7 +17,7 @@ from nnac.control.controllers.base import (
 )
 from nnac.control.controllers.gains import NetworkShape, NeuralGains
 from nnac.control.gain_schedule import scheduled_kv, scheduled_kv_into
-from nnac.control.torque_share import share_h_torque
+from nnac.control.torque_share import RELEASE_RATE, share_h_torque
 from nnac.exceptions import (
     ConfigurationError,
     NotResetError,
@@ -70,6 +70,7 @@ class NeuralAdaptiveController(Controller):
         self._schedule = None
         self._effort: tuple[np.ndarray, np.ndarray] | None = None
         self._share_at: int | None = None  # where α sits in the diagnostics, or None: no share
+        self._alpha = 1.0  # the last step's α: the next may rise from it by RELEASE_RATE·dt
         self.adapting = True
 
     def reset(self, task: Task, period: float) -> None:
@@ -114,12 +115,13 @@ class NeuralAdaptiveController(Controller):
             self._kernel = neural_step
             self._warm_up()
         self._effort = None  # the loop sets the limits after each reset (EffortAware)
+        self._alpha = 1.0
         if self._share_at is not None:  # loaded here, not in a real-time loop's first step
             read_only = np.zeros((m, n))
             read_only.flags.writeable = False  # a converted Jacobian is read-only
             for jacobian in (np.zeros((m, n)), read_only):
                 share_h_torque(np.zeros(n), jacobian, np.zeros(m), self._tool_rows, -np.ones(n),
-                               np.ones(n))  # fmt: skip
+                               np.ones(n), 1.0)  # fmt: skip
 
     def _h_schedule(self, kv: np.ndarray, tool_rows: int, n: int, m: int, period: float):
         """What :mod:`nnac.control.gain_schedule` needs, or None without ``h_mobility`` or h rows:
@@ -210,13 +212,16 @@ class NeuralAdaptiveController(Controller):
 
     def _share_torque(self, jacobian: np.ndarray) -> None:
         """Fit the h rows' torque inside the effort limits given J_a (m, n)
-        (:mod:`nnac.control.torque_share`), α into the diagnostics; nothing without the share, the
-        limits or h rows."""
+        (:mod:`nnac.control.torque_share`: α at most the last step's plus RELEASE_RATE·dt), α
+        into the diagnostics; nothing without the share, the limits or h rows."""
         if self._share_at is None:
             return
         alpha = 1.0
         if self._effort is not None:  # (n,) each: set_effort_limits checks them after reset
-            alpha = share_h_torque(self._tau, jacobian, self._u, self._tool_rows, *self._effort)
+            cap = self._alpha + RELEASE_RATE * self.period  # α rises at a bounded rate
+            alpha = share_h_torque(self._tau, jacobian, self._u, self._tool_rows, *self._effort,
+                                   cap)  # fmt: skip
+        self._alpha = alpha
         self._diag[self._share_at] = alpha
 
     def _step(self, signals: TaskSignals) -> int:
