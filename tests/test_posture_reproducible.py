@@ -8,6 +8,8 @@ size of round-off, and the posture must not move.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -60,3 +62,16 @@ def test_ranked_keeps_the_order_of_scores_round_off_apart():
     values = np.array([0.5, 0.9, 0.9 * (1 + 1e-14), 0.9 * (1 - 1e-14), 0.7])
     assert posture.ranked(values).tolist() == [1, 2, 3, 4, 0]
     assert posture.ranked(np.array([0.2, 0.9, 0.5])).tolist() == [1, 2, 0]
+
+
+def test_an_unbounded_joint_counts_from_zero_without_a_warning():
+    # A continuous joint has ±inf limits: its middle is 0 and its span one radian, and the tie-break
+    # (run on every arm's start-posture search) must not print NumPy's "invalid value" warning.
+    class Arm:
+        lower_limits = np.array([-np.inf, -1.0])
+        upper_limits = np.array([np.inf, 3.0])
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        distance = posture.off_centre(Arm(), np.array([0.5, 2.0]))
+    assert distance == pytest.approx(np.hypot(0.5, (2.0 - 1.0) / 4.0))

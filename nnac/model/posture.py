@@ -242,9 +242,9 @@ def off_centre(robot, q: np.ndarray) -> float:
     (an unbounded joint counts from 0, per radian)."""
     lower, upper = robot.lower_limits, robot.upper_limits
     bounded = np.isfinite(lower) & np.isfinite(upper)
-    middle = np.where(bounded, 0.5 * (lower + upper), 0.0)
-    span = np.where(bounded, upper - lower, 1.0)
-    return float(np.linalg.norm((q - middle) / span))
+    # an unbounded joint as the range [−0.5, 0.5]: middle 0, span 1 rad (and no inf − inf)
+    lower, upper = np.where(bounded, lower, -0.5), np.where(bounded, upper, 0.5)
+    return float(np.linalg.norm((q - 0.5 * (lower + upper)) / (upper - lower)))
 
 
 def tie_break(robot, candidates: list[np.ndarray], scores) -> int:
