@@ -298,3 +298,20 @@ def test_the_augmented_task_logs_the_criterion_it_was_given_in_one_call():
     for q in (q0, q0 + 0.05 * np.sin(np.arange(1.0, 8.0))):
         task.measure(q)
         assert criterion.value(q) > 0 and task.log_vector[-1] == pytest.approx(criterion.value(q))
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [0.0, -2.0, float("inf"), float("nan"), "50", True, None, pytest.param(10**400, id="huge")],
+)
+def test_a_bad_stiffness_from_python_is_refused_in_one_line(bad):
+    # The Python API is the one door that takes κ (Clearance and SelfCollision's ``stiffness``).
+    arm = load_robot("planar3r")
+    ball = Obstacle("sphere", (0.7, 0.0, 0.9), radius=0.1)
+    with pytest.raises(
+        ConfigurationError, match=r"clearance.*stiffness must be a number > 0"
+    ) as caught:
+        Clearance(arm, (ball,), stiffness=bad)
+    assert "\n" not in str(caught.value)
+    with pytest.raises(ConfigurationError, match=r"self_collision.*stiffness must be a number > 0"):
+        SelfCollision(load_robot("panda"), stiffness=bad)

@@ -13,6 +13,7 @@ from nnac.tasks.criteria.distance_barrier import (
     check_hessian,
     check_inner,
     check_safety,
+    check_stiffness,
 )
 
 #: What a ``clearance`` without obstacles is told.
@@ -44,7 +45,7 @@ class Clearance(DistanceBarrier):
 
     Raises:
         ConfigurationError: no obstacle, a safety that is not a distance in (0, 1] m, an
-            unknown hessian, an inner below 1.
+            unknown hessian, an inner below 1, a stiffness that is not a number > 0.
         StartCollisionError: a start at which a link touches or is inside an obstacle.
         UrdfError: collision geometry that cannot be read.
     """
@@ -58,6 +59,7 @@ class Clearance(DistanceBarrier):
         safety = check_safety(safety, "clearance")
         hessian = check_hessian(hessian, "clearance")
         inner = check_inner(inner, "clearance")
+        stiffness = check_stiffness(stiffness, "clearance")
         collision = CollisionModel(robot, obstacles)
         if start is not None:
             check_start_clear(collision, start)

@@ -129,6 +129,18 @@ def check_inner(value, where: str) -> float:
     return number
 
 
+def check_stiffness(value, where: str) -> float:
+    """κ [-], the barrier's stiffness (:data:`STIFFNESS`): a finite number > 0.
+
+    Raises:
+        ConfigurationError: naming ``where`` and the value.
+    """
+    number = _real(value)
+    if number is None or not (np.isfinite(number) and number > 0.0):
+        raise ConfigurationError(where, f"stiffness must be a number > 0, got {value!r}")
+    return number
+
+
 def check_hessian(value, where: str) -> str:
     """The Hessian J_h is built from: one of :data:`HESSIANS`.
 
@@ -165,9 +177,7 @@ class DistanceBarrier(ArmCriterion):
         self.collision = collision
         self.pairs = np.asarray(pairs, dtype=np.int64)
         self.safety = float(safety)
-        if not (np.isfinite(stiffness) and stiffness > 0):
-            raise ConfigurationError(type(self).__name__, f"stiffness must be > 0, got {stiffness}")
-        self.stiffness = float(stiffness)
+        self.stiffness = check_stiffness(stiffness, type(self).__name__)
         self.inner = check_inner(inner, type(self).__name__)
         self.length = float(reach(robot)[1])
         outer = self.stiffness / self.length**2

@@ -14,6 +14,7 @@ from nnac.tasks.criteria.distance_barrier import (
     check_hessian,
     check_inner,
     check_safety,
+    check_stiffness,
 )
 
 
@@ -39,7 +40,7 @@ class SelfCollision(DistanceBarrier):
 
     Raises:
         ConfigurationError: a safety that is not a distance in (0, 1] m, an unknown hessian,
-            an inner below 1.
+            an inner below 1, a stiffness that is not a number > 0.
         UrdfError: collision geometry that cannot be read.
     """
 
@@ -48,6 +49,7 @@ class SelfCollision(DistanceBarrier):
         safety = check_safety(safety, "self_collision")
         hessian = check_hessian(hessian, "self_collision")
         inner = check_inner(inner, "self_collision")
+        stiffness = check_stiffness(stiffness, "self_collision")
         collision = CollisionModel(robot)
         start = robot.start_posture if start is None else np.asarray(start, dtype=float)
         data = posture_data(robot, start)
