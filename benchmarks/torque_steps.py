@@ -5,7 +5,8 @@ falls within a step and rises at :data:`~nnac.control.torque_share.RELEASE_RATE`
 one sphere scene with ``rest_posture+clearance`` twice, with that rate and with α free to rise
 within a step (the rate set to infinity, as the share was before it had one), and prints for each
 the steps where some joint's torque changed by more than 1 and 10 N·m in one step, the largest
-change, the steps that yielded, the RMS error over the last 5 s, the least clearance and the status.
+change, the logged steps with α < 1 (yielded, or rising back after), the RMS error over the last
+5 s, the least clearance and the status.
 
     python benchmarks/torque_steps.py [--arm panda] [--sphere 0.091,0.041,0.823,0.03]
 """
@@ -27,8 +28,19 @@ from nnac.setup.presets import scenario_for
 
 
 def run_scene(arm: str, sphere: str, release: float) -> dict:
-    """One run of the scene with α rising at ``release`` [1/s]; its torque steps and metrics."""
+    """One run of the scene with α rising at ``release`` [1/s]; its torque steps and metrics.
+
+    The rate is set where the controller reads it, ``neural_adaptive.RELEASE_RATE`` (the name it
+    imported from :mod:`nnac.control.torque_share`), for this run only."""
+    default = neural_adaptive.RELEASE_RATE
     neural_adaptive.RELEASE_RATE = release
+    try:
+        return _measure(arm, sphere)
+    finally:
+        neural_adaptive.RELEASE_RATE = default
+
+
+def _measure(arm: str, sphere: str) -> dict:
     base = scenario_for(arm)
     scenario = replace(base, obstacles=(obstacle_from_text(f"sphere:{sphere}"),),
                        strategy={**base.strategy, "criterion": "rest_posture+clearance"})  # fmt: skip
@@ -43,7 +55,7 @@ def run_scene(arm: str, sphere: str, release: float) -> dict:
     return {
         "over_1": int(np.sum(jumps > 1.0)), "over_10": int(np.sum(jumps > 10.0)),
         "largest": float(jumps.max()), "yielded": int(np.sum(shares < 1.0)) if shares is not None
-        else 0, "steps": len(jumps), "rms_mm": 1e3 * log.rms_error(),
+        else 0, "steps": len(log.t), "rms_mm": 1e3 * log.rms_error(),
         "clearance_mm": 1e3 * float(log.clearance.min()), "status": log.status,
     }  # fmt: skip
 
@@ -57,7 +69,7 @@ def main() -> None:
     print(environment_line())
     print(f"{args.arm}, sphere {args.sphere}, rest_posture+clearance\n")
     print(
-        "| α rises at | steps > 1 N·m | steps > 10 N·m | largest step [N·m] | steps yielded "
+        "| α rises at | steps > 1 N·m | steps > 10 N·m | largest step [N·m] | steps with α < 1 "
         "| RMS last 5 s [mm] | min clearance [mm] | status |"
     )
     print("|---|---|---|---|---|---|---|---|")

@@ -102,11 +102,13 @@ def test_a_tool_torque_past_a_limit_that_the_h_rows_bring_back_takes_the_share_t
 
 @pytest.mark.parametrize("seed", range(100))
 def test_a_cap_below_the_share_that_fits_binds_unless_the_limits_need_more(seed):
-    # The same random cases under a random cap: where some share fits, α is the cap clipped into
-    # the fitting shares (the limits first); where none does, the smaller of the cap and the
-    # share that keeps the joints with room within their limits.
+    # The same random cases under a random cap (mostly small, so that it often falls below the
+    # least share that fits): where some share fits, α is the cap clipped into the fitting shares
+    # (the limits first); where none does, the cap raised to the least share that brings back the
+    # joints past their limits that τ_h can bring back, then lowered to the share that keeps the
+    # joints with room within their limits.
     jacobian, u, tool_rows, lower, upper = _case(seed)
-    cap = np.random.default_rng(1000 + seed).uniform(0.0, 1.0)
+    cap = np.random.default_rng(1000 + seed).uniform(0.0, 1.0) ** 3
     tool = jacobian[:tool_rows].T @ u[:tool_rows]
     rest = jacobian[tool_rows:].T @ u[tool_rows:]
     tau, shared_u = tool + rest, u.copy()
@@ -117,12 +119,27 @@ def test_a_cap_below_the_share_that_fits_binds_unless_the_limits_need_more(seed)
         assert np.all(tau <= upper) and np.all(tau >= lower)
     else:
         inside = (tool >= lower) & (tool <= upper)
-        expected = min(
-            cap, _fitting(tool[inside], rest[inside], lower[inside], upper[inside]).max()
-        )
+        room = _fitting(tool[inside], rest[inside], lower[inside], upper[inside]).max()
+        back = [
+            _fitting(tool[[j]], rest[[j]], lower[[j]], upper[[j]]) for j in np.flatnonzero(~inside)
+        ]
+        back = max([0.0] + [shares.min() for shares in back if shares.size])
+        expected = min(room, max(cap, back))
     assert abs(alpha - expected) <= GRID[1] + 1e-12
     np.testing.assert_allclose(tau, tool + alpha * rest, atol=1e-9)
     np.testing.assert_allclose(shared_u[tool_rows:], alpha * u[tool_rows:], rtol=1e-15)
+
+
+def test_where_no_share_fits_a_cap_still_yields_to_the_joint_the_h_rows_bring_back():
+    # Joint 0: τ_x = 5 past 4, τ_h = −2 brings it back from α = 0.5 on; joint 1: τ_x = 5 past
+    # 4.5 and τ_h = 0, which no α helps: no share fits. A cap of 0.1 leaves α at 0.5, joint 0 at
+    # its limit (with the cap α = 0.1 would leave it at 4.8, for the drive to clip).
+    jacobian = np.array([[5.0, 5.0], [-2.0, 0.0]])
+    u = np.array([1.0, 1.0])
+    tau = jacobian.T @ u
+    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 0.1)
+    assert alpha == pytest.approx(0.5)
+    np.testing.assert_allclose(tau, [4.0, 5.0])
 
 
 def test_within_the_limits_a_cap_below_one_still_binds_and_a_cap_of_one_changes_nothing():
@@ -139,13 +156,14 @@ def test_within_the_limits_a_cap_below_one_still_binds_and_a_cap_of_one_changes_
 
 def test_a_cap_below_the_share_that_brings_a_joint_back_within_its_limit_yields_to_it():
     # Joint 0: τ_x = 5 past the limit 4, τ_h = −2 on it: only α ≥ 0.5 keeps it within; a cap of
-    # 0.1 would leave it past (and the drive would clip it), so α = 0.5.
-    jacobian = np.array([[5.0, 0.0], [-2.0, 1.0]])
+    # 0.1 would leave it past (and the drive would clip it), so α = 0.5. Joint 1 (τ_h = 6 against
+    # 4.5) puts all of τ past a limit too: the shares that fit are [0.5, 0.75].
+    jacobian = np.array([[5.0, 0.0], [-2.0, 6.0]])
     u = np.array([1.0, 1.0])
     tau = jacobian.T @ u
     alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 0.1)
     assert alpha == pytest.approx(0.5)
-    np.testing.assert_allclose(tau, [4.0, 0.5])
+    np.testing.assert_allclose(tau, [4.0, 3.0])
 
 
 def _controller(share: bool, backend: str) -> NeuralAdaptiveController:
@@ -271,6 +289,12 @@ def test_after_a_yield_alpha_rises_at_the_release_rate_and_a_reset_starts_it_at_
     np.testing.assert_allclose(shares, expected, rtol=1e-12)
     assert shares[-1] == 1.0 and len(shares) <= int(np.ceil(1.0 / step))
     np.testing.assert_array_equal(controller.compute(_signals()), full)  # and the paper's τ again
+    controller.set_effort_limits(-tight, tight)
+    controller.compute(_signals())
+    controller.set_effort_limits(None, None)  # no limits: nothing to yield to, α = 1 at once
+    np.testing.assert_array_equal(controller.compute(_signals()), full)
+    controller.set_effort_limits(-10 * np.abs(full) - 1, 10 * np.abs(full) + 1)
+    np.testing.assert_array_equal(controller.compute(_signals()), full)
     controller.set_effort_limits(-tight, tight)
     controller.compute(_signals())
     controller.reset(controller_task(3, 4, 2), 1e-3)

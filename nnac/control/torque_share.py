@@ -9,7 +9,8 @@ the networks, adapting on that error, grew their weights thirtyfold in half a se
 
 So the tool comes first: where τ is past a limit the controller sends
 
-    τ = τ_x + α τ_h,   α the largest in [0, 1] with τ_lo ≤ τ_x + α τ_h ≤ τ_hi on every joint,
+    τ = τ_x + α τ_h,   α the largest in [0, 1] with τ_lo ≤ τ_x + α τ_h ≤ τ_hi on every joint
+                       (then rising back at a bounded rate, below),
 
 and where no α keeps every joint within its limits (τ_x alone is past one, and τ_h cannot bring it
 back) α is the largest that keeps within them the joints whose τ_x is: the drives clip the others
@@ -28,9 +29,10 @@ each cut let s_h grow, the next step's τ_h fitted again, and τ chattered. On a
 (libfranka limits a Panda's torque rate to 1000 N·m/s, 1 N·m per step). So α may fall to
 whatever fits within one step, as the limits require, but rise by at most
 :data:`RELEASE_RATE`·dt per step: the controller passes the cap α_prev + RELEASE_RATE·dt, and
-where τ_h must bring a joint back within its limit α is never below the share that does. That
-run then has 1493 such steps, its largest 117 N·m, and tracks to 6.60 mm against 14.42
-(``benchmarks/torque_steps.py``; the jumps left are the robust term's, docs/mathematics.md). A run
+where τ_h must bring a joint back within its limit α is never below the share that does (where no
+share fits, as far as the joints with room allow). That run then has 1493 such steps, its largest
+117 N·m, and tracks to 6.60 mm against 14.42 (``benchmarks/torque_steps.py``; the jumps left come
+mostly from the robust term, docs/mathematics.md). A run
 that never yields keeps α = 1 and the paper's τ bit for bit; after a yield τ_h returns to its
 full share within 1 / RELEASE_RATE seconds.
 """
@@ -70,11 +72,15 @@ def share_h_torque(
         lower, upper: The effort limits [N·m], (n,) each, lower ≤ upper.
         cap: The largest α this step may take [-] (α_prev + RELEASE_RATE·dt; 1 or more: no cap).
             It yields to the limits: where τ_h must bring a joint back within them, α is at
-            least the share that does.
+            least the share that does (where no share fits, as far as the joints with room
+            allow).
 
     Returns:
         α [-] in [0, 1]: 1 where τ was within the limits and the cap is at least 1 (τ and u then
-        untouched); else the largest share within the limits (but for rounding) up to ``cap``.
+        untouched). Else, where some share fits, the cap clipped into the shares that fit (τ then
+        within the limits, but for rounding); where none fits, the cap raised to the least share
+        that brings back the joints τ_h can bring back, then lowered to the largest that keeps
+        the joints whose τ_x is within the limits there.
     """
     n, m = tau.size, u.size
     within = True
@@ -86,6 +92,7 @@ def share_h_torque(
         return 1.0
     low, high = 0.0, 1.0  # the α that keep every joint within its limits: an interval
     headroom = 1.0  # the largest α that keeps within them the joints whose τ_x is
+    back = 0.0  # the least α that brings back within them the joints past whose τ_h can
     tool = np.zeros(n)
     for i in range(n):
         for r in range(tool_rows):
@@ -103,9 +110,11 @@ def share_h_torque(
         high, low = min(high, top), max(low, bottom)
         if inside:
             headroom = min(headroom, top)
+        elif max(bottom, 0.0) <= min(top, 1.0):  # some α in [0, 1] brings this joint back
+            back = max(back, bottom)
     fits = high >= low
-    # the cap yields to the limits: α is never below the least share that keeps them
-    alpha = min(high, max(low, cap)) if fits else min(headroom, max(cap, 0.0))
+    # the cap yields to the limits: never below the share that keeps (or brings back) the joints
+    alpha = min(high, max(low, cap)) if fits else min(headroom, max(back, cap, 0.0))
     for i in range(n):
         tau[i] = tool[i] + alpha * (tau[i] - tool[i])
         if fits:  # within the limits but for rounding, which the drive would count as a clip

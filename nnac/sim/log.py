@@ -168,7 +168,8 @@ class SimulationLog:
 
     def summary(self, last: float = 5.0) -> dict:
         """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion, the steps
-        whose h rows' torque yielded to the effort limits where the controller logs its share α,
+        whose h rows' torque yielded to the effort limits (α < 1: fitted to them, or rising back
+        after) where the controller logs its share α,
         the mean manipulability and the wall time where :func:`~nnac.sim.simulation.simulate` gave
         them).
 
@@ -210,7 +211,7 @@ class SimulationLog:
                 else 0.0,
             )
         share = self.diagnostics.get("h_torque_share")
-        if share is not None:  # the steps whose h rows' torque yielded to the effort limits
+        if share is not None:  # α < 1: yielded to the effort limits, or rising back after
             summary["h_torque_shared_steps"] = int(np.count_nonzero(share < 1.0))
         if self.h is not None:
             h_norm = np.linalg.norm(self.h, axis=1)

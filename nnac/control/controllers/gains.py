@@ -109,9 +109,9 @@ class NeuralGains:
         h_rate_limit: The largest λ·dt the h rows may have, alone and together, under that schedule
             [-], in (0, 2).
         h_torque_share: Where τ would pass the effort limits the loop clips it to, send the tool
-            rows' torque and only the share α ∈ [0, 1] of the h rows' that fits
-            (:mod:`nnac.control.torque_share`). Paper: False (no limits; τ is clipped joint by
-            joint). Strategy 2's derived gains turn it on.
+            rows' torque and only the share α ∈ [0, 1] of the h rows' that fits, α rising back
+            at a bounded rate after (:mod:`nnac.control.torque_share`). Paper: False (no limits;
+            τ is clipped joint by joint). Strategy 2's derived gains turn it on.
 
     A per-row ``kv`` or ``lam`` lists the tool rows only; the h rows take ``h_kv`` and ``h_lam``.
 

@@ -326,7 +326,8 @@ class NeuralAdaptiveController(Controller):
     def diagnostic_fields(self) -> dict[str, int | None]:
         """e [m], s [m/s], u [N] (m each) and ‖θ̂‖_F before the step's update (a scalar); under the
         h rows' schedule also ``h_kv_share``, each h row's K_v(t)/K_v [-] (m − tool rows); with the
-        h rows' torque share ``h_torque_share``, α [-] (a scalar, 1 where τ was within the limits;
+        h rows' torque share ``h_torque_share``, α [-] (a scalar: 1 where the h rows' torque was
+        sent whole, below 1 where it yielded to the limits and while it rises back after;
         :mod:`nnac.control.torque_share`)."""
         fields = {"e": self.m, "s": self.m, "u": self.m, "theta_norm": None}
         if self._schedule:
