@@ -47,9 +47,9 @@ def _finite(value):
 def summary_table(log: SimulationLog, folder: Path | None = None, title: str = "run") -> str:
     """The run's figures as an aligned table of ``label  value`` lines, under a ``nnac: <title>:``
     line: status, RMS error (and a pose task's orientation) with its window, peak error, clipped
-    steps, the steps whose h rows' torque yielded to the effort limits (α < 1, if any), Ω where the run
-    has a criterion, the mean manipulability, the min clearance where there are obstacles, the wall
-    time and the results folder."""
+    steps, the steps whose h rows' torque yielded to the effort limits (α < 1, if any), Ω where
+    the run has a criterion, the mean manipulability, the min clearance where there are obstacles,
+    the wall time and the results folder."""
     summary = log.summary()
     rows = [("status", _status(summary))]
     window = window_words(log.duration)

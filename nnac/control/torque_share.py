@@ -32,9 +32,9 @@ whatever fits within one step, as the limits require, but rise by at most
 where τ_h must bring a joint back within its limit α is never below the share that does (where no
 share fits, as far as the joints with room allow). That run then has 1493 such steps, its largest
 117 N·m, and tracks to 6.60 mm against 14.42 (``benchmarks/torque_steps.py``; the jumps left come
-mostly from the robust term, docs/mathematics.md). A run
-that never yields keeps α = 1 and the paper's τ bit for bit; after a yield τ_h returns to its
-full share within 1 / RELEASE_RATE seconds.
+mostly from the robust term, docs/mathematics.md). A run that never yields keeps α = 1 and the
+paper's τ bit for bit; after a yield τ_h returns to its full share within 1 / RELEASE_RATE
+seconds.
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def share_h_torque(
         return 1.0
     low, high = 0.0, 1.0  # the α that keep every joint within its limits: an interval
     headroom = 1.0  # the largest α that keeps within them the joints whose τ_x is
-    back = 0.0  # the least α that brings back within them the joints past whose τ_h can
+    back = 0.0  # the least α that brings back within them the joints past them τ_h can bring
     tool = np.zeros(n)
     for i in range(n):
         for r in range(tool_rows):

@@ -169,9 +169,8 @@ class SimulationLog:
     def summary(self, last: float = 5.0) -> dict:
         """The run's metrics as a JSON-serialisable dict (Ω where the run has a criterion, the steps
         whose h rows' torque yielded to the effort limits (α < 1: fitted to them, or rising back
-        after) where the controller logs its share α,
-        the mean manipulability and the wall time where :func:`~nnac.sim.simulation.simulate` gave
-        them).
+        after) where the controller logs its share α, the mean manipulability and the wall time
+        where :func:`~nnac.sim.simulation.simulate` gave them).
 
         ``rms_error_last_5s_m`` keeps its name (scripts and sweeps read it) on a run shorter than
         ``last``, whose RMS is then over the whole run: ``rms_window_s`` says the time it covers."""
