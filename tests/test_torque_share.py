@@ -77,14 +77,21 @@ def test_alpha_is_the_largest_share_within_the_limits_and_the_tool_torque_is_kep
     np.testing.assert_allclose(jacobian.T @ shared_u, tau, atol=1e-9)  # the logged u gives τ
 
 
+def _two_joints(jacobian: np.ndarray, cap: float) -> tuple[float, np.ndarray]:
+    """α and τ for a worked case: two joints, one tool row and one h row, u = (1, 1), limits
+    ±4 and ±4.5 [N·m]."""
+    tau = jacobian.T @ np.ones(2)
+    alpha = share_h_torque(tau, jacobian, np.ones(2), 1, np.array([-4.0, -4.5]),
+                           np.array([4.0, 4.5]), cap)  # fmt: skip
+    return alpha, tau
+
+
 def test_where_no_share_fits_the_joints_with_room_bound_it_not_the_one_past_its_limit():
     # Joint 0: τ_x = 5 past the limit 4 and τ_h = 2 pushing it further: no α brings it back, and
     # the drive clips it whatever α is. Joint 1: τ_x = 0, τ_h = 6 against 4.5: α = 0.75, not 0
     # (which would cut the h rows' torque on every joint for the one it cannot help).
     jacobian = np.array([[5.0, 0.0], [2.0, 6.0]])
-    u = np.array([1.0, 1.0])
-    tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 1.0)
+    alpha, tau = _two_joints(jacobian, 1.0)
     assert alpha == pytest.approx(0.75)
     np.testing.assert_allclose(tau, [6.5, 4.5])
 
@@ -93,9 +100,7 @@ def test_a_tool_torque_past_a_limit_that_the_h_rows_bring_back_takes_the_share_t
     # Joint 0: τ_x = 5 past the limit 4, τ_h = −2 on it: α ≥ 0.5 fits it; joint 1: τ_x = 0,
     # τ_h = 6 against a limit of 4.5: α ≤ 0.75. α = 0.75, not 0 (which would leave joint 0 past).
     jacobian = np.array([[5.0, 0.0], [-2.0, 6.0]])
-    u = np.array([1.0, 1.0])
-    tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 1.0)
+    alpha, tau = _two_joints(jacobian, 1.0)
     assert alpha == pytest.approx(0.75)
     np.testing.assert_allclose(tau, [3.5, 4.5])
 
@@ -135,9 +140,7 @@ def test_where_no_share_fits_a_cap_still_yields_to_the_joint_the_h_rows_bring_ba
     # 4.5 and τ_h = 0, which no α helps: no share fits. A cap of 0.1 leaves α at 0.5, joint 0 at
     # its limit (with the cap α = 0.1 would leave it at 4.8, for the drive to clip).
     jacobian = np.array([[5.0, 5.0], [-2.0, 0.0]])
-    u = np.array([1.0, 1.0])
-    tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 0.1)
+    alpha, tau = _two_joints(jacobian, 0.1)
     assert alpha == pytest.approx(0.5)
     np.testing.assert_allclose(tau, [4.0, 5.0])
 
@@ -159,9 +162,7 @@ def test_a_cap_below_the_share_that_brings_a_joint_back_within_its_limit_yields_
     # 0.1 would leave it past (and the drive would clip it), so α = 0.5. Joint 1 (τ_h = 6 against
     # 4.5) puts all of τ past a limit too: the shares that fit are [0.5, 0.75].
     jacobian = np.array([[5.0, 0.0], [-2.0, 6.0]])
-    u = np.array([1.0, 1.0])
-    tau = jacobian.T @ u
-    alpha = share_h_torque(tau, jacobian, u, 1, np.array([-4.0, -4.5]), np.array([4.0, 4.5]), 0.1)
+    alpha, tau = _two_joints(jacobian, 0.1)
     assert alpha == pytest.approx(0.5)
     np.testing.assert_allclose(tau, [4.0, 3.0])
 
